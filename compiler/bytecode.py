@@ -1,0 +1,165 @@
+"""The .psb container (docs/bytecode.md): writing, reading, stripping. No instruction knowledge here."""
+
+from __future__ import annotations
+
+import json
+import struct
+from dataclasses import dataclass, field, replace
+
+MAGIC = b"PS"
+FORMAT_VERSION = 1
+FLAG_DEBUG = 0x01
+HEADER_FIELDS = ("code_len", "nconst", "nstate", "nexport", "ndomain", "out_width", "max_stack",
+                 "max_fstack", "nfunc", "max_depth", "nprobe")
+VARINT_MAX = 1 << 21  # at most 3 LEB128 bytes
+
+
+class BytecodeError(Exception):
+    """A .psb file that cannot be read: truncated, not bytecode, or corrupt."""
+
+
+def fnv1a(data: bytes) -> int:
+    h = 0x811C9DC5
+    for b in data:
+        h = ((h ^ b) * 0x01000193) & 0xFFFFFFFF
+    return h
+
+
+def varint(n: int) -> bytes:
+    if not 0 <= n < VARINT_MAX:
+        raise ValueError(f"header value {n} out of range")
+    out = bytearray()
+    while True:
+        byte = n & 0x7F
+        n >>= 7
+        if n:
+            out.append(byte | 0x80)
+        else:
+            out.append(byte)
+            return bytes(out)
+
+
+@dataclass(frozen=True)
+class FunctionEntry:
+    offset: int
+    nargs: int
+    nret: int
+    max_stack: int
+
+
+@dataclass(frozen=True)
+class Debug:
+    """What tools need to speak of a program in source terms; never read by the VM."""
+
+    file: str = ""
+    lines: tuple[tuple[int, int, int], ...] = ()  # (pc, line, col)
+    probes: tuple[str, ...] = ()
+    symbols: tuple[str, ...] = ()
+    output: object = "num"  # the output shape, as shapes.to_json gives it
+
+    def to_bytes(self) -> bytes:
+        return json.dumps({"file": self.file, "lines": [list(t) for t in self.lines],
+                           "probes": list(self.probes), "symbols": list(self.symbols),
+                           "output": self.output}, separators=(",", ":")).encode()
+
+    @staticmethod
+    def from_bytes(data: bytes) -> Debug:
+        try:
+            d = json.loads(data.decode("utf-8"))
+            return Debug(d.get("file", ""), tuple(tuple(x) for x in d.get("lines", [])),
+                         tuple(d.get("probes", [])), tuple(d.get("symbols", [])), d.get("output", "num"))
+        except (ValueError, UnicodeDecodeError, TypeError) as e:
+            raise BytecodeError(f"unreadable debug section: {e}") from None
+
+
+@dataclass(frozen=True)
+class Bytecode:
+    code: bytes
+    consts: tuple[float, ...] = ()
+    nstate: int = 0
+    nexport: int = 0
+    ndomain: int = 0
+    out_width: int = 1
+    max_stack: int = 0
+    max_fstack: int = 0
+    functions: tuple[FunctionEntry, ...] = ()
+    max_depth: int = 0
+    nprobe: int = 0
+    debug: Debug | None = field(default=None, compare=False)
+    hash: int = 0  # filled in by to_bytes/from_bytes
+
+    def header_values(self) -> dict[str, int]:
+        return {"code_len": len(self.code), "nconst": len(self.consts), "nstate": self.nstate,
+                "nexport": self.nexport, "ndomain": self.ndomain, "out_width": self.out_width,
+                "max_stack": self.max_stack, "max_fstack": self.max_fstack,
+                "nfunc": len(self.functions), "max_depth": self.max_depth, "nprobe": self.nprobe}
+
+    def body(self) -> bytes:
+        out = bytearray()
+        for name in HEADER_FIELDS:
+            out += varint(self.header_values()[name])
+        out += self.code
+        for c in self.consts:
+            out += struct.pack("<f", c)
+        for f in self.functions:
+            out += struct.pack("<4H", f.offset, f.nargs, f.nret, f.max_stack)
+        return bytes(out)
+
+    def to_bytes(self) -> bytes:
+        body = self.body()
+        flags = FLAG_DEBUG if self.debug is not None else 0
+        out = MAGIC + bytes([FORMAT_VERSION, flags]) + struct.pack("<I", fnv1a(body)) + body
+        if self.debug is not None:
+            out += self.debug.to_bytes()
+        return out
+
+    def program_hash(self) -> int:
+        return fnv1a(self.body())
+
+    def stripped(self) -> Bytecode:
+        return replace(self, debug=None)
+
+    @staticmethod
+    def from_bytes(data: bytes) -> Bytecode:
+        if len(data) < 8:
+            raise BytecodeError(f"truncated: {len(data)} bytes is shorter than the 8-byte header")
+        if data[:2] != MAGIC:
+            raise BytecodeError("not Protoswarm bytecode (bad magic)")
+        if data[2] != FORMAT_VERSION:
+            raise BytecodeError(f"format version {data[2]}, this tool reads version {FORMAT_VERSION}")
+        flags = data[3]
+        (hash_,) = struct.unpack_from("<I", data, 4)
+        pos = 8
+        vals: dict[str, int] = {}
+        for name in HEADER_FIELDS:
+            n, shift = 0, 0
+            while True:
+                if pos >= len(data):
+                    raise BytecodeError("truncated in the header")
+                b = data[pos]
+                pos += 1
+                n |= (b & 0x7F) << shift
+                shift += 7
+                if not b & 0x80:
+                    break
+                if shift >= 21:
+                    raise BytecodeError(f"header field {name} is too long")
+            vals[name] = n
+        end = pos + vals["code_len"] + 4 * vals["nconst"] + 8 * vals["nfunc"]
+        if end > len(data):
+            raise BytecodeError(f"truncated: the header promises {end} bytes, the file has {len(data)}")
+        if fnv1a(data[8:end]) != hash_:
+            raise BytecodeError("corrupt: the body does not match the program hash")
+        code = bytes(data[pos:pos + vals["code_len"]])
+        pos += vals["code_len"]
+        consts = struct.unpack_from(f"<{vals['nconst']}f", data, pos)
+        pos += 4 * vals["nconst"]
+        funcs = tuple(FunctionEntry(*struct.unpack_from("<4H", data, pos + 8 * i)) for i in range(vals["nfunc"]))
+        debug = None
+        if flags & FLAG_DEBUG:
+            debug = Debug.from_bytes(bytes(data[end:]))
+        elif end != len(data):
+            raise BytecodeError(f"{len(data) - end} stray bytes after the body")
+        return Bytecode(code, tuple(consts), vals["nstate"], vals["nexport"], vals["ndomain"],
+                        vals["out_width"], vals["max_stack"], vals["max_fstack"], funcs,
+                        vals["max_depth"], vals["nprobe"], debug, hash_)
