@@ -1,0 +1,153 @@
+/* opcodes.h: the instruction set of opcodes.def expanded for C (enums and name tables).
+ *
+ * Nothing here lists an opcode by hand: every enum and table is an X-macro expansion of
+ * opcodes.def, so the C VM, its verifier and its disassembler follow the one table.
+ * Opcodes count OP, FN1 and FN2 entries in file order; function ids count FN1 and FN2 entries;
+ * fold kinds count HOOD entries. The tables are static inline functions, so a file pays only
+ * for those it uses.
+ */
+#ifndef PS_OPCODES_H
+#define PS_OPCODES_H
+
+#include <stdint.h>
+
+enum ps_opcode {
+#define OP(name, operands, pop, push, fpop, fpush, meaning) PS_OP_##name,
+#define FN1(name, spelling, expr) PS_OP_##name,
+#define FN2(name, spelling, expr) PS_OP_##name,
+#define HOOD(name, spelling)
+#include "opcodes.def"
+#undef OP
+#undef FN1
+#undef FN2
+#undef HOOD
+    PS_OP_COUNT
+};
+
+enum ps_fn {
+#define OP(name, operands, pop, push, fpop, fpush, meaning)
+#define FN1(name, spelling, expr) PS_FN_##name,
+#define FN2(name, spelling, expr) PS_FN_##name,
+#define HOOD(name, spelling)
+#include "opcodes.def"
+#undef OP
+#undef FN1
+#undef FN2
+#undef HOOD
+    PS_FN_COUNT
+};
+
+enum ps_hood {
+#define OP(name, operands, pop, push, fpop, fpush, meaning)
+#define FN1(name, spelling, expr)
+#define FN2(name, spelling, expr)
+#define HOOD(name, spelling) PS_HOOD_##name,
+#include "opcodes.def"
+#undef OP
+#undef FN1
+#undef FN2
+#undef HOOD
+    PS_HOOD_COUNT
+};
+
+/* The opcode's name, as the disassembler prints it ("REPFRESH"). */
+static inline const char *ps_op_name(uint32_t op)
+{
+    static const char *const names[PS_OP_COUNT] = {
+#define OP(name, operands, pop, push, fpop, fpush, meaning) #name,
+#define FN1(name, spelling, expr) #name,
+#define FN2(name, spelling, expr) #name,
+#define HOOD(name, spelling)
+#include "opcodes.def"
+#undef OP
+#undef FN1
+#undef FN2
+#undef HOOD
+    };
+    return op < PS_OP_COUNT ? names[op] : "?";
+}
+
+/* The operand kinds of an opcode, one letter each (see opcodes.def: b c h j f k). */
+static inline const char *ps_op_operands(uint32_t op)
+{
+    static const char *const kinds[PS_OP_COUNT] = {
+#define OP(name, operands, pop, push, fpop, fpush, meaning) operands,
+#define FN1(name, spelling, expr) "",
+#define FN2(name, spelling, expr) "",
+#define HOOD(name, spelling)
+#include "opcodes.def"
+#undef OP
+#undef FN1
+#undef FN2
+#undef HOOD
+    };
+    return op < PS_OP_COUNT ? kinds[op] : "";
+}
+
+/* Bytes an operand of kind k takes. */
+static inline uint32_t ps_operand_size(char k)
+{
+    return (k == 'h' || k == 'j') ? 2u : 1u;
+}
+
+/* Bytes the whole instruction takes, opcode included. */
+static inline uint32_t ps_op_size(uint32_t op)
+{
+    const char *k = ps_op_operands(op);
+    uint32_t n = 1;
+    for (; *k; k++) n += ps_operand_size(*k);
+    return n;
+}
+
+/* A function's source spelling ("+", "sqrt"). */
+static inline const char *ps_fn_spelling(uint32_t fn)
+{
+    static const char *const spellings[PS_FN_COUNT] = {
+#define OP(name, operands, pop, push, fpop, fpush, meaning)
+#define FN1(name, spelling, expr) spelling,
+#define FN2(name, spelling, expr) spelling,
+#define HOOD(name, spelling)
+#include "opcodes.def"
+#undef OP
+#undef FN1
+#undef FN2
+#undef HOOD
+    };
+    return fn < PS_FN_COUNT ? spellings[fn] : "?";
+}
+
+/* A function's arity: 1 (FN1), 2 (FN2), 0 for no such function. */
+static inline uint32_t ps_fn_arity(uint32_t fn)
+{
+    static const uint8_t arity[PS_FN_COUNT] = {
+#define OP(name, operands, pop, push, fpop, fpush, meaning)
+#define FN1(name, spelling, expr) 1,
+#define FN2(name, spelling, expr) 2,
+#define HOOD(name, spelling)
+#include "opcodes.def"
+#undef OP
+#undef FN1
+#undef FN2
+#undef HOOD
+    };
+    return fn < PS_FN_COUNT ? arity[fn] : 0u;
+}
+
+/* A fold kind's spelling ("min-hood"). */
+static inline const char *ps_hood_spelling(uint32_t kind)
+{
+    static const char *const spellings[PS_HOOD_COUNT] = {
+#define OP(name, operands, pop, push, fpop, fpush, meaning)
+#define FN1(name, spelling, expr)
+#define FN2(name, spelling, expr)
+#define HOOD(name, spelling) spelling,
+#include "opcodes.def"
+#undef OP
+#undef FN1
+#undef FN2
+#undef HOOD
+    };
+    return kind < PS_HOOD_COUNT ? spellings[kind] : "?";
+}
+
+#endif

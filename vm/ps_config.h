@@ -1,0 +1,48 @@
+/* ps_config.h: every platform choice of the Protoswarm VM, in one place (as Lua's luaconf.h).
+ *
+ * Each setting is guarded, so a port overrides it on the command line (-DPS_ALIGN=4) or in a
+ * header included first, without editing this file.
+ */
+#ifndef PS_CONFIG_H
+#define PS_CONFIG_H
+
+#include <stdint.h>
+
+/* PS_ALIGN: the alignment (a power of two) of the memory handed to ps_vm_init and
+ * ps_scratch_init, and of every array the VM lays out inside it. */
+#ifndef PS_ALIGN
+#define PS_ALIGN 8u
+#endif
+
+/* PS_DEFAULT_BUDGET: a suggested instruction budget for one round (ps_vm_round takes any). */
+#ifndef PS_DEFAULT_BUDGET
+#define PS_DEFAULT_BUDGET 100000u
+#endif
+
+/* PS_VERIFY_MAX_PENDING: how many forward-jump targets the verifier can track at once (a fixed
+ * table on the C stack; a program with more open targets at one point is refused). */
+#ifndef PS_VERIFY_MAX_PENDING
+#define PS_VERIFY_MAX_PENDING 64
+#endif
+
+/* PS_TRACE: off by default. Define it to the name of a function with this signature and the VM
+ * calls it before each instruction (e.g. -DPS_TRACE=my_trace, printing with ps_disasm):
+ *     void my_trace(void *ctx, const ps_program *prog, uint32_t pc,
+ *                   const float *stack, uint32_t depth);
+ * ctx is the HAL context of the robot, stack the bottom of S, depth its current depth. */
+#ifdef PS_TRACE
+struct ps_program;
+void PS_TRACE(void *ctx, const struct ps_program *prog, uint32_t pc, const float *stack,
+              uint32_t depth);
+#endif
+
+/* PS_CHECKED: off by default. When defined, the interpreter also asserts its own invariants
+ * (stack pointers inside their arrays) at run time: for the fuzzing build, not for robots. */
+#ifdef PS_CHECKED
+#include <assert.h>
+#define PS_ASSERT(c) assert(c)
+#else
+#define PS_ASSERT(c) ((void)0)
+#endif
+
+#endif

@@ -1,0 +1,91 @@
+/* ps_internal.h: what the VM's own files share and the host never sees: the layout of a robot
+ * (ps_vm) and of a thread's scratch, and the functions one file offers another.
+ */
+#ifndef PS_INTERNAL_H
+#define PS_INTERNAL_H
+
+#include "ps_vm.h"
+
+/* Read little-endian values byte by byte: no unaligned or endian-dependent loads. */
+static inline uint32_t ps_rd16(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8);
+}
+
+static inline uint32_t ps_rd32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+}
+
+/* Function i of the table: offset, nargs, nret, max_stack. */
+#define PS_FN_OFFSET(prog, i) ps_rd16((prog)->funcs + 8u * (i))
+#define PS_FN_NARGS(prog, i) ps_rd16((prog)->funcs + 8u * (i) + 2u)
+#define PS_FN_NRET(prog, i) ps_rd16((prog)->funcs + 8u * (i) + 4u)
+#define PS_FN_MAXSTACK(prog, i) ps_rd16((prog)->funcs + 8u * (i) + 6u)
+
+/* One robot: this struct, then (each aligned to PS_ALIGN) state[nstate] floats,
+ * stamp[nstate] u32 (the round each slot was last SETREP'd), output[out_width], export[nexport].
+ * Offsets rather than pointers, so a host may copy a robot's bytes elsewhere. */
+struct ps_vm {
+    const ps_program *prog;
+    uint32_t id;
+    uint32_t rng;             /* the random generator's state */
+    uint32_t round;           /* rounds started: the stamp of this round (first round is 1) */
+    uint32_t rounds;          /* rounds completed */
+    uint32_t last_clock;      /* clock_us at the start of the previous round */
+    uint32_t status;          /* ps_status of the latest round */
+    uint32_t pc;              /* where the latest round stopped */
+    uint32_t used;            /* instructions the latest round executed */
+    uint32_t off_state, off_stamp, off_output, off_export;
+};
+
+#define PS_VM_STATE(vm) ((float *)(void *)((uint8_t *)(vm) + (vm)->off_state))
+#define PS_VM_STAMP(vm) ((uint32_t *)(void *)((uint8_t *)(vm) + (vm)->off_stamp))
+#define PS_VM_OUTPUT(vm) ((float *)(void *)((uint8_t *)(vm) + (vm)->off_output))
+#define PS_VM_EXPORT(vm) ((float *)(void *)((uint8_t *)(vm) + (vm)->off_export))
+
+/* A call frame: where to return, and the caller's frame base and result width. */
+typedef struct ps_frame {
+    uint32_t ret_pc;
+    uint32_t fp;
+    uint32_t nret;
+} ps_frame;
+
+/* One thread's working memory: this struct, then S, the frames, F (max_fstack fields of
+ * capacity floats each), the section's neighbour index list and the round's export copy. */
+struct ps_scratch {
+    const ps_program *prog;
+    uint32_t capacity;        /* neighbours a round can see (more are ignored) */
+    uint32_t has_fields;      /* the program has a field section: read the neighbour table */
+    uint32_t s_size;          /* floats in S */
+    float *S;
+    ps_frame *frames;         /* prog->max_depth of them */
+    float *F;                 /* field j is F + j * capacity */
+    uint32_t *idx;            /* neighbours in the current section, when not all of them */
+    float *exports;           /* this round's export, committed to the robot at its end */
+    ps_nbr_table nbr;         /* this round's neighbours, count clamped to capacity */
+    uint32_t m;               /* neighbours in the current section */
+    uint32_t all;             /* 1: the section is every neighbour, idx is not used */
+};
+
+/* verify.c: check every instruction of a loaded program (docs/bytecode.md "Verification"). */
+ps_status ps_verify(const ps_program *prog, ps_error *err);
+
+/* pointwise.c: apply function fn to n values: x[i] := fn(x[i]) or x[i] := x[i] fn y[i]. */
+void ps_apply1(uint32_t fn, float *x, uint32_t n);
+void ps_apply2(uint32_t fn, float *x, const float *y, uint32_t n);
+
+/* field.c: the field-section instructions and folds. Fields hold sc->m floats. */
+void ps_field_begin(ps_scratch *sc);
+void ps_field_begin_if(ps_scratch *sc, uint32_t slot);
+void ps_field_nbr(const ps_scratch *sc, float *dst, uint32_t slot);
+void ps_field_gather(const ps_scratch *sc, float *dst, const float *src);
+void ps_field_fill(const ps_scratch *sc, float *dst, float v);
+void ps_field_copy(const ps_scratch *sc, float *dst, const float *src);
+void ps_field_mux(const ps_scratch *sc, float *c, const float *a, const float *b);
+void ps_fold(const ps_scratch *sc, uint32_t kind, const float *f, uint32_t width, float range,
+             float *out);
+void ps_fold_key(const ps_scratch *sc, uint32_t kind, const float *values, uint32_t nvalues,
+                 const float *keys, uint32_t nkeys, float *out);
+
+#endif

@@ -1,0 +1,55 @@
+/* ps_math.h: the float32 helpers opcodes.def names, and the VM's only door to libm.
+ *
+ * All arithmetic is float32 with the f-suffixed libm functions. Every libm call the VM makes
+ * goes through an opcodes.def expression or this header, so a port without a trusted libm can
+ * swap in its own float32 routines here.
+ */
+#ifndef PS_MATH_H
+#define PS_MATH_H
+
+#include <math.h>
+
+#define PS_PI_F 3.14159265358979323846f
+#define PS_TWO23_F 8388608.0f   /* 2^23: every float at least this large is an integer */
+
+/* Round half to even, by arithmetic alone (no dependence on the FPU rounding mode). */
+static inline float ps_round_even(float a)
+{
+    float f, d, r;
+    if (!(fabsf(a) < PS_TWO23_F)) return a;            /* NaN, infinity, already integral */
+    f = floorf(a);
+    d = a - f;                                          /* exact: |a| < 2^23 */
+    if (d > 0.5f) r = f + 1.0f;
+    else if (d < 0.5f) r = f;
+    else r = (floorf(f * 0.5f) * 2.0f == f) ? f : f + 1.0f;  /* a tie: to the even one */
+    return copysignf(r, a);                             /* round(-0.3) is -0 */
+}
+
+/* Floored modulo: the result has the sign of b (as Python's and numpy's %). */
+static inline float ps_mod_floor(float a, float b)
+{
+    float r = fmodf(a, b);
+    if (r != 0.0f) {
+        if ((r < 0.0f) != (b < 0.0f)) r += b;
+    } else {
+        r = copysignf(0.0f, b);
+    }
+    return r;
+}
+
+/* min and max where a NaN never wins: if either is NaN the other; ties give a. */
+static inline float ps_min(float a, float b)
+{
+    if (a != a) return b;
+    if (b != b) return a;
+    return b < a ? b : a;
+}
+
+static inline float ps_max(float a, float b)
+{
+    if (a != a) return b;
+    if (b != b) return a;
+    return b > a ? b : a;
+}
+
+#endif

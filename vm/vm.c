@@ -1,0 +1,490 @@
+/* vm.c: one robot's memory, one thread's scratch, and the interpreter that runs a round.
+ *
+ * The dispatch is a switch in a loop (C99 has no computed goto). Operands are read byte by
+ * byte. The verifier has already proved every operand in range and every stack depth, so the
+ * loop checks only what cannot be known before running: the budget and the call depth.
+ * The scalar cases of the FN1/FN2 functions are generated from opcodes.def.
+ */
+#include <string.h>
+
+#include "ps_internal.h"
+#include "ps_math.h"
+#include "opcodes.h"
+
+#define PS_GOLDEN 0x9E3779B9u
+
+/* ---- sizes and layout ---- */
+
+#define SIZE_OVERFLOW 0xFFFFFFFFu
+
+static uint32_t align_up(uint32_t n)
+{
+    if (n > SIZE_OVERFLOW - (PS_ALIGN - 1u)) return SIZE_OVERFLOW;
+    return (n + (PS_ALIGN - 1u)) & ~(uint32_t)(PS_ALIGN - 1u);
+}
+
+/* a + b and a * b, saturating at SIZE_OVERFLOW */
+static uint32_t add_sz(uint32_t a, uint32_t b)
+{
+    return a > SIZE_OVERFLOW - b ? SIZE_OVERFLOW : a + b;
+}
+
+static uint32_t mul_sz(uint32_t a, uint32_t b)
+{
+    return (b && a > SIZE_OVERFLOW / b) ? SIZE_OVERFLOW : a * b;
+}
+
+/* bytes of n items of `item` bytes, rounded up to PS_ALIGN */
+static uint32_t array_sz(uint32_t n, uint32_t item)
+{
+    return align_up(mul_sz(n, item));
+}
+
+static int aligned(const void *mem)
+{
+    return ((uintptr_t)mem & (uintptr_t)(PS_ALIGN - 1u)) == 0;
+}
+
+uint32_t ps_vm_size(const ps_program *prog)
+{
+    uint32_t n = align_up((uint32_t)sizeof(struct ps_vm));
+    n = add_sz(n, array_sz(prog->nstate, 4));
+    n = add_sz(n, array_sz(prog->nstate, 4));
+    n = add_sz(n, array_sz(prog->out_width, 4));
+    n = add_sz(n, array_sz(prog->nexport, 4));
+    return n == SIZE_OVERFLOW ? 0 : n;
+}
+
+/* lowbias32, the integer hash of the random generator (docs/bytecode.md) */
+static uint32_t hash32(uint32_t x)
+{
+    x ^= x >> 16;
+    x *= 0x7FEB352Du;
+    x ^= x >> 15;
+    x *= 0x846CA68Bu;
+    x ^= x >> 16;
+    return x;
+}
+
+ps_vm *ps_vm_init(void *mem, uint32_t size, const ps_program *prog, uint32_t id, uint32_t seed)
+{
+    struct ps_vm *vm = (struct ps_vm *)mem;
+    uint32_t need, i, off;
+    uint32_t *stamp;
+
+    if (!mem || !prog || !aligned(mem)) return NULL;
+    need = ps_vm_size(prog);
+    if (need == 0 || size < need) return NULL;
+    memset(mem, 0, need);
+    vm->prog = prog;
+    vm->id = id;
+    vm->rng = hash32(seed ^ hash32(id + PS_GOLDEN));
+    vm->status = PS_OK;
+    off = align_up((uint32_t)sizeof(struct ps_vm));
+    vm->off_state = off;
+    off += array_sz(prog->nstate, 4);
+    vm->off_stamp = off;
+    off += array_sz(prog->nstate, 4);
+    vm->off_output = off;
+    off += array_sz(prog->out_width, 4);
+    vm->off_export = off;
+    /* state, output and export are 0 (all-zero bytes are 0.0f in IEEE-754); stamps "never" */
+    stamp = PS_VM_STAMP(vm);
+    for (i = 0; i < prog->nstate; i++) stamp[i] = 0xFFFFFFFFu;
+    return vm;
+}
+
+/* the largest max_stack of any function */
+static uint32_t max_fn_stack(const ps_program *prog)
+{
+    uint32_t i, m = 0;
+    for (i = 0; i < prog->nfunc; i++)
+        if (PS_FN_MAXSTACK(prog, i) > m) m = PS_FN_MAXSTACK(prog, i);
+    return m;
+}
+
+/* S: main's frame and max_depth frames of the largest function; each frame's base is inside
+ * its caller's, so this bounds the depth exactly. */
+static uint32_t s_floats(const ps_program *prog)
+{
+    return add_sz(prog->max_stack, mul_sz(prog->max_depth, max_fn_stack(prog)));
+}
+
+uint32_t ps_scratch_size(const ps_program *prog, uint32_t nbr_capacity)
+{
+    uint32_t n = align_up((uint32_t)sizeof(struct ps_scratch));
+    n = add_sz(n, array_sz(s_floats(prog), 4));
+    n = add_sz(n, array_sz(prog->max_depth, (uint32_t)sizeof(ps_frame)));
+    n = add_sz(n, array_sz(mul_sz(prog->max_fstack, nbr_capacity), 4));
+    n = add_sz(n, array_sz(nbr_capacity, 4));
+    n = add_sz(n, array_sz(prog->nexport, 4));
+    return n == SIZE_OVERFLOW ? 0 : n;
+}
+
+/* does the (verified) code contain a field section? */
+static uint32_t has_fields(const ps_program *prog)
+{
+    uint32_t pc = 0;
+    while (pc < prog->code_len) {
+        uint32_t op = prog->code[pc];
+        if (op == PS_OP_FBEGIN || op == PS_OP_FBEGINIF) return 1;
+        pc += ps_op_size(op);
+    }
+    return 0;
+}
+
+ps_scratch *ps_scratch_init(void *mem, uint32_t size, const ps_program *prog, uint32_t nbr_capacity)
+{
+    struct ps_scratch *sc = (struct ps_scratch *)mem;
+    uint8_t *at;
+    uint32_t need;
+
+    if (!mem || !prog || !aligned(mem)) return NULL;
+    need = ps_scratch_size(prog, nbr_capacity);
+    if (need == 0 || size < need) return NULL;
+    memset(sc, 0, sizeof *sc);
+    sc->prog = prog;
+    sc->capacity = nbr_capacity;
+    sc->has_fields = has_fields(prog);
+    sc->s_size = s_floats(prog);
+    at = (uint8_t *)mem + align_up((uint32_t)sizeof(struct ps_scratch));
+    sc->S = (float *)(void *)at;
+    at += array_sz(sc->s_size, 4);
+    sc->frames = (ps_frame *)(void *)at;
+    at += array_sz(prog->max_depth, (uint32_t)sizeof(ps_frame));
+    sc->F = (float *)(void *)at;
+    at += array_sz(prog->max_fstack * nbr_capacity, 4);
+    sc->idx = (uint32_t *)(void *)at;
+    at += array_sz(nbr_capacity, 4);
+    sc->exports = (float *)(void *)at;
+    return sc;
+}
+
+/* ---- accessors ---- */
+
+const float *ps_vm_output(const ps_vm *vm) { return PS_VM_OUTPUT(vm); }
+const float *ps_vm_exports(const ps_vm *vm) { return PS_VM_EXPORT(vm); }
+uint32_t ps_vm_rounds(const ps_vm *vm) { return vm->rounds; }
+uint32_t ps_vm_used(const ps_vm *vm) { return vm->used; }
+
+ps_status ps_vm_status(const ps_vm *vm, uint32_t *pc)
+{
+    if (pc) *pc = vm->pc;
+    return (ps_status)vm->status;
+}
+
+/* ---- the interpreter ---- */
+
+static float sense1(const ps_hal *hal, void *ctx, ps_sensor which)
+{
+    float v = 0.0f;
+    if (hal->sense) hal->sense(ctx, which, &v, 1);
+    return v;
+}
+
+static float rnd01(ps_vm *vm)
+{
+    vm->rng += PS_GOLDEN;
+    return (float)(hash32(vm->rng) >> 8) * (1.0f / 16777216.0f);
+}
+
+typedef struct run_result {
+    ps_status status;
+    uint32_t pc;
+    uint32_t used;
+} run_result;
+
+static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, uint32_t budget,
+                      float dt)
+{
+    const ps_program *p = vm->prog;
+    const uint8_t *const code = p->code;
+    const uint8_t *ip = code, *at = code;
+    float *const S = sc->S;
+    float *sp = S, *fp = S;
+    float *const state = PS_VM_STATE(vm);
+    uint32_t *const stamp = PS_VM_STAMP(vm);
+    float *const ex = sc->exports;
+    float *const F = sc->F;
+    const uint32_t cap = sc->capacity;
+    uint32_t fdepth = 0, depth = 0, nret = p->out_width, left = budget;
+    run_result res;
+
+    for (;;) {
+        uint32_t A, B, off, i;
+        at = ip;
+        PS_ASSERT(sp >= S && sp <= S + sc->s_size && fp >= S && fp <= sp);
+        PS_ASSERT(fdepth <= p->max_fstack && ip < code + p->code_len);
+#ifdef PS_TRACE
+        PS_TRACE(ctx, p, (uint32_t)(ip - code), S, (uint32_t)(sp - S));
+#endif
+        if (left == 0) { res.status = PS_ERR_BUDGET; break; }
+        left--;
+        switch (*ip++) {
+        /* control */
+        case PS_OP_RET:
+            if (depth == 0) {
+                float *out = PS_VM_OUTPUT(vm);
+                for (i = 0; i < nret; i++) out[i] = sp[(int32_t)i - (int32_t)nret];
+                res.status = PS_OK;
+                goto done;
+            } else {
+                ps_frame *f = &sc->frames[--depth];
+                for (i = 0; i < nret; i++) fp[i] = sp[(int32_t)i - (int32_t)nret];
+                sp = fp + nret;
+                fp = S + f->fp;
+                nret = f->nret;
+                ip = code + f->ret_pc;
+            }
+            break;
+        case PS_OP_JMP: off = ps_rd16(ip); ip += 2 + off; break;
+        case PS_OP_JZ:
+            off = ps_rd16(ip);
+            ip += 2;
+            if (*--sp == 0.0f) ip += off;
+            break;
+        case PS_OP_CALL: {
+            ps_frame *f;
+            A = *ip++;
+            if (depth >= p->max_depth) { res.status = PS_ERR_DEPTH; goto fail; }
+            f = &sc->frames[depth++];
+            f->ret_pc = (uint32_t)(ip - code);
+            f->fp = (uint32_t)(fp - S);
+            f->nret = nret;
+            fp = sp - PS_FN_NARGS(p, A);
+            nret = PS_FN_NRET(p, A);
+            ip = code + PS_FN_OFFSET(p, A);
+            break;
+        }
+
+        /* stack and locals */
+        case PS_OP_POP: sp -= *ip++; break;
+        case PS_OP_SLIDE:
+            A = ip[0]; B = ip[1]; ip += 2;
+            for (i = 0; i < A; i++) sp[(int32_t)i - (int32_t)(A + B)] = sp[(int32_t)i - (int32_t)A];
+            sp -= B;
+            break;
+        case PS_OP_LOCAL: *sp = fp[*ip++]; sp++; break;
+        case PS_OP_LOCALN:
+            A = ip[0]; B = ip[1]; ip += 2;
+            for (i = 0; i < B; i++) sp[i] = fp[A + i];
+            sp += B;
+            break;
+        case PS_OP_SPLAT: {
+            float x = sp[-1];
+            A = *ip++;
+            for (i = 1; i < A; i++) sp[i - 1] = x;
+            sp += A - 1;
+            break;
+        }
+        case PS_OP_MUX:
+            sp[-3] = sp[-3] != 0.0f ? sp[-2] : sp[-1];
+            sp -= 2;
+            break;
+        case PS_OP_MUXN: {
+            float *c = sp - (2 * *ip + 1), *src;
+            A = *ip++;
+            src = *c != 0.0f ? c + 1 : c + 1 + A;
+            for (i = 0; i < A; i++) c[i] = src[i];
+            sp = c + A;
+            break;
+        }
+        case PS_OP_VUN:
+            A = ip[0]; B = ip[1]; ip += 2;
+            ps_apply1(A, sp - B, B);
+            break;
+        case PS_OP_VBIN:
+            A = ip[0]; B = ip[1]; ip += 2;
+            ps_apply2(A, sp - 2 * B, sp - B, B);
+            sp -= B;
+            break;
+
+        /* constants */
+        case PS_OP_ZERO: *sp++ = 0.0f; break;
+        case PS_OP_ONE: *sp++ = 1.0f; break;
+        case PS_OP_INF: *sp++ = INFINITY; break;
+        case PS_OP_INT: *sp++ = (float)(int32_t)(ip[0] >= 128u ? (int32_t)ip[0] - 256 : (int32_t)ip[0]); ip++; break;
+        case PS_OP_CONST: {
+            uint32_t bits = ps_rd32(p->consts + 4u * *ip++);
+            memcpy(sp, &bits, 4);
+            sp++;
+            break;
+        }
+
+        /* state */
+        case PS_OP_REPFRESH:
+            A = ip[0]; off = ps_rd16(ip + 1); ip += 3;
+            if (stamp[A] == vm->round - 1u) ip += off;
+            break;
+        case PS_OP_GETREP: *sp++ = state[*ip++]; break;
+        case PS_OP_GETREPN:
+            A = ip[0]; B = ip[1]; ip += 2;
+            for (i = 0; i < B; i++) sp[i] = state[A + i];
+            sp += B;
+            break;
+        case PS_OP_PUTREP: state[*ip++] = *--sp; break;
+        case PS_OP_PUTREPN:
+            A = ip[0]; B = ip[1]; ip += 2;
+            sp -= B;
+            for (i = 0; i < B; i++) state[A + i] = sp[i];
+            break;
+        case PS_OP_SETREP:
+            A = *ip++;
+            state[A] = sp[-1];
+            stamp[A] = vm->round;
+            break;
+        case PS_OP_SETREPN:
+            A = ip[0]; B = ip[1]; ip += 2;
+            for (i = 0; i < B; i++) state[A + i] = sp[(int32_t)i - (int32_t)B];
+            stamp[A] = vm->round;
+            break;
+
+        /* exports */
+        case PS_OP_EXPORT: ex[*ip++] = *--sp; break;
+        case PS_OP_EXPORTN:
+            A = ip[0]; B = ip[1]; ip += 2;
+            sp -= B;
+            for (i = 0; i < B; i++) ex[A + i] = sp[i];
+            break;
+        case PS_OP_DOMAIN: ex[*ip++] = 1.0f; break;
+
+        /* the robot */
+        case PS_OP_ID: *sp++ = (float)vm->id; break;
+        case PS_OP_DT: *sp++ = dt; break;
+        case PS_OP_COMMRANGE: *sp++ = sense1(hal, ctx, PS_SENSE_COMM_RANGE); break;
+        case PS_OP_LIGHT: *sp++ = sense1(hal, ctx, PS_SENSE_LIGHT); break;
+        case PS_OP_BUTTON: *sp++ = sense1(hal, ctx, PS_SENSE_BUTTON); break;
+        case PS_OP_BUMP: *sp++ = sense1(hal, ctx, PS_SENSE_BUMP); break;
+        case PS_OP_COORD:
+            sp[0] = sp[1] = 0.0f;
+            if (hal->sense) hal->sense(ctx, PS_SENSE_COORD, sp, 2);
+            sp += 2;
+            break;
+        case PS_OP_RND: {
+            float hi = sp[-1], lo = sp[-2];
+            sp[-2] = lo + rnd01(vm) * (hi - lo);
+            sp--;
+            break;
+        }
+        case PS_OP_MOV: if (hal->actuate) hal->actuate(ctx, PS_ACT_MOV, sp - 2, 2); break;
+        case PS_OP_RGB: if (hal->actuate) hal->actuate(ctx, PS_ACT_RGB, sp - 3, 3); break;
+        case PS_OP_RED: if (hal->actuate) hal->actuate(ctx, PS_ACT_RED, sp - 1, 1); break;
+        case PS_OP_GREEN: if (hal->actuate) hal->actuate(ctx, PS_ACT_GREEN, sp - 1, 1); break;
+        case PS_OP_BLUE: if (hal->actuate) hal->actuate(ctx, PS_ACT_BLUE, sp - 1, 1); break;
+        case PS_OP_PROBE:
+            A = ip[0]; B = ip[1]; ip += 2;
+            if (hal->probe) hal->probe(ctx, A, sp - B, B);
+            break;
+
+        /* field sections: field j is F + j * cap */
+        case PS_OP_FBEGIN: ps_field_begin(sc); break;
+        case PS_OP_FBEGINIF: ps_field_begin_if(sc, *ip++); break;
+        case PS_OP_FNBR: ps_field_nbr(sc, F + fdepth++ * cap, *ip++); break;
+        case PS_OP_FRANGE: ps_field_gather(sc, F + fdepth++ * cap, sc->nbr.range); break;
+        case PS_OP_FVEC:
+            ps_field_gather(sc, F + fdepth++ * cap, sc->nbr.vec_x);
+            ps_field_gather(sc, F + fdepth++ * cap, sc->nbr.vec_y);
+            break;
+        case PS_OP_FLAG: ps_field_gather(sc, F + fdepth++ * cap, sc->nbr.lag); break;
+        case PS_OP_FSCALAR: ps_field_fill(sc, F + fdepth++ * cap, fp[*ip++]); break;
+        case PS_OP_FLOCAL: ps_field_copy(sc, F + fdepth * cap, F + *ip++ * cap); fdepth++; break;
+        case PS_OP_FSLIDE:
+            A = ip[0]; B = ip[1]; ip += 2;
+            for (i = 0; i < A; i++)
+                ps_field_copy(sc, F + (fdepth - A - B + i) * cap, F + (fdepth - A + i) * cap);
+            fdepth -= B;
+            break;
+        case PS_OP_FUN: ps_apply1(*ip++, F + (fdepth - 1) * cap, sc->m); break;
+        case PS_OP_FBIN:
+            ps_apply2(*ip++, F + (fdepth - 2) * cap, F + (fdepth - 1) * cap, sc->m);
+            fdepth--;
+            break;
+        case PS_OP_FMUX:
+            ps_field_mux(sc, F + (fdepth - 3) * cap, F + (fdepth - 2) * cap, F + (fdepth - 1) * cap);
+            fdepth -= 2;
+            break;
+        case PS_OP_FOLD:
+        case PS_OP_FOLDN:
+            A = ip[0];
+            B = at[0] == PS_OP_FOLD ? 1u : ip[1];
+            ip += at[0] == PS_OP_FOLD ? 1 : 2;
+            ps_fold(sc, A, F, B, A == PS_HOOD_INT ? sense1(hal, ctx, PS_SENSE_COMM_RANGE) : 0.0f, sp);
+            sp += B;
+            fdepth = 0;
+            break;
+        case PS_OP_FOLDKEY: {
+            uint32_t C;
+            A = ip[0]; B = ip[1]; C = ip[2]; ip += 3;
+            /* F holds the C value fields, then the B key fields on top */
+            ps_fold_key(sc, A, F, C, F + C * cap, B, sp);
+            sp += C;
+            fdepth = 0;
+            break;
+        }
+
+        /* the pointwise functions as scalar opcodes */
+#define OP(name, operands, pop, push, fpop, fpush, meaning)
+#define FN1(name, spelling, expr) \
+        case PS_OP_##name: { float a = sp[-1]; sp[-1] = (expr); break; }
+#define FN2(name, spelling, expr) \
+        case PS_OP_##name: { float a = sp[-2], b = sp[-1]; (void)a; (void)b; sp[-2] = (expr); sp--; break; }
+#define HOOD(name, spelling)
+#include "opcodes.def"
+#undef OP
+#undef FN1
+#undef FN2
+#undef HOOD
+
+        default:   /* unreachable: the verifier admits only known opcodes */
+            res.status = PS_ERR_OPCODE;
+            goto fail;
+        }
+    }
+fail:
+done:
+    res.pc = (uint32_t)(at - code);
+    res.used = budget - left;
+    return res;
+}
+
+ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, uint32_t budget)
+{
+    const ps_program *p;
+    uint32_t now, i;
+    float dt;
+    run_result r;
+
+    if (!vm) return PS_ERR_MEMORY;
+    if (!sc || !hal || sc->prog != vm->prog) {
+        vm->status = PS_ERR_MEMORY;
+        return PS_ERR_MEMORY;
+    }
+    p = vm->prog;
+    vm->round++;
+    /* this round's export starts as the last one, with the domain flags down */
+    if (p->nexport) memcpy(sc->exports, PS_VM_EXPORT(vm), p->nexport * sizeof(float));
+    for (i = 0; i < p->ndomain; i++) sc->exports[i] = 0.0f;
+
+    now = hal->clock_us ? hal->clock_us(ctx) : 0u;
+    dt = vm->round == 1u ? 0.0f : (float)(uint32_t)(now - vm->last_clock) * 1e-6f;
+    vm->last_clock = now;
+
+    memset(&sc->nbr, 0, sizeof sc->nbr);
+    if (sc->has_fields && hal->neighbours) {
+        hal->neighbours(ctx, &sc->nbr);
+        if (sc->nbr.count > sc->capacity) sc->nbr.count = sc->capacity;
+    }
+    sc->m = 0;
+    sc->all = 1;
+
+    r = run(vm, sc, hal, ctx, budget, dt);
+    vm->status = r.status;
+    vm->pc = r.pc;
+    vm->used = r.used;
+    if (r.status == PS_OK) {
+        if (p->nexport) memcpy(PS_VM_EXPORT(vm), sc->exports, p->nexport * sizeof(float));
+        vm->rounds++;
+        if (hal->send) hal->send(ctx, PS_VM_EXPORT(vm), p->nexport);
+    }
+    return r.status;
+}
