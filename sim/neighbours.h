@@ -1,0 +1,36 @@
+/* neighbours.h: who is within radio range of whom, found with a uniform grid over positions.
+ *
+ * Square cells no smaller than the comm range, so a robot's neighbours lie in the 3x3 cells
+ * around its own: building is O(N) (a counting sort), one robot's query O(k). The arrays
+ * belong to the host; the grid only lays indices into them.
+ */
+#ifndef PS_NEIGHBOURS_H
+#define PS_NEIGHBOURS_H
+
+#include <stdint.h>
+
+typedef struct ps_grid {
+    uint32_t *cell_start;   /* cap_cells + 1: cell c holds order[cell_start[c] .. cell_start[c+1]) */
+    uint32_t *order;        /* n: robot indices grouped by cell, increasing within a cell */
+    uint32_t *cell_of;      /* n: each robot's cell, PS_GRID_NOWHERE for a non-finite position */
+    uint32_t cap_cells;     /* the most cells the grid may use, >= 1 (cells grow to fit) */
+    uint32_t cols, rows;    /* set by ps_grid_build */
+    double x0, y0, cell;
+} ps_grid;
+
+#define PS_GRID_NOWHERE 0xFFFFFFFFu
+
+/* A veto on a candidate neighbour j of robot i (NULL: accept all within range). */
+typedef int (*ps_nbr_filter)(void *env, uint32_t i, uint32_t j);
+
+/* Sort the n robots at pos (n x 2 floats) into cells for queries within `range`. */
+void ps_grid_build(ps_grid *g, const float *pos, uint32_t n, float range);
+
+/* The robots j != i with squared distance <= range^2 (in float, as the VM will see it) that
+ * `accept` lets through: the `cap` smallest indices, written in increasing order to idx with
+ * their squared distances in d2. Returns how many were written. With idx NULL it only counts
+ * them all (no cap). The grid must have been built with the same pos, n and range. */
+uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float range,
+                       ps_nbr_filter accept, void *env, uint32_t cap, uint32_t *idx, float *d2);
+
+#endif
