@@ -18,7 +18,8 @@ from .compiler.bytecode import BytecodeError
 from .native import LoadError, Program, status_name
 from .sim import Swarm, layouts
 
-__all__ = ["BytecodeError", "LoadError", "Program", "Swarm", "compile", "compile_file", "layouts", "status_name"]
+__all__ = ["BytecodeError", "LoadError", "Program", "Swarm", "compile", "compile_file", "layouts",
+           "status_name"]
 
 
 def compile(source: str, *args: Any, **kwargs: Any) -> Any:

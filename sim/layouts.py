@@ -63,7 +63,8 @@ def from_csv(path: str | Path) -> np.ndarray:
         except ValueError:
             if not rows and lineno == _first_line(text):
                 continue  # a header
-            raise LayoutError(f"{path}:{lineno}: expected 'x,y' (two numbers), got {line.strip()!r}") from None
+            msg = f"{path}:{lineno}: expected 'x,y' (two numbers), got {line.strip()!r}"
+            raise LayoutError(msg) from None
         if not (math.isfinite(x) and math.isfinite(y)):
             raise LayoutError(f"{path}:{lineno}: positions must be finite, got {line.strip()!r}")
         rows.append((x, y))

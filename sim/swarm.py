@@ -274,7 +274,8 @@ class Swarm:
         cap = max(self.nbr_capacity, 1)
         idx, rng = np.zeros(cap, np.uint32), np.zeros(cap, np.float32)
         lib.ps_swarm_regrid(self._sw)
-        m = lib.ps_swarm_neighbours(self._sw, i, ptr("uint32_t *", idx), ptr("float *", rng), self.nbr_capacity)
+        m = lib.ps_swarm_neighbours(self._sw, i, ptr("uint32_t *", idx), ptr("float *", rng),
+                                    self.nbr_capacity)
         return idx[:m].copy(), rng[:m].copy()
 
     def memory_per_robot(self) -> int:
@@ -284,7 +285,8 @@ class Swarm:
     @property
     def nbytes(self) -> int:
         """All the host memory of the swarm: VM states and every per-robot array."""
-        return int(sum(a.nbytes for a in self._a.values()) + sum(a.nbytes for a in self._worker_arrays.values()))
+        arrays = [*self._a.values(), *self._worker_arrays.values()]
+        return int(sum(a.nbytes for a in arrays))
 
 
 def _micros(seconds: float, what: str) -> int:
