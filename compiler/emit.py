@@ -1,0 +1,32 @@
+"""Pass 6, emit: instructions to a .psb container: code laid out, depths measured, debug info."""
+
+from __future__ import annotations
+
+from .asm import assemble, stack_depths
+from .bytecode import Bytecode, Debug, FunctionEntry
+from .errors import CompileError
+from .lower import Lowered
+from .shapes import to_json
+
+MAX_DEPTH_DEFAULT = 16
+
+
+def emit_program(low: Lowered, file: str, max_depth: int = MAX_DEPTH_DEFAULT) -> Bytecode:
+    calls = {i: (nargs, nret) for i, (_, nargs, nret) in enumerate(low.functions)}
+    code, lines = assemble(low.main)
+    main_stack, max_f = stack_depths(low.main, 0, calls)
+    entries = []
+    for items, nargs, nret in low.functions:
+        fcode, flines = assemble(items, len(code))
+        depth, fdepth = stack_depths(items, nargs, calls)
+        entries.append(FunctionEntry(len(code), nargs, nret, depth))
+        code += fcode
+        lines += flines
+        max_f = max(max_f, fdepth)
+    if len(code) > 0xFFFF:
+        raise CompileError(None, f"the program is {len(code)} bytes of code; the VM takes at most 65535")
+    if main_stack > 0xFFFF:
+        raise CompileError(None, "the program needs too deep a stack")
+    debug = Debug(file, tuple(lines), tuple(low.probes), tuple(low.symbols), to_json(low.out_shape))
+    return Bytecode(code, tuple(low.consts), low.nstate, low.nexport, low.ndomain, low.out_width,
+                    main_stack, max_f, tuple(entries), max_depth if entries else 0, len(low.probes), debug)

@@ -1,0 +1,409 @@
+"""Pass 2, expand: S-expressions to the core AST. Resolves every name, checks arities, and
+rewrites the derived forms (let*, once, while, wait, aliases) into core ones."""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+from . import ast as A
+from . import prims
+from .errors import CompileError, Diagnostics, Span
+from .parse import Atom, Quoted, SExpr, SList, parse
+
+
+@dataclass(eq=False)
+class Def:
+    name: str
+    lam: A.Lambda | None
+    span: Span
+    origin: str  # "user" or "library"
+    form: SList | None = None
+    recursive: bool = False
+    cycle: list[str] = field(default_factory=list)
+
+    def arity(self) -> tuple[int, int]:
+        params = self.form.items[2].items if self.form and isinstance(self.form.items[2], SList) else ()
+        required = sum(1 for p in params if not isinstance(p, SList))
+        return required, len(params)
+
+
+@dataclass
+class Expanded:
+    main: A.Node
+    defs: dict[str, Def]  # user defs, then library defs not shadowed
+
+
+class _Scope:
+    def __init__(self, parent: _Scope | None = None):
+        self.parent = parent
+        self.vars: dict[str, A.Binding] = {}
+
+    def lookup(self, name: str) -> A.Binding | None:
+        s: _Scope | None = self
+        while s:
+            if name in s.vars:
+                return s.vars[name]
+            s = s.parent
+        return None
+
+    def names(self) -> set[str]:
+        out: set[str] = set()
+        s: _Scope | None = self
+        while s:
+            out |= set(s.vars)
+            s = s.parent
+        return out
+
+
+class _Expander:
+    def __init__(self, diag: Diagnostics, defs: dict[str, Def]):
+        self.diag = diag
+        self.defs = defs
+
+    # ---- helpers -------------------------------------------------------------------------
+    def fail(self, span: Span | None, msg: str) -> A.Node:
+        self.diag.error(span, msg)
+        return A.Const(0.0, span=span)
+
+    def suggest(self, name: str, scope: _Scope) -> str:
+        pool = scope.names() | set(self.defs) | set(prims.names()) | set(prims.SPECIAL_FORMS)
+        close = difflib.get_close_matches(name, sorted(pool), n=3, cutoff=0.7)
+        if not close:
+            return ""
+        return " (did you mean " + " or ".join(f"'{c}'" for c in close) + "?)"
+
+    def check_arity(self, form: SList, what: str, lo: int, hi: int | None) -> bool:
+        n = len(form.items) - 1
+        if n < lo or (hi is not None and n > hi):
+            want = f"{lo}" if lo == hi else (f"at least {lo}" if hi is None else f"{lo} to {hi}")
+            plural = "" if (lo == hi == 1) else "s"
+            self.diag.error(form.span, f"'{what}' takes {want} argument{plural}, got {n}")
+            return False
+        return True
+
+    def name_of(self, sx: SExpr, what: str) -> str | None:
+        if isinstance(sx, Atom) and sx.is_name:
+            return sx.value  # type: ignore[return-value]
+        self.diag.error(sx.span, f"expected a name for {what}")
+        return None
+
+    def body(self, forms: tuple[SExpr, ...], scope: _Scope, span: Span) -> A.Node:
+        nodes = [self.expr(f, scope) for f in forms]
+        if not nodes:
+            return self.fail(span, "missing body")
+        return nodes[0] if len(nodes) == 1 else A.Prim("all", nodes, span=span)
+
+    def params(self, sx: SExpr, scope: _Scope, what: str) -> list[A.Param]:
+        if not isinstance(sx, SList):
+            self.diag.error(sx.span, f"expected a parameter list for {what}, like (x y)")
+            return []
+        out: list[A.Param] = []
+        seen: set[str] = set()
+        for p in sx.items:
+            default = None
+            if isinstance(p, SList) and len(p.items) == 2:
+                name = self.name_of(p.items[0], "a parameter")
+                default = self.expr(p.items[1], scope.parent or scope)
+            else:
+                name = self.name_of(p, "a parameter")
+            if name is None:
+                continue
+            if name in seen:
+                self.diag.error(p.span, f"parameter '{name}' appears twice")
+            seen.add(name)
+            b = A.Binding(name, p.span)
+            scope.vars[name] = b
+            out.append(A.Param(b, default))
+        return out
+
+    def lam(self, params_sx: SExpr, body: tuple[SExpr, ...], scope: _Scope, span: Span, name: str) -> A.Lambda:
+        inner = _Scope(scope)
+        ps = self.params(params_sx, inner, f"'{name}'")
+        return A.Lambda(ps, self.body(body, inner, span), name, span=span)
+
+    def pattern(self, sx: SExpr, scope: _Scope) -> A.Binding | list | None:
+        """A rep target: a name, or (tup pattern ...)."""
+        if isinstance(sx, Atom) and sx.is_name:
+            b = A.Binding(sx.value, sx.span)  # type: ignore[arg-type]
+            scope.vars[b.name] = b
+            return b
+        if isinstance(sx, SList) and sx.head_name() == "tup":
+            parts = [self.pattern(p, scope) for p in sx.items[1:]]
+            return None if any(p is None for p in parts) else parts
+        self.diag.error(sx.span, "a rep variable must be a name or (tup name ...)")
+        return None
+
+    # ---- expressions ---------------------------------------------------------------------
+    def expr(self, sx: SExpr, scope: _Scope) -> A.Node:
+        if isinstance(sx, Quoted):
+            return A.SymConst(sx.name, span=sx.span)
+        if isinstance(sx, Atom):
+            if not sx.is_name:
+                return A.Const(sx.value, span=sx.span)  # type: ignore[arg-type]
+            return self.name_ref(sx.value, sx.span, scope)  # type: ignore[arg-type]
+        if not sx.items:
+            return self.fail(sx.span, "empty expression '()'")
+        head = sx.head_name()
+        if head is not None and scope.lookup(head) is None:
+            head = prims.ALIASES.get(head, head)
+            special = getattr(self, "form_" + head.replace("-", "_").replace("*", "_star"), None)
+            if special is not None and (head in prims.SPECIAL_FORMS or head == "probe"):
+                return special(sx, scope)
+            if head in self.defs:
+                return self.call_def(sx, self.defs[head], scope)
+            info = prims.info(head)
+            if info is not None:
+                if not self.check_arity(sx, head, info.min_args, info.max_args):
+                    return A.Const(0.0, span=sx.span)
+                return A.Prim(head, [self.expr(a, scope) for a in sx.items[1:]], span=sx.span)
+            if head == "def":
+                return self.fail(sx.span, "'def' is allowed only at the top level")
+            return self.fail(sx.items[0].span, f"unknown function '{head}'{self.suggest(head, scope)}")
+        fn = self.expr(sx.items[0], scope)
+        return A.Apply(fn, [self.expr(a, scope) for a in sx.items[1:]], span=sx.span)
+
+    def name_ref(self, name: str, span: Span, scope: _Scope) -> A.Node:
+        b = scope.lookup(name)
+        if b is not None:
+            return A.Var(b, span=span)
+        if name in self.defs:
+            return A.FunRef(name, self.defs[name], span=span)
+        if name in ("pi", "e", "inf"):
+            return A.Prim(name, [], span=span)
+        if prims.info(name) is not None:
+            return A.PrimRef(name, span=span)
+        if name in ("#t", "#f"):
+            return A.Const(1.0 if name == "#t" else 0.0, span=span)
+        return self.fail(span, f"unknown name '{name}'{self.suggest(name, scope)}")
+
+    def call_def(self, sx: SList, d: Def, scope: _Scope) -> A.Node:
+        lo, hi = d.arity()
+        if not self.check_arity(sx, d.name, lo, hi):
+            return A.Const(0.0, span=sx.span)
+        return A.Apply(A.FunRef(d.name, d, span=sx.items[0].span), [self.expr(a, scope) for a in sx.items[1:]],
+                       span=sx.span)
+
+    # ---- special forms -------------------------------------------------------------------
+    def form_fun(self, sx: SList, scope: _Scope) -> A.Node:
+        if len(sx.items) < 3:
+            return self.fail(sx.span, "'fun' needs a parameter list and a body: (fun (x) ...)")
+        return self.lam(sx.items[1], sx.items[2:], scope, sx.span, "fun")
+
+    def _bindings(self, sx: SList) -> list[tuple[str, SExpr, Span]] | None:
+        if len(sx.items) < 3 or not isinstance(sx.items[1], SList):
+            self.diag.error(sx.span, f"'{sx.head_name()}' needs bindings and a body: (let ((x 1)) x)")
+            return None
+        out = []
+        for b in sx.items[1].items:
+            if not (isinstance(b, SList) and len(b.items) == 2 and isinstance(b.items[0], Atom)
+                    and b.items[0].is_name):
+                self.diag.error(b.span, "a binding is (name expression)")
+                return None
+            out.append((b.items[0].value, b.items[1], b.span))
+        return out
+
+    def form_let(self, sx: SList, scope: _Scope) -> A.Node:
+        binds = self._bindings(sx)
+        if binds is None:
+            return A.Const(0.0, span=sx.span)
+        values = [(n, self.expr(e, scope), sp) for n, e, sp in binds]  # all in the outer scope
+        inner = _Scope(scope)
+        bs = []
+        for n, v, sp in values:
+            b = A.Binding(n, sp)
+            inner.vars[n] = b
+            bs.append((b, v))
+        node = self.body(sx.items[2:], inner, sx.span)
+        for b, v in reversed(bs):
+            node = A.Let(b, v, node, span=sx.span)
+        return node
+
+    def form_let_star(self, sx: SList, scope: _Scope) -> A.Node:
+        binds = self._bindings(sx)
+        if binds is None:
+            return A.Const(0.0, span=sx.span)
+        bs = []
+        for n, e, sp in binds:
+            v = self.expr(e, scope)
+            scope = _Scope(scope)
+            b = A.Binding(n, sp)
+            scope.vars[n] = b
+            bs.append((b, v))
+        node = self.body(sx.items[2:], scope, sx.span)
+        for b, v in reversed(bs):
+            node = A.Let(b, v, node, span=sx.span)
+        return node
+
+    def form_rep(self, sx: SList, scope: _Scope) -> A.Node:
+        if len(sx.items) != 4:
+            return self.fail(sx.span, "'rep' takes a variable, an initial value and an update: (rep x 0 (+ x 1))")
+        init = self.expr(sx.items[2], scope)
+        inner = _Scope(scope)
+        target = self.pattern(sx.items[1], inner)
+        if target is None:
+            return A.Const(0.0, span=sx.span)
+        return A.Rep(target, init, self.expr(sx.items[3], inner), span=sx.span)
+
+    def form_once(self, sx: SList, scope: _Scope) -> A.Node:
+        if not self.check_arity(sx, "once", 1, 1):
+            return A.Const(0.0, span=sx.span)
+        b = A.Binding("once", sx.span)
+        return A.Rep(b, self.expr(sx.items[1], scope), A.Var(b, span=sx.span), span=sx.span)
+
+    def _three(self, sx: SList, scope: _Scope, cls: type) -> A.Node:
+        if len(sx.items) != 4:
+            return self.fail(sx.span, f"'{sx.head_name()}' takes a condition and two branches")
+        c, a, b = (self.expr(x, scope) for x in sx.items[1:])
+        return cls(c, a, b, span=sx.span)
+
+    def form_if(self, sx: SList, scope: _Scope) -> A.Node:
+        return self._three(sx, scope, A.If)
+
+    def form_mux(self, sx: SList, scope: _Scope) -> A.Node:
+        return self._three(sx, scope, A.Mux)
+
+    def form_nbr(self, sx: SList, scope: _Scope) -> A.Node:
+        if not self.check_arity(sx, "nbr", 1, 1):
+            return A.Const(0.0, span=sx.span)
+        return A.Nbr(self.expr(sx.items[1], scope), span=sx.span)
+
+    def _nbr_sense(self, sx: SList, scope: _Scope) -> A.Node:
+        if not self.check_arity(sx, sx.head_name() or "", 0, 0):
+            return A.Const(0.0, span=sx.span)
+        return A.NbrSense(sx.head_name(), span=sx.span)  # type: ignore[arg-type]
+
+    form_nbr_range = form_nbr_vec = form_nbr_lag = _nbr_sense
+
+    def _hood(self, sx: SList, scope: _Scope) -> A.Node:
+        head = prims.ALIASES.get(sx.head_name() or "", sx.head_name() or "")
+        kind = prims.HOODS[head]
+        keyed = kind in ("MIN", "MAX")
+        if not self.check_arity(sx, head, 1, 2 if keyed else 1):
+            return A.Const(0.0, span=sx.span)
+        body = self.expr(sx.items[1], scope)
+        key = self.expr(sx.items[2], scope) if len(sx.items) == 3 else None
+        return A.Hood(kind, body, fn_key=key, span=sx.span)
+
+    form_min_hood = form_max_hood = form_sum_hood = form_int_hood = form_any_hood = form_all_hood = _hood
+
+    def form_fold(self, sx: SList, scope: _Scope) -> A.Node:
+        if not self.check_arity(sx, "fold", 3, 3):
+            return A.Const(0.0, span=sx.span)
+        f, init, t = (self.expr(x, scope) for x in sx.items[1:])
+        return A.Fold(f, init, t, span=sx.span)
+
+    def form_while(self, sx: SList, scope: _Scope) -> A.Node:
+        if not self.check_arity(sx, "while", 2, 2):
+            return A.Const(0.0, span=sx.span)
+        pred, body = (self.expr(x, scope) for x in sx.items[1:])
+        return A.MakeStream(A.StreamPart("active", pred, span=pred.span), body, span=sx.span)
+
+    def form_wait(self, sx: SList, scope: _Scope) -> A.Node:
+        if not self.check_arity(sx, "wait", 1, 1):
+            return A.Const(0.0, span=sx.span)
+        secs = self.expr(sx.items[1], scope)
+        sp = sx.span
+        t = A.Binding("elapsed", sp)
+        elapsed = A.Rep(t, A.Const(0.0, span=sp), A.Prim("+", [A.Var(t, span=sp), A.Prim("dt", [], span=sp)], span=sp),
+                        span=sp)
+        e = A.Binding("elapsed", sp)
+        stream = A.MakeStream(A.Prim("<", [A.Var(e, span=sp), secs], span=sp), A.Var(e, span=sp), span=sp)
+        return A.Let(e, elapsed, stream, span=sp)
+
+    def form_loop(self, sx: SList, scope: _Scope) -> A.Node:
+        if not self.check_arity(sx, "loop", 1, None):
+            return A.Const(0.0, span=sx.span)
+        return A.Loop([self.expr(x, scope) for x in sx.items[1:]], span=sx.span)
+
+    def form_probe(self, sx: SList, scope: _Scope) -> A.Node:
+        if not self.check_arity(sx, "probe", 2, 2):
+            return A.Const(0.0, span=sx.span)
+        name_sx = sx.items[1]
+        if isinstance(name_sx, Quoted):
+            name = name_sx.name
+        elif isinstance(name_sx, Atom) and name_sx.is_name:
+            name = name_sx.value
+        else:
+            return self.fail(name_sx.span, "a probe's name must be a name, like (probe dist d)")
+        return A.Prim("probe", [A.SymConst(name, span=name_sx.span), self.expr(sx.items[2], scope)], span=sx.span)
+
+    def form_def(self, sx: SList, scope: _Scope) -> A.Node:
+        return self.fail(sx.span, "'def' is allowed only at the top level")
+
+
+# ---- whole programs ------------------------------------------------------------------------
+
+def _collect_defs(forms: list[SExpr], origin: str, diag: Diagnostics) -> tuple[dict[str, Def], list[SExpr]]:
+    defs: dict[str, Def] = {}
+    rest: list[SExpr] = []
+    for f in forms:
+        if isinstance(f, SList) and f.head_name() == "def":
+            if len(f.items) < 4 or not (isinstance(f.items[1], Atom) and f.items[1].is_name):
+                diag.error(f.span, "a definition is (def name (params ...) body)")
+                continue
+            name = f.items[1].value
+            if name in prims.SPECIAL_FORMS or name in ("def", "probe"):
+                diag.error(f.items[1].span, f"'{name}' is a special form and cannot be redefined")
+                continue
+            if name in defs:
+                diag.error(f.items[1].span, f"'{name}' is defined twice",
+                           [(defs[name].span, "first defined here")])
+                continue
+            defs[name] = Def(name, None, f.items[1].span, origin, f)  # type: ignore[arg-type]
+        else:
+            rest.append(f)
+    return defs, rest
+
+
+def _expand_defs(defs: dict[str, Def], visible: dict[str, Def], diag: Diagnostics) -> None:
+    ex = _Expander(diag, visible)
+    for d in defs.values():
+        form = d.form
+        assert form is not None
+        d.lam = ex.lam(form.items[2], form.items[3:], _Scope(), form.span, d.name)
+
+
+def _library_source() -> tuple[str, str]:
+    try:
+        text = (resources.files("protoswarm.compiler") / "library.proto").read_text()
+    except (ModuleNotFoundError, FileNotFoundError):
+        text = (Path(__file__).parent / "library.proto").read_text()
+    return text, "<library>"
+
+
+@cache
+def library() -> tuple[dict[str, Def], str]:
+    """The paper's library, written in Protoswarm (library.proto), expanded once."""
+    text, name = _library_source()
+    diag = Diagnostics()
+    defs, rest = _collect_defs(parse(text, name), "library", diag)
+    if rest:
+        diag.error(rest[0].span, "the library holds only definitions")
+    _expand_defs(defs, defs, diag)
+    if diag:
+        raise RuntimeError("the shipped library does not compile:\n" + "\n".join(map(str, diag.errors)))
+    return defs, text
+
+
+def expand_program(forms: list[SExpr], diag: Diagnostics, file: str) -> Expanded | None:
+    lib, _ = library()
+    user, rest = _collect_defs(forms, "user", diag)
+    visible = {**lib, **user}
+    _expand_defs(user, visible, diag)
+    if not rest:
+        diag.error(Span(file, 1, 1, 1, 1), "the program has no expression to evaluate (only definitions)")
+        return None
+    if len(rest) > 1:
+        diag.error(rest[1].span, f"a program is one expression, but this file has {len(rest)}; "
+                   "combine them, e.g. with (all ...)",
+                   [(rest[0].span, "the first expression is here")])
+        return None
+    main = _Expander(diag, visible).expr(rest[0], _Scope())
+    return Expanded(main, visible)
+
+
+__all__ = ["CompileError", "Def", "Expanded", "expand_program", "library"]

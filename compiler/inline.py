@@ -1,0 +1,332 @@
+"""Pass 3, inline: every function call is replaced by the function's body (call by value, one
+`let` per argument), leaving a first-order program. Functions in a call cycle are recursive:
+they stay functions (CallRec), and may not contain nbr, rep or a neighbourhood operation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from . import ast as A
+from . import prims
+from .errors import CompileError, Diagnostics, Span
+from .expand import Def, Expanded
+
+MAX_INLINE_DEPTH = 64
+
+
+@dataclass
+class RecFunction:
+    """A recursive function after inlining: parameters and first-order body."""
+
+    name: str
+    params: list[A.Binding]
+    body: A.Node
+    span: Span | None
+
+
+@dataclass
+class Inlined:
+    main: A.Node
+    functions: dict[str, RecFunction]
+
+
+def _refs(node: object, out: list[Def]) -> None:
+    """The defs a (pre-inlining) tree refers to."""
+    if isinstance(node, A.FunRef) and node.target not in out:
+        out.append(node.target)  # type: ignore[arg-type]
+    if isinstance(node, (A.Node, A.Param)):
+        for v in vars(node).values():
+            for x in v if isinstance(v, list) else [v]:
+                if isinstance(x, (A.Node, A.Param)):
+                    _refs(x, out)
+
+
+def _find_cycles(defs: dict[str, Def]) -> None:
+    """Mark each def that can reach itself, with the cycle it is on (Tarjan's SCCs)."""
+    graph: dict[Def, list[Def]] = {}
+    todo = list(defs.values())
+    while todo:
+        d = todo.pop()
+        if d in graph:
+            continue
+        graph[d] = []
+        _refs(d.lam, graph[d])
+        todo.extend(graph[d])
+    index: dict[Def, int] = {}
+    low: dict[Def, int] = {}
+    stack: list[Def] = []
+    on: set[Def] = set()
+
+    def strong(v: Def) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                strong(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w is v:
+                    break
+            if len(comp) > 1 or v in graph[v]:
+                for w in comp:
+                    w.recursive = True
+                    w.cycle = _cycle_from(w, comp, graph)
+
+    for v in list(graph):
+        if v not in index:
+            strong(v)
+
+
+def _cycle_from(start: Def, comp: list[Def], graph: dict[Def, list[Def]]) -> list[str]:
+    path, cur = [start], start
+    while True:
+        nxt = next((w for w in graph[cur] if w is start), None) or \
+            next((w for w in graph[cur] if w in comp and w not in path), start)
+        path.append(nxt)
+        if nxt is start:
+            return [d.name for d in path]
+        cur = nxt
+
+
+def _stateful(node: A.Node) -> A.Node | None:
+    """The first nbr, rep or neighbourhood operation in a first-order tree, if any."""
+    if isinstance(node, (A.Nbr, A.Rep, A.Hood, A.NbrSense, A.Loop)):
+        return node
+    for v in vars(node).values():
+        items = v if isinstance(v, list) else [v]
+        for x in items:
+            if isinstance(x, A.Node):
+                found = _stateful(x)
+                if found is not None:
+                    return found
+    return None
+
+
+class Inliner:
+    def __init__(self, diag: Diagnostics):
+        self.diag = diag
+        self.functions: dict[str, RecFunction] = {}
+        self.depth = 0
+        self.call_stack: list[tuple[str, Span | None]] = []
+
+    def fresh(self, b: A.Binding) -> A.Binding:
+        return A.Binding(b.name, b.span)
+
+    # ---- the walk -------------------------------------------------------------------------
+    def node(self, n: A.Node, env: dict) -> A.Node:
+        m = getattr(self, "n_" + type(n).__name__, None)
+        if m is not None:
+            return m(n, env)
+        raise AssertionError(f"inline: unexpected {type(n).__name__}")
+
+    def n_Const(self, n: A.Const, env: dict) -> A.Node:
+        return A.Const(n.value, span=n.span)
+
+    def n_SymConst(self, n: A.SymConst, env: dict) -> A.Node:
+        return A.SymConst(n.name, span=n.span)
+
+    def n_Var(self, n: A.Var, env: dict) -> A.Node:
+        r = env.get(n.binding)
+        if isinstance(r, A.FnVal):
+            return r
+        if r is None:
+            raise AssertionError(f"inline: unbound variable {n.binding.name}")
+        return A.Var(r, span=n.span)
+
+    def n_Tup(self, n: A.Tup, env: dict) -> A.Node:
+        return A.Tup([self.node(x, env) for x in n.items], span=n.span)
+
+    def n_Prim(self, n: A.Prim, env: dict) -> A.Node:
+        return A.Prim(n.name, [self.node(x, env) for x in n.args], span=n.span)
+
+    def n_Let(self, n: A.Let, env: dict) -> A.Node:
+        v = self.node(n.value, env)
+        if isinstance(v, A.FnVal):
+            return self.node(n.body, {**env, n.binding: v})
+        b = self.fresh(n.binding)
+        return A.Let(b, v, self.node(n.body, {**env, n.binding: b}), span=n.span)
+
+    def n_Lambda(self, n: A.Lambda, env: dict) -> A.Node:
+        return A.FnVal("lambda", n, env, span=n.span)
+
+    def n_FunRef(self, n: A.FunRef, env: dict) -> A.Node:
+        return A.FnVal("def", n.target, None, span=n.span)
+
+    def n_PrimRef(self, n: A.PrimRef, env: dict) -> A.Node:
+        return A.FnVal("prim", n.name, None, span=n.span)
+
+    def n_FnVal(self, n: A.FnVal, env: dict) -> A.Node:
+        return n
+
+    def n_Apply(self, n: A.Apply, env: dict) -> A.Node:
+        f = self.node(n.fn, env)
+        args = [self.node(a, env) for a in n.args]
+        if not isinstance(f, A.FnVal):
+            self.diag.error(n.fn.span, "this is not a function, so it cannot be called")
+            return A.Const(0.0, span=n.span)
+        return self.apply(f, args, n.span)
+
+    def n_Rep(self, n: A.Rep, env: dict) -> A.Node:
+        init = self.node(n.init, env)
+        inner = dict(env)
+
+        def rename(t: A.Binding | list) -> A.Binding | list:
+            if isinstance(t, list):
+                return [rename(x) for x in t]
+            nb = self.fresh(t)
+            inner[t] = nb
+            return nb
+
+        target = rename(n.target)
+        return A.Rep(target, init, self.node(n.update, inner), span=n.span)
+
+    def n_If(self, n: A.If, env: dict) -> A.Node:
+        return A.If(self.node(n.cond, env), self.node(n.then, env), self.node(n.orelse, env), span=n.span)
+
+    def n_Mux(self, n: A.Mux, env: dict) -> A.Node:
+        return A.Mux(self.node(n.cond, env), self.node(n.then, env), self.node(n.orelse, env), span=n.span)
+
+    def n_MakeStream(self, n: A.MakeStream, env: dict) -> A.Node:
+        return A.MakeStream(self.node(n.active, env), self.node(n.value, env), span=n.span)
+
+    def n_StreamPart(self, n: A.StreamPart, env: dict) -> A.Node:
+        return A.StreamPart(n.part, self.node(n.stream, env), span=n.span)
+
+    def n_Loop(self, n: A.Loop, env: dict) -> A.Node:
+        return A.Loop([self.node(s, env) for s in n.stages], span=n.span)
+
+    def n_Nbr(self, n: A.Nbr, env: dict) -> A.Node:
+        return A.Nbr(self.node(n.value, env), span=n.span)
+
+    def n_NbrSense(self, n: A.NbrSense, env: dict) -> A.Node:
+        return A.NbrSense(n.what, span=n.span)
+
+    def n_Hood(self, n: A.Hood, env: dict) -> A.Node:
+        body = self.node(n.body, env)
+        if n.fn_key is None:
+            return A.Hood(n.kind, body, span=n.span)
+        fk = self.node(n.fn_key, env)
+        if not isinstance(fk, A.FnVal):
+            self.diag.error(n.fn_key.span, "the key of a neighbourhood minimum must be a function, like 1st")
+            return A.Hood(n.kind, body, span=n.span)
+        kb = A.Binding("element", n.span)
+        key = self.apply(fk, [A.Var(kb, span=n.span)], n.fn_key.span)
+        return A.Hood(n.kind, body, key=key, key_binding=kb, span=n.span)
+
+    def n_Fold(self, n: A.Fold, env: dict) -> A.Node:
+        f = self.node(n.fn, env)
+        if not isinstance(f, A.FnVal):
+            self.diag.error(n.fn.span, "the first argument of fold must be a function, like +")
+            f = A.FnVal("prim", "+", None, span=n.span)
+        return A.Fold(f, self.node(n.init, env), self.node(n.tup, env), span=n.span)
+
+    # ---- calls ----------------------------------------------------------------------------
+    def apply(self, f: A.FnVal, args: list[A.Node], span: Span | None) -> A.Node:
+        if f.kind == "prim":
+            name = f.target
+            info = prims.info(name)  # type: ignore[arg-type]
+            assert info is not None
+            n = len(args)
+            if n < info.min_args or (info.max_args is not None and n > info.max_args):
+                self.diag.error(span, f"'{name}' cannot take {n} argument(s)")
+                return A.Const(0.0, span=span)
+            for a in args:
+                if isinstance(a, A.FnVal):
+                    self.diag.error(a.span, f"'{name}' takes values, not functions")
+                    return A.Const(0.0, span=span)
+            return A.Prim(name, args, span=span)  # type: ignore[arg-type]
+        if f.kind == "def":
+            d: Def = f.target  # type: ignore[assignment]
+            if d.recursive:
+                return self.call_recursive(d, args, span)
+            assert d.lam is not None
+            return self.apply_lambda(d.lam, {}, args, span, d.name)
+        lam: A.Lambda = f.target  # type: ignore[assignment]
+        return self.apply_lambda(lam, f.env or {}, args, span, lam.name)
+
+    def bind_args(self, lam: A.Lambda, closure: dict, args: list[A.Node], span: Span | None,
+                  name: str) -> tuple[dict, list[tuple[A.Binding, A.Node]]] | None:
+        params = lam.params
+        required = sum(1 for p in params if p.default is None)
+        if not required <= len(args) <= len(params):
+            want = str(len(params)) if required == len(params) else f"{required} to {len(params)}"
+            self.diag.error(span, f"'{name}' takes {want} argument(s), got {len(args)}")
+            return None
+        env = dict(closure)
+        lets: list[tuple[A.Binding, A.Node]] = []
+        for i, p in enumerate(params):
+            arg = args[i] if i < len(args) else self.node(p.default, closure)  # type: ignore[arg-type]
+            if isinstance(arg, A.FnVal):
+                env[p.binding] = arg
+            else:
+                nb = self.fresh(p.binding)
+                env[p.binding] = nb
+                lets.append((nb, arg))
+        return env, lets
+
+    def apply_lambda(self, lam: A.Lambda, closure: dict, args: list[A.Node], span: Span | None,
+                     name: str) -> A.Node:
+        bound = self.bind_args(lam, closure, args, span, name)
+        if bound is None:
+            return A.Const(0.0, span=span)
+        env, lets = bound
+        if self.depth >= MAX_INLINE_DEPTH:
+            chain = " -> ".join(n for n, _ in self.call_stack[-6:])
+            raise CompileError(span, f"calls nest more than {MAX_INLINE_DEPTH} deep while inlining ({chain} ...); "
+                               "is a function recursing through a function value?")
+        self.depth += 1
+        self.call_stack.append((name, span))
+        try:
+            body = self.node(lam.body, env)
+        finally:
+            self.depth -= 1
+            self.call_stack.pop()
+        for b, v in reversed(lets):
+            body = A.Let(b, v, body, span=span)
+        return body
+
+    def call_recursive(self, d: Def, args: list[A.Node], span: Span | None) -> A.Node:
+        assert d.lam is not None
+        for a in args:
+            if isinstance(a, A.FnVal):
+                self.diag.error(a.span, f"'{d.name}' is recursive, so its arguments must be values, not functions")
+                return A.Const(0.0, span=span)
+        required = sum(1 for p in d.lam.params if p.default is None)
+        if not required <= len(args) <= len(d.lam.params):
+            self.diag.error(span, f"'{d.name}' takes {len(d.lam.params)} argument(s), got {len(args)}")
+            return A.Const(0.0, span=span)
+        full = list(args) + [self.node(p.default, {}) for p in d.lam.params[len(args):]]  # type: ignore[arg-type]
+        if d.name not in self.functions:
+            params = [self.fresh(p.binding) for p in d.lam.params]
+            self.functions[d.name] = RecFunction(d.name, params, A.Const(0.0), d.span)
+            body = self.node(d.lam.body, {p.binding: nb for p, nb in zip(d.lam.params, params)})
+            bad = _stateful(body)
+            if bad is not None:
+                what = {A.Nbr: "nbr", A.Rep: "rep", A.Hood: "a neighbourhood operation",
+                        A.NbrSense: type(bad).__name__, A.Loop: "loop"}.get(type(bad), "state")
+                if isinstance(bad, A.NbrSense):
+                    what = bad.what
+                self.diag.error(d.span, f"recursion through {what}: {' -> '.join(d.cycle)}; only functions "
+                                "without nbr, rep or neighbourhood operations may recurse",
+                                [(bad.span, f"{what} is here")])
+            self.functions[d.name].body = body
+        return A.CallRec(d.name, full, span=span)
+
+
+def inline_program(prog: Expanded, diag: Diagnostics) -> Inlined:
+    _find_cycles(prog.defs)
+    inl = Inliner(diag)
+    try:
+        main = inl.node(prog.main, {})
+    except CompileError as e:
+        diag.add(e)
+        main = A.Const(0.0)
+    return Inlined(main, inl.functions)

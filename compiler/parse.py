@@ -1,0 +1,137 @@
+"""Pass 1, parse: source text to S-expressions (lark grammar in protoswarm.lark), with spans."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+import lark
+
+from .errors import CompileError, Span
+
+
+@dataclass(frozen=True)
+class Atom:
+    """A number, boolean or name."""
+
+    value: float | str  # float for numbers and booleans, str for names
+    span: Span
+    text: str
+
+    @property
+    def is_name(self) -> bool:
+        return isinstance(self.value, str)
+
+
+@dataclass(frozen=True)
+class Quoted:
+    name: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class SList:
+    items: tuple[SExpr, ...]
+    span: Span
+
+    def head_name(self) -> str | None:
+        if self.items and isinstance(self.items[0], Atom) and self.items[0].is_name:
+            return self.items[0].value  # type: ignore[return-value]
+        return None
+
+
+SExpr = Atom | Quoted | SList
+
+_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
+
+
+@cache
+def _parser() -> lark.Lark:
+    try:
+        grammar = (resources.files("protoswarm.compiler") / "protoswarm.lark").read_text()
+    except (ModuleNotFoundError, FileNotFoundError):
+        grammar = (Path(__file__).parent / "protoswarm.lark").read_text()
+    return lark.Lark(grammar, parser="lalr", propagate_positions=True, maybe_placeholders=False)
+
+
+def _tok_span(file: str, tok: lark.Token) -> Span:
+    return Span(file, tok.line, tok.column, tok.end_line or tok.line, tok.end_column or tok.column + 1)
+
+
+def _atom(file: str, tok: lark.Token) -> Atom:
+    text = str(tok)
+    span = _tok_span(file, tok)
+    if _NUMBER.match(text):
+        return Atom(float(text), span, text)
+    if text in ("#t", "#f"):
+        return Atom(1.0 if text == "#t" else 0.0, span, text)
+    if text.startswith("#"):
+        raise CompileError(span, f"unknown literal '{text}' (booleans are #t and #f)")
+    return Atom(text, span, text)
+
+
+def _convert(file: str, node: lark.Tree | lark.Token) -> SExpr:
+    if isinstance(node, lark.Token):
+        return _atom(file, node)
+    if node.data == "quoted":
+        tok = node.children[1]
+        atom = _atom(file, tok)
+        if not atom.is_name:
+            raise CompileError(atom.span, f"only names can be quoted, not '{atom.text}'")
+        q = node.children[0]
+        return Quoted(atom.value, Span(file, q.line, q.column, tok.end_line, tok.end_column))  # type: ignore[arg-type]
+    lpar, rpar = node.children[0], node.children[-1]
+    items = tuple(_convert(file, c) for c in node.children[1:-1])
+    return SList(items, Span(file, lpar.line, lpar.column, rpar.end_line, rpar.end_column))
+
+
+def _unbalanced(text: str, file: str) -> CompileError | None:
+    """A clearer message than the parser's for the commonest mistake: unbalanced parentheses."""
+    stack: list[tuple[int, int]] = []
+    line, col = 1, 1
+    i = 0
+    while i < len(text):
+        ch = text[i]
+        if ch == ";":
+            while i < len(text) and text[i] != "\n":
+                i += 1
+            continue
+        if ch == "(":
+            stack.append((line, col))
+        elif ch == ")":
+            if not stack:
+                return CompileError(Span(file, line, col, line, col + 1), "unexpected ')' with no '(' to close")
+            stack.pop()
+        if ch == "\n":
+            line, col = line + 1, 1
+        else:
+            col += 1
+        i += 1
+    if stack:
+        ln, c = stack[-1]
+        return CompileError(Span(file, ln, c, ln, c + 1), "'(' is never closed")
+    return None
+
+
+def parse(text: str, file: str = "<string>") -> list[SExpr]:
+    err = _unbalanced(text, file)
+    if err:
+        raise err
+    try:
+        tree = _parser().parse(text)
+    except lark.UnexpectedInput as e:
+        line, col = getattr(e, "line", 1) or 1, getattr(e, "column", 1) or 1
+        if isinstance(e, lark.UnexpectedCharacters):
+            msg = f"unexpected character {text[e.pos_in_stream]!r}"
+        elif isinstance(e, lark.UnexpectedEOF):
+            msg = "unexpected end of file"
+        else:
+            tok = getattr(e, "token", None)
+            msg = f"unexpected {str(tok)!r}" if tok else "syntax error"
+            if tok is not None and str(tok) == "'":
+                msg = "a quote must be followed by a name"
+        raise CompileError(Span(file, line, col, line, col + 1), msg) from None
+    return [_convert(file, c) for c in tree.children]
