@@ -81,7 +81,7 @@ def json_number(x: float) -> float | str:
         return "nan"
     if math.isinf(x):
         return "inf" if x > 0 else "-inf"
-    return float(repr(np.float32(x)))
+    return float(str(np.float32(x)))
 
 
 def _jsonable(v: Any) -> Any:
@@ -107,8 +107,11 @@ def _summary(swarm: Swarm, out: Any) -> None:
         print(f"robots whose last round failed: {swarm.failed} ({errs})", file=out)
     finite = o[np.isfinite(o).all(axis=1)]
     if len(finite):
-        print(f"finite outputs: {len(finite)}; min {finite.min(axis=0).tolist()} mean "
-              f"{finite.mean(axis=0).tolist()} max {finite.max(axis=0).tolist()}", file=out)
+        def fmt(v: np.ndarray) -> str:
+            return " ".join(f"{x:.4g}" for x in v)
+
+        print(f"finite outputs: {len(finite)}; min {fmt(finite.min(axis=0))}, mean "
+              f"{fmt(finite.mean(axis=0))}, max {fmt(finite.max(axis=0))}", file=out)
     if len(finite) < swarm.n:
         print(f"non-finite outputs: {swarm.n - len(finite)}", file=out)
     for i in range(min(swarm.n, 5)):

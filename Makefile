@@ -1,0 +1,48 @@
+# Makefile: the entry points. `make demo` and `make test` set everything up first (a .venv with
+# the package installed editable, its C extension built; the ARM cross compiler) on a fresh
+# Debian machine too.
+
+PY := .venv/bin/python
+STAMP := .venv/.installed
+# Reinstall (rebuilding protoswarm._native) whenever the C or the build description changes.
+BUILD_INPUTS := pyproject.toml bindings/ffi_build.py bindings/build_backend.py \
+	$(wildcard vm/*.c vm/*.h vm/*.def hal/*.h sim/*.c sim/*.h)
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+
+.PHONY: setup system test demo bench clean
+
+setup: system $(STAMP)
+
+# System packages: Python with venv and headers, a C compiler, the ARM cross compiler.
+system:
+	@pkgs=""; \
+	python3 -c 'import ensurepip, os, sysconfig, sys; sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))' 2>/dev/null \
+		|| pkgs="$$pkgs python3 python3-venv python3-dev"; \
+	command -v cc >/dev/null || pkgs="$$pkgs build-essential"; \
+	command -v arm-none-eabi-gcc >/dev/null || pkgs="$$pkgs gcc-arm-none-eabi libnewlib-arm-none-eabi"; \
+	if [ -n "$$pkgs" ]; then \
+		echo "installing:$$pkgs"; \
+		$(SUDO) apt-get update && $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y $$pkgs; \
+	fi
+
+$(STAMP): $(BUILD_INPUTS)
+	test -x $(PY) || python3 -m venv .venv
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $@
+
+test: setup
+	.venv/bin/ruff check .
+	$(PY) -m pytest -q
+
+demo: setup
+	mkdir -p out
+	.venv/bin/psc sim examples/dilate-leader.proto --robots 40 --layout random --comm-range 2 \
+		--rounds 60 --seed 1 --json out/demo.json
+	@echo "wrote out/demo.json"
+
+bench: setup
+	$(PY) benchmarks/bench_runner.py
+
+clean:
+	rm -rf .venv build out *.egg-info bindings/*.egg-info bindings/_native*.so .pytest_cache .ruff_cache
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

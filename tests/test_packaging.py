@@ -1,0 +1,70 @@
+"""Packaging: the wheel carries the C sources and the opcode table; the installed tools run."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import protoswarm
+import protoswarm.hal
+import protoswarm.vm
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_source_dirs_hold_the_c_sources():
+    assert (protoswarm.vm.SOURCE_DIR / "opcodes.def").is_file()
+    assert (protoswarm.vm.SOURCE_DIR / "ps_vm.h").is_file()
+    assert list(protoswarm.vm.SOURCE_DIR.glob("*.c"))
+    assert (protoswarm.hal.SOURCE_DIR / "hal.h").is_file()
+
+
+def test_psc_help_runs():
+    psc = shutil.which("psc", path=os.path.dirname(sys.executable)) or shutil.which("psc")
+    assert psc, "the psc console script is not installed"
+    r = subprocess.run([psc, "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "usage: psc" in r.stdout
+    r = subprocess.run([psc, "sim", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "--comm-range" in r.stdout and "--sync" in r.stdout
+
+
+def test_cdef_comes_from_the_headers():
+    sys.path.insert(0, str(ROOT / "bindings"))
+    try:
+        import ffi_build
+    finally:
+        sys.path.pop(0)
+    text = ffi_build.cdef(ROOT)
+    for name in ("PS_ERR_PACKET", "PS_SENSE_COMM_RANGE", "PS_ACT_BLUE", "ps_swarm_step", "PS_ALIGN"):
+        assert name in text
+    from protoswarm._native import lib
+
+    assert lib.PS_SENSE_COMM_RANGE == 4 and lib.PS_ACT_BLUE == 4  # the values hal.h fixes
+
+
+@pytest.mark.skipif(os.environ.get("PROTOSWARM_SKIP_WHEEL") == "1", reason="PROTOSWARM_SKIP_WHEEL=1")
+def test_wheel_contains_the_data_files(tmp_path):
+    """Build a wheel from the checkout (with this interpreter's setuptools and cffi, no isolation)."""
+    setuptools = pytest.importorskip("setuptools")
+    if int(setuptools.__version__.split(".")[0]) < 70:
+        pytest.skip(f"setuptools {setuptools.__version__} is older than the build requires (the dev extra pins it)")
+    src = tmp_path / "src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".venv", ".git", "build", "out", "*.so",
+                                                             "__pycache__", "*.egg-info"))
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+                        "-w", str(tmp_path / "dist"), str(src)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-3000:]
+    (wheel,) = (tmp_path / "dist").glob("protoswarm-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    expected = {"protoswarm/vm/opcodes.def", "protoswarm/vm/ps_vm.h", "protoswarm/hal/hal.h",
+                "protoswarm/sim/swarm.h", "protoswarm/compiler/protoswarm.lark", "protoswarm/__init__.py"}
+    expected |= {f"protoswarm/vm/{p.name}" for p in (ROOT / "vm").glob("*.c")}
+    expected |= {f"protoswarm/sim/{p.name}" for p in (ROOT / "sim").glob("*.c")}
+    assert expected <= names, expected - names
+    assert any(n.startswith("protoswarm/_native") and n.endswith(".so") for n in names)
