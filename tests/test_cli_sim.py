@@ -7,7 +7,6 @@ import json
 import math
 import subprocess
 import sys
-from importlib.util import find_spec
 
 import pytest
 
@@ -108,12 +107,12 @@ def test_bad_bytecode_exits_1(capsys):
     assert "PS_ERR_" in err and "Traceback" not in err
 
 
-@pytest.mark.skipif(find_spec("protoswarm.compiler.psc") is None, reason="compiler/psc.py not written yet")
 def test_psc_sim_end_to_end(tmp_path):
     out = tmp_path / "r.json"
-    r = subprocess.run([sys.executable, "-m", "protoswarm.compiler.psc", "sim", "-e", "(distance-to (= (id) 0))",
-                        "--robots", "16", "--layout", "grid", "--comm-range", "1.01", "--rounds", "30",
-                        "--json", str(out)], capture_output=True, text=True)
+    argv = ["sim", "-e", "(distance-to (= (id) 0))", "--robots", "16", "--layout", "grid",
+            "--comm-range", "1.01", "--rounds", "30", "--json", str(out)]
+    r = subprocess.run([sys.executable, "-m", "protoswarm.compiler.psc", *argv], capture_output=True,
+                       text=True)
     assert r.returncode == 0, r.stderr
     values = [x["value"] for x in json.loads(out.read_text())["results"]]
     assert values[0] == 0 and values[15] == 6 and all(not isinstance(v, str) or math.isinf(float(v))

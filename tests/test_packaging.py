@@ -53,7 +53,7 @@ def test_wheel_contains_the_data_files(tmp_path):
     """Build a wheel from the checkout (with this interpreter's setuptools and cffi, no isolation)."""
     setuptools = pytest.importorskip("setuptools")
     if int(setuptools.__version__.split(".")[0]) < 70:
-        pytest.skip(f"setuptools {setuptools.__version__} is older than the build requires (the dev extra pins it)")
+        pytest.skip(f"setuptools {setuptools.__version__} is older than the build needs (see the dev extra)")
     src = tmp_path / "src"
     shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".venv", ".git", "build", "out", "*.so",
                                                              "__pycache__", "*.egg-info"))
