@@ -18,6 +18,7 @@ from .bytecode import Bytecode, BytecodeError
 from .emit import MAX_DEPTH_DEFAULT, emit_program
 from .errors import CompileError, CompileErrors, Diagnostics
 from .expand import expand_program
+from .expand import library as expand_library
 from .infer import infer_program
 from .inline import Inliner, inline_program
 from .lower import lower_program
@@ -37,7 +38,7 @@ class Compiled:
 
 def compile_source(text: str, file: str = "<string>", *, max_depth: int = MAX_DEPTH_DEFAULT) -> Compiled:
     """Compile Protoswarm source. Raises CompileErrors (every error found, with positions)."""
-    sources = {file: text}
+    sources = {file: text, "<library>": expand_library()[1]}
     diag = Diagnostics()
     try:
         forms = parse(text, file)

@@ -18,7 +18,7 @@ class Label:
 class Ins:
     op: str
     args: tuple = ()  # ints, or Labels for 'j' operands
-    pos: tuple[int, int] | None = None  # (line, col) in the source, for the debug section
+    pos: tuple[str, int, int] | None = None  # (file, line, col) in the source, for the debug section
 
     @property
     def opcode(self) -> Opcode:
@@ -43,8 +43,8 @@ def encode_operand(kind: str, value: int) -> bytes:
     return struct.pack("<H", value)
 
 
-def assemble(items: list[Ins | Label], base: int = 0) -> tuple[bytes, list[tuple[int, int, int]]]:
-    """Code bytes for items placed at pc `base`, and the (pc, line, col) of each positioned one."""
+def assemble(items: list[Ins | Label], base: int = 0) -> tuple[bytes, list[tuple[int, str, int, int]]]:
+    """Code bytes for items placed at pc `base`, and the (pc, file, line, col) of each positioned one."""
     pcs: dict[Label, int] = {}
     pc = base
     for it in items:
@@ -53,7 +53,7 @@ def assemble(items: list[Ins | Label], base: int = 0) -> tuple[bytes, list[tuple
         else:
             pc += it.opcode.size
     out = bytearray()
-    lines: list[tuple[int, int, int]] = []
+    lines: list[tuple[int, str, int, int]] = []
     pc = base
     for it in items:
         if isinstance(it, Label):
@@ -63,7 +63,7 @@ def assemble(items: list[Ins | Label], base: int = 0) -> tuple[bytes, list[tuple
             raise AsmError(f"{op.name} takes {len(op.operands)} operands, got {len(it.args)}")
         nxt = pc + op.size
         if it.pos is not None:
-            lines.append((pc, it.pos[0], it.pos[1]))
+            lines.append((pc, *it.pos))
         out.append(op.code)
         for kind, arg in zip(op.operands, it.args):
             if kind == "j":

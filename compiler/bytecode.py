@@ -51,14 +51,15 @@ class FunctionEntry:
 class Debug:
     """What tools need to speak of a program in source terms; never read by the VM."""
 
-    file: str = ""
-    lines: tuple[tuple[int, int, int], ...] = ()  # (pc, line, col)
+    file: str = ""  # the program's source file
+    lines: tuple[tuple[int, int, int, int], ...] = ()  # (pc, file index, line, col)
+    files: tuple[str, ...] = ()  # the files `lines` index: the program's, the library's
     probes: tuple[str, ...] = ()
     symbols: tuple[str, ...] = ()
     output: object = "num"  # the output shape, as shapes.to_json gives it
 
     def to_bytes(self) -> bytes:
-        return json.dumps({"file": self.file, "lines": [list(t) for t in self.lines],
+        return json.dumps({"file": self.file, "files": list(self.files), "lines": [list(t) for t in self.lines],
                            "probes": list(self.probes), "symbols": list(self.symbols),
                            "output": self.output}, separators=(",", ":")).encode()
 
@@ -66,7 +67,7 @@ class Debug:
     def from_bytes(data: bytes) -> Debug:
         try:
             d = json.loads(data.decode("utf-8"))
-            return Debug(d.get("file", ""), tuple(tuple(x) for x in d.get("lines", [])),
+            return Debug(d.get("file", ""), tuple(tuple(x) for x in d.get("lines", [])), tuple(d.get("files", [])),
                          tuple(d.get("probes", [])), tuple(d.get("symbols", [])), d.get("output", "num"))
         except (ValueError, UnicodeDecodeError, TypeError) as e:
             raise BytecodeError(f"unreadable debug section: {e}") from None

@@ -68,7 +68,7 @@ def format_instruction(d: Decoded) -> str:
             parts.append(t.hoods[a].spelling if a < len(t.hoods) else f"?{a}")
         else:
             parts.append(str(a))
-    return f"{d.op.name:<9} {' '.join(parts)}".rstrip()
+    return f"{d.op.name:<8} {' '.join(parts)}".rstrip()
 
 
 def listing(bc: Bytecode) -> str:
@@ -78,7 +78,9 @@ def listing(bc: Bytecode) -> str:
            f"stack {bc.max_stack}, fields {bc.max_fstack}"]
     for i, c in enumerate(bc.consts):
         out.append(f"; const {i} = {c!r}")
-    lines = {pc: (ln, col) for pc, ln, col in (bc.debug.lines if bc.debug else ())}
+    files = bc.debug.files if bc.debug else ()
+    lines = {pc: (files[f] if f < len(files) else "?", ln, col)
+             for pc, f, ln, col in (bc.debug.lines if bc.debug else ())}
     starts = {f.offset: i for i, f in enumerate(bc.functions)}
     if bc.debug and bc.debug.probes:
         out.append("; probes " + " ".join(f"{i}={n}" for i, n in enumerate(bc.debug.probes)))
@@ -88,6 +90,6 @@ def listing(bc: Bytecode) -> str:
             out.append(f"; function {starts[d.pc]}: {f.nargs} args, {f.nret} results, stack {f.max_stack}")
         text = f"{d.pc:5d}  {format_instruction(d)}"
         if d.pc in lines:
-            text = f"{text:<40} ; {lines[d.pc][0]}:{lines[d.pc][1]}"
+            text = f"{text:<40} ; {':'.join(map(str, lines[d.pc]))}"
         out.append(text)
     return "\n".join(out)

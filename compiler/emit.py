@@ -27,6 +27,9 @@ def emit_program(low: Lowered, file: str, max_depth: int = MAX_DEPTH_DEFAULT) ->
         raise CompileError(None, f"the program is {len(code)} bytes of code; the VM takes at most 65535")
     if main_stack > 0xFFFF:
         raise CompileError(None, "the program needs too deep a stack")
-    debug = Debug(file, tuple(lines), tuple(low.probes), tuple(low.symbols), to_json(low.out_shape))
+    files = [file] + sorted({f for _, f, _, _ in lines} - {file})
+    index = {f: i for i, f in enumerate(files)}
+    debug = Debug(file, tuple((pc, index[f], ln, col) for pc, f, ln, col in lines), tuple(files),
+                  tuple(low.probes), tuple(low.symbols), to_json(low.out_shape))
     return Bytecode(code, tuple(low.consts), low.nstate, low.nexport, low.ndomain, low.out_width,
                     main_stack, max_f, tuple(entries), max_depth if entries else 0, len(low.probes), debug)

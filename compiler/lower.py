@@ -140,7 +140,7 @@ class FnGen:
         self.env: dict[A.Binding, Loc] = {}
         self.hood: _Hood | None = None
         self.domain: int | None = None
-        self.pos: tuple[int, int] | None = None
+        self.pos: tuple[str, int, int] | None = None
         self.labels = 0
         self.fn = table().function
 
@@ -208,7 +208,7 @@ class FnGen:
     def gen(self, n: A.Node) -> None:
         saved = self.pos
         if n.span is not None:
-            self.pos = (n.span.line, n.span.col)
+            self.pos = (n.span.file, n.span.line, n.span.col)
         start = self.sp
         getattr(self, "g_" + type(n).__name__)(n)
         assert self.sp == start + n.shape.width, (type(n).__name__, self.sp, start, n.shape)  # type: ignore[union-attr]
@@ -659,7 +659,7 @@ class FnGen:
         assert h is not None
         saved = self.pos
         if n.span is not None:
-            self.pos = (n.span.line, n.span.col)
+            self.pos = (n.span.file, n.span.line, n.span.col)
         start = h.fsp
         if not h.fieldy.get(id(n), False):
             loc = self.hoist(n)

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import ast
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 from pathlib import Path
-from typing import Callable
 
 OPERAND_SIZE = {"b": 1, "c": 1, "f": 1, "k": 1, "h": 2, "j": 2}
 
@@ -58,22 +58,19 @@ class Table:
     functions: tuple[Function, ...]
     hoods: tuple[Hood, ...]
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_ops", {o.name: o for o in self.opcodes})
+        object.__setattr__(self, "_fns", {f.name: f for f in self.functions})
+        object.__setattr__(self, "_hoods", {h.name: h for h in self.hoods})
+
     def op(self, name: str) -> Opcode:
-        return self._by_name()[name]
+        return self._ops[name]  # type: ignore[attr-defined]
 
     def function(self, name: str) -> Function:
-        return self._fn_by_name()[name]
+        return self._fns[name]  # type: ignore[attr-defined]
 
     def hood(self, name: str) -> Hood:
-        return {h.name: h for h in self.hoods}[name]
-
-    @cache
-    def _by_name(self) -> dict[str, Opcode]:
-        return {o.name: o for o in self.opcodes}
-
-    @cache
-    def _fn_by_name(self) -> dict[str, Function]:
-        return {f.name: f for f in self.functions}
+        return self._hoods[name]  # type: ignore[attr-defined]
 
 
 _LINE = re.compile(r"^\s*(OP|FN1|FN2|HOOD)\((.*)\)\s*(/\*.*\*/)?\s*$")
@@ -133,7 +130,8 @@ def parse(text: str) -> Table:
             arity = 1 if kind == "FN1" else 2
             functions.append(Function(name, _unquote(spelling), arity, len(functions), expr))
             effect = ("1", "1") if arity == 1 else ("2", "1")
-            opcodes.append(Opcode(name, len(opcodes), "", *effect, "0", "0", f"{_unquote(spelling)} of the top {arity}"))
+            meaning = f"{_unquote(spelling)} of the top {arity}"
+            opcodes.append(Opcode(name, len(opcodes), "", *effect, "0", "0", meaning))
         else:
             name, spelling = args
             hoods.append(Hood(name, _unquote(spelling), len(hoods)))

@@ -1,0 +1,143 @@
+"""psc: the command line. Follows compiler conventions: results to -o or stdout, messages on
+stderr, exit status 0 on success, 1 on any error in the user's input, 2 on bad usage."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import CompileErrors, compile_file, compile_source
+from .bytecode import Bytecode, BytecodeError
+from .disasm import DecodeError, listing
+
+NBR_CAPACITY_REPORTED = 16  # the neighbour count RAM figures are given for
+
+
+class UserError(Exception):
+    pass
+
+
+def _fail(msg: str) -> int:
+    print(f"psc: error: {msg}", file=sys.stderr)
+    return 1
+
+
+def _ram(data: bytes, capacity: int) -> tuple[int, int] | None:
+    """(state bytes, scratch bytes) as the VM reports them, or None if the VM is not built."""
+    try:
+        from ..native import Program
+    except ImportError:
+        return None
+    p = Program(data)
+    return p.vm_size(), p.scratch_size(capacity)
+
+
+def cmd_compile(args: argparse.Namespace) -> int:
+    src = Path(args.source)
+    compiled = compile_file(src, max_depth=args.max_depth)
+    data = compiled.to_bytes(strip=args.strip)
+    out = Path(args.output) if args.output else src.with_suffix(".psb")
+    try:
+        out.write_bytes(data)
+    except OSError as e:
+        raise UserError(f"cannot write {out}: {e.strerror}") from None
+    bc = compiled.bytecode
+    stripped = len(bc.stripped().to_bytes())
+    report = [f"{out}: {len(data)} bytes ({stripped} stripped; code {len(bc.code)})"]
+    ram = _ram(data, NBR_CAPACITY_REPORTED)
+    if ram:
+        report.append(f"RAM per robot {ram[0] + ram[1]} bytes ({ram[0]} state + {ram[1]} scratch "
+                      f"for {NBR_CAPACITY_REPORTED} neighbours)")
+    report.append(f"export {4 * bc.nexport} bytes per round ({15 + 4 * bc.nexport} as a radio packet)")
+    print("; ".join(report), file=sys.stderr)
+    if args.listing:
+        print(listing(bc))
+    return 0
+
+
+def _read_psb(path: Path) -> Bytecode:
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise UserError(f"cannot read {path}: {e.strerror}") from None
+    try:
+        return Bytecode.from_bytes(data)
+    except BytecodeError as e:
+        raise UserError(f"{path}: {e}") from None
+
+
+def cmd_disasm(args: argparse.Namespace) -> int:
+    bc = _read_psb(Path(args.program))
+    try:
+        print(listing(bc))
+    except DecodeError as e:
+        raise UserError(f"{args.program}: {e}") from None
+    return 0
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from ..sim import cli as sim_cli
+
+    if args.expr is not None:
+        if args.program is not None:
+            raise UserError("give a program file or -e EXPR, not both")
+        data = compile_source(args.expr, "<-e>").to_bytes()
+    elif args.program is None:
+        raise UserError("psc sim needs a program: SRC.proto, OUT.psb or -e EXPR")
+    elif args.program.endswith(".psb"):
+        path = Path(args.program)
+        _read_psb(path)
+        data = path.read_bytes()
+    else:
+        data = compile_file(args.program).to_bytes()
+    return sim_cli.run(args, data)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="psc", description="The Protoswarm compiler and simulator.")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    c = sub.add_parser("compile", help="compile SRC.proto to bytecode")
+    c.add_argument("source", metavar="SRC.proto")
+    c.add_argument("-o", dest="output", metavar="OUT.psb", help="output file (default: SRC.psb)")
+    c.add_argument("--strip", action="store_true", help="leave out the debug section")
+    c.add_argument("--listing", action="store_true", help="print the disassembly to stdout")
+    c.add_argument("--max-depth", type=int, default=16, metavar="N",
+                   help="call depth allowed for recursive functions (default 16)")
+    c.set_defaults(run=cmd_compile)
+
+    d = sub.add_parser("disasm", help="print the instructions of a .psb file")
+    d.add_argument("program", metavar="OUT.psb")
+    d.set_defaults(run=cmd_disasm)
+
+    s = sub.add_parser("sim", help="run a program on a simulated swarm")
+    s.add_argument("program", nargs="?", metavar="SRC.proto|OUT.psb")
+    s.add_argument("-e", dest="expr", metavar="EXPR", help="the program as an expression")
+    from ..sim import cli as sim_cli
+
+    sim_cli.add_arguments(s)
+    s.set_defaults(run=cmd_sim)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except CompileErrors as e:
+        print(e.format(), file=sys.stderr)
+        n = len(e.errors)
+        print(f"{n} error{'s' if n != 1 else ''}", file=sys.stderr)
+        return 1
+    except UserError as e:
+        return _fail(str(e))
+    except BytecodeError as e:
+        return _fail(str(e))
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""The compiler's own promises: compact output, strip, hashes, listings, the psc command."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from protoswarm.compiler import CompileErrors, compile_source
+from protoswarm.compiler.bytecode import Bytecode, BytecodeError
+from protoswarm.compiler.disasm import instructions, listing
+
+PSC = [sys.executable, "-m", "protoswarm.compiler.psc"]
+
+
+def test_distance_to_fits_in_48_bytes_stripped():
+    data = compile_source("(distance-to (= (id) 0))").to_bytes(strip=True)
+    assert len(data) <= 48
+    names = [d.op.name for d in instructions(Bytecode.from_bytes(data).code)]
+    assert names == ["REPFRESH", "INF", "PUTREP", "ID", "ZERO", "EQ", "ZERO", "GETREP", "EXPORT", "FBEGIN",
+                     "FNBR", "FRANGE", "FBIN", "FOLD", "MUX", "SETREP", "RET"]
+
+
+def test_strip_keeps_the_program_and_its_hash():
+    c = compile_source("(probe d (distance-to (= (id) 0)))", "d.proto")
+    full, stripped = c.to_bytes(), c.to_bytes(strip=True)
+    assert len(stripped) < len(full)
+    a, b = Bytecode.from_bytes(full), Bytecode.from_bytes(stripped)
+    assert a.code == b.code and a.hash == b.hash
+    assert a.debug is not None and a.debug.probes == ("d",) and b.debug is None
+    assert a.debug.file == "d.proto" and "<library>" in a.debug.files
+
+
+def test_different_programs_have_different_hashes():
+    h1 = compile_source("(distance-to (= (id) 0))").bytecode.program_hash()
+    h2 = compile_source("(distance-to (= (id) 1))").bytecode.program_hash()
+    assert h1 != h2
+
+
+def test_container_refuses_corruption_and_truncation():
+    data = compile_source("(+ 1 2)").to_bytes(strip=True)
+    for n in range(len(data)):
+        with pytest.raises(BytecodeError):
+            Bytecode.from_bytes(data[:n])
+    bad = bytearray(data)
+    bad[-2] ^= 0x40
+    with pytest.raises(BytecodeError, match="hash"):
+        Bytecode.from_bytes(bytes(bad))
+    with pytest.raises(BytecodeError, match="magic"):
+        Bytecode.from_bytes(b"XX" + data[2:])
+
+
+def test_listing_names_source_positions():
+    text = listing(compile_source("(+ (id) 2.5)", "x.proto").bytecode)
+    assert "ADD" in text and "x.proto:1:1" in text and "const 0 = 2.5" in text
+
+
+def test_errors_are_collected_past_the_first():
+    with pytest.raises(CompileErrors) as e:
+        compile_source("(def f (x) (foo x)) (def g (y) (bar y)) (f 1)", "m.proto")
+    msgs = e.value.format()
+    assert "m.proto:1:13: error: unknown function 'foo'" in msgs
+    assert "m.proto:1:33: error: unknown function 'bar'" in msgs
+
+
+def test_tuples_flatten_without_runtime_cost():
+    # (1st (tup a b)) of pure parts compiles to just a
+    names = [d.op.name for d in instructions(compile_source("(1st (tup (id) (dt)))").bytecode.code)]
+    assert names == ["ID", "RET"]
+
+
+def test_recursive_functions_become_calls():
+    bc = compile_source("(def fact (n) (if (<= n 1) 1 (* n (fact (- n 1))))) (fact (id))").bytecode
+    assert len(bc.functions) == 1 and bc.max_depth > 0
+    assert "CALL" in [d.op.name for d in instructions(bc.code)]
+
+
+def run_psc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([*PSC, *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_psc_compile_writes_output_and_reports_sizes(tmp_path):
+    src = tmp_path / "d.proto"
+    src.write_text("(distance-to (= (id) 0))\n")
+    r = run_psc("compile", str(src), "--strip")
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "d.psb"
+    assert out.stat().st_size <= 48
+    assert "46 bytes" in r.stderr and "RAM per robot" in r.stderr and "export 4 bytes per round" in r.stderr
+    r = run_psc("compile", str(src), "-o", str(tmp_path / "x.psb"), "--listing")
+    assert r.returncode == 0 and "FOLD" in r.stdout and (tmp_path / "x.psb").exists()
+    r = run_psc("disasm", str(out))
+    assert r.returncode == 0 and "REPFRESH 0 @7" in r.stdout
+
+
+def test_psc_errors_exit_1_without_traceback(tmp_path):
+    src = tmp_path / "bad.proto"
+    src.write_text("(+ 1\n   (nbr 2))\n")
+    r = run_psc("compile", str(src))
+    assert r.returncode == 1
+    assert f"{src}:2:4: error: 'nbr' is meaningful only inside" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = run_psc("compile", str(tmp_path / "missing.proto"))
+    assert r.returncode == 1 and "cannot read" in r.stderr and "Traceback" not in r.stderr
+    (tmp_path / "junk.psb").write_bytes(b"PS\x01\x00garbage")
+    r = run_psc("disasm", str(tmp_path / "junk.psb"))
+    assert r.returncode == 1 and "Traceback" not in r.stderr
+    assert run_psc("frobnicate").returncode == 2
