@@ -85,7 +85,8 @@ typedef struct ps_scratch ps_scratch;
 
 /* Bytes of state one robot running prog needs (including the ps_vm itself). */
 uint32_t ps_vm_size(const ps_program *prog);
-/* Lay a robot out in mem (aligned to PS_ALIGN, size >= ps_vm_size). NULL if it does not fit. */
+/* Lay a robot out in mem (aligned to PS_ALIGN, size >= ps_vm_size) and return mem itself, so
+ * a host may keep robots at a fixed stride. NULL if it does not fit. */
 ps_vm *ps_vm_init(void *mem, uint32_t size, const ps_program *prog, uint32_t id, uint32_t seed);
 
 /* Bytes of scratch for rounds with up to nbr_capacity neighbours (more are ignored). */
