@@ -9,7 +9,10 @@
  *   psvm_check packets PROG.psb SEED COUNT
  *       packet round trips, then COUNT corrupted packets that must all be refused
  *
- * Environment: PSVM_LOG=1 prints every actuate and probe call to stderr. Built with
+ *   psvm_check api PROG.psb           checks the memory and error paths of the C API
+ *
+ * Environment: PSVM_LOG=1 prints every actuate and probe call to stderr; PSVM_CAPACITY=n
+ * gives the scratch room for n neighbours only (the rest are ignored). Built with
  * -DPS_TRACE=psvm_trace, the run mode traces every instruction of robot 0 to stderr.
  * Memory is allocated at start-up only; the VM itself never allocates.
  */
@@ -105,6 +108,7 @@ static int load(ps_program *prog, const uint8_t *bytes, uint32_t len, int quiet)
 
 typedef struct swarm {
     uint32_t n, nexport, round;
+    uint32_t capacity;                /* the scratch's neighbour capacity (0: n) */
     float *x, *y, range;
     float *prev, *cur;                /* n * nexport: round k-1's exports, round k's */
     uint8_t *prev_sent, *cur_sent;
@@ -236,11 +240,12 @@ static void swarm_alloc(swarm *sw, uint32_t n, uint32_t nexport_cap)
 static int swarm_run(swarm *sw, arena *a, const ps_program *prog, uint32_t rounds, uint32_t seed,
                      uint32_t budget)
 {
-    uint32_t vm_size = ps_vm_size(prog), sc_size = ps_scratch_size(prog, sw->n), i, k;
+    uint32_t capacity = sw->capacity ? sw->capacity : sw->n;
+    uint32_t vm_size = ps_vm_size(prog), sc_size = ps_scratch_size(prog, capacity), i, k;
     ps_scratch *sc;
     if (vm_size == 0 || vm_size > a->vm_cap || sc_size == 0 || sc_size > a->scratch_cap) return 0;
     /* the scratch ends where its arena ends, so an overrun trips AddressSanitizer */
-    sc = ps_scratch_init(a->scratch_mem + (a->scratch_cap - sc_size), sc_size, prog, sw->n);
+    sc = ps_scratch_init(a->scratch_mem + (a->scratch_cap - sc_size), sc_size, prog, capacity);
     if (!sc) die("ps_scratch_init refused memory of the size it asked for");
     sw->nexport = prog->nexport;
     for (i = 0; i < sw->n; i++) {
@@ -318,6 +323,7 @@ static int mode_run(int argc, char **argv)
     memcpy(sw.y, ys, n * sizeof(float));
     sw.range = range;
     sw.log = getenv("PSVM_LOG") != NULL;
+    if (getenv("PSVM_CAPACITY")) sw.capacity = (uint32_t)strtoul(getenv("PSVM_CAPACITY"), NULL, 10);
     arena_alloc(&a, n, round_up8(ps_vm_size(&prog)), round_up8(ps_scratch_size(&prog, n)));
     if (!swarm_run(&sw, &a, &prog, rounds, seed, budget)) die("the program's memory does not fit");
 
@@ -549,6 +555,78 @@ static int mode_packets(int argc, char **argv)
     return 0;
 }
 
+#define CHECK(cond) do { if (!(cond)) { fprintf(stderr, "api check failed: %s\n", #cond); return 1; } } while (0)
+
+static int mode_api(int argc, char **argv)
+{
+    ps_program prog, other;
+    ps_error err;
+    uint32_t len, vm_size, sc_size, pc, i;
+    uint8_t *bytes, *mem, *smem;
+    ps_vm *vm;
+    ps_scratch *sc;
+    char text[64], tiny[4];
+    swarm sw;
+    robot r;
+
+    if (argc < 3) die("usage: api PROG.psb");
+    bytes = read_file(argv[2], &len);
+    if (!load(&prog, bytes, len, 0)) return 1;
+    CHECK(ps_program_load(&other, bytes, len, NULL) == PS_OK);
+    vm_size = ps_vm_size(&prog);
+    sc_size = ps_scratch_size(&prog, 4);
+    CHECK(vm_size % PS_ALIGN == 0 && sc_size % PS_ALIGN == 0);
+    mem = (uint8_t *)xmalloc(vm_size + 2 * PS_ALIGN);
+    smem = (uint8_t *)xmalloc(sc_size + 2 * PS_ALIGN);
+    /* misaligned or short memory is refused */
+    CHECK(ps_vm_init(mem + 1, vm_size, &prog, 0, 1) == NULL);
+    CHECK(ps_vm_init(mem, vm_size - 1, &prog, 0, 1) == NULL);
+    CHECK(ps_vm_init(NULL, vm_size, &prog, 0, 1) == NULL);
+    CHECK(ps_scratch_init(smem + 4, sc_size, &prog, 4) == NULL);
+    CHECK(ps_scratch_init(smem, sc_size - 1, &prog, 4) == NULL);
+    /* a fresh robot: nothing done, output and export 0 */
+    vm = ps_vm_init(mem, vm_size, &prog, 7, 1);
+    CHECK(vm != NULL);
+    CHECK(ps_vm_rounds(vm) == 0 && ps_vm_used(vm) == 0 && ps_vm_status(vm, &pc) == PS_OK && pc == 0);
+    for (i = 0; i < prog.out_width; i++) CHECK(ps_vm_output(vm)[i] == 0.0f);
+    for (i = 0; i < prog.nexport; i++) CHECK(ps_vm_exports(vm)[i] == 0.0f);
+    /* a scratch laid out for another program is refused */
+    sc = ps_scratch_init(smem, sc_size, &other, 4);
+    CHECK(sc != NULL);
+    memset(&sw, 0, sizeof sw);
+    swarm_alloc(&sw, 1, prog.nexport + 1);
+    sw.x[0] = sw.y[0] = 0.0f;
+    sw.range = 1.0f;
+    sw.nexport = prog.nexport;
+    sw.prev_sent[0] = sw.cur_sent[0] = 0;
+    r.sw = &sw;
+    r.i = 0;
+    CHECK(ps_vm_round(vm, sc, &the_hal, &r, 1000) == PS_ERR_MEMORY);
+    CHECK(ps_vm_round(vm, NULL, &the_hal, &r, 1000) == PS_ERR_MEMORY);
+    sc = ps_scratch_init(smem, sc_size, &prog, 4);
+    CHECK(sc != NULL);
+    /* budget 0 runs nothing */
+    CHECK(ps_vm_round(vm, sc, &the_hal, &r, 0) == PS_ERR_BUDGET && ps_vm_used(vm) == 0);
+    CHECK(ps_vm_rounds(vm) == 0 && sw.cur_sent[0] == 0);
+    CHECK(ps_vm_round(vm, sc, &the_hal, &r, PS_DEFAULT_BUDGET) == PS_OK);
+    CHECK(ps_vm_rounds(vm) == 1 && sw.cur_sent[0] == 1 && ps_vm_used(vm) > 0);
+    /* the disassembler: past the end or a cut buffer */
+    CHECK(ps_disasm(&prog, prog.code_len, text, sizeof text) == 0);
+    CHECK(ps_disasm(&prog, 0, text, sizeof text) != 0);
+    CHECK(ps_disasm(&prog, 0, tiny, sizeof tiny) == ps_disasm(&prog, 0, text, sizeof text));
+    CHECK(strlen(tiny) == 3 && strncmp(tiny, text, 3) == 0);
+    CHECK(ps_disasm(&prog, 0, NULL, 0) != 0);
+    /* every status has a name, and an unknown one does not crash */
+    for (i = 0; i < PS_STATUS_COUNT; i++) CHECK(strncmp(ps_status_name((ps_status)i), "PS_", 3) == 0);
+    CHECK(ps_status_name(PS_STATUS_COUNT) != NULL);
+    /* a failed load sets status, offset and message, and leaves no usable program */
+    CHECK(ps_program_load(&other, bytes, 5, &err) == PS_ERR_TRUNCATED && err.message && err.offset == 5);
+    CHECK(other.code == NULL && other.code_len == 0);
+    CHECK(ps_program_load(&other, NULL, 0, &err) == PS_ERR_TRUNCATED);
+    printf("api ok\n");
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 2) die("usage: psvm_check run|verify|disasm|fuzz|packets ...");
@@ -558,6 +636,7 @@ int main(int argc, char **argv)
     if (strcmp(argv[1], "disasm") == 0) return mode_disasm(argc, argv);
     if (strcmp(argv[1], "fuzz") == 0) return mode_fuzz(argc, argv);
     if (strcmp(argv[1], "packets") == 0) return mode_packets(argc, argv);
+    if (strcmp(argv[1], "api") == 0) return mode_api(argc, argv);
     die("unknown mode");
     return 2;
 }
