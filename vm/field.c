@@ -44,7 +44,7 @@ void ps_field_gather(const ps_scratch *sc, float *dst, const float *src)
 {
     uint32_t j, m = sc->m;
     if (sc->all) {
-        if (m) memcpy(dst, src, m * sizeof *dst);
+        for (j = 0; j < m; j++) dst[j] = src[j];   /* a loop: m is often a handful */
     } else {
         const uint32_t *idx = sc->idx;
         for (j = 0; j < m; j++) dst[j] = src[idx[j]];
@@ -116,11 +116,11 @@ void ps_fold(const ps_scratch *sc, uint32_t kind, const float *f, uint32_t width
         switch (kind) {
         case PS_HOOD_MIN:
             acc = INFINITY;
-            for (j = 0; j < m; j++) if (x[j] < acc) acc = x[j];
+            for (j = 0; j < m; j++) acc = x[j] < acc ? x[j] : acc;   /* a NaN never wins */
             break;
         case PS_HOOD_MAX:
             acc = -INFINITY;
-            for (j = 0; j < m; j++) if (x[j] > acc) acc = x[j];
+            for (j = 0; j < m; j++) acc = x[j] > acc ? x[j] : acc;
             break;
         case PS_HOOD_SUM:
         case PS_HOOD_INT:

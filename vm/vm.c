@@ -462,8 +462,11 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
     p = vm->prog;
     vm->round++;
     /* this round's export starts as the last one, with the domain flags down */
-    if (p->nexport) memcpy(sc->exports, PS_VM_EXPORT(vm), p->nexport * sizeof(float));
-    for (i = 0; i < p->ndomain; i++) sc->exports[i] = 0.0f;
+    {
+        const float *prev = PS_VM_EXPORT(vm);
+        for (i = 0; i < p->ndomain; i++) sc->exports[i] = 0.0f;
+        for (; i < p->nexport; i++) sc->exports[i] = prev[i];
+    }
 
     now = hal->clock_us ? hal->clock_us(ctx) : 0u;
     dt = vm->round == 1u ? 0.0f : (float)(uint32_t)(now - vm->last_clock) * 1e-6f;
@@ -482,7 +485,8 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
     vm->pc = r.pc;
     vm->used = r.used;
     if (r.status == PS_OK) {
-        if (p->nexport) memcpy(PS_VM_EXPORT(vm), sc->exports, p->nexport * sizeof(float));
+        float *ex = PS_VM_EXPORT(vm);
+        for (i = 0; i < p->nexport; i++) ex[i] = sc->exports[i];
         vm->rounds++;
         if (hal->send) hal->send(ctx, PS_VM_EXPORT(vm), p->nexport);
     }
