@@ -586,7 +586,7 @@ static int mode_api(int argc, char **argv)
     CHECK(ps_scratch_init(smem, sc_size - 1, &prog, 4) == NULL);
     /* a fresh robot: nothing done, output and export 0 */
     vm = ps_vm_init(mem, vm_size, &prog, 7, 1);
-    CHECK(vm != NULL);
+    CHECK(vm != NULL && (void *)vm == (void *)mem);   /* mem itself: hosts keep robots at a stride */
     CHECK(ps_vm_rounds(vm) == 0 && ps_vm_used(vm) == 0 && ps_vm_status(vm, &pc) == PS_OK && pc == 0);
     for (i = 0; i < prog.out_width; i++) CHECK(ps_vm_output(vm)[i] == 0.0f);
     for (i = 0; i < prog.nexport; i++) CHECK(ps_vm_exports(vm)[i] == 0.0f);
