@@ -36,7 +36,7 @@ from protoswarm.compiler import CompileErrors
 GOLDEN = Path(__file__).parent / "golden"
 FILES = sorted(GOLDEN.glob("*.proto"))
 
-_HEADER = re.compile(r"^\s*;+\s*([a-z-]+)(?:\s+([^:\s]+))?\s*:\s*(.*?)\s*$")
+_HEADER = re.compile(r"^\s*;+\s*([a-z-]+)(?:\s+(\d+:\d+|[^:\s]+))?\s*:\s*(.*?)\s*$")
 _KNOWN = {"robots", "layout", "comm-range", "rounds", "seed", "period", "max-depth", "light", "button",
           "bump", "tolerance", "expect", "expect-robot", "expect-all", "expect-rounds", "expect-rgb-all",
           "expect-velocity-all", "expect-probe", "expect-status-all", "expect-error"}
