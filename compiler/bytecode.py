@@ -10,7 +10,7 @@ MAGIC = b"PS"
 FORMAT_VERSION = 1
 FLAG_DEBUG = 0x01
 HEADER_FIELDS = ("code_len", "nconst", "nstate", "nexport", "ndomain", "out_width", "max_stack",
-                 "max_fstack", "nfunc", "max_depth", "nprobe")
+                 "max_fstack", "nfunc", "max_depth", "nprobe", "nmirror")
 VARINT_MAX = 1 << 21  # at most 3 LEB128 bytes
 
 
@@ -86,6 +86,7 @@ class Bytecode:
     functions: tuple[FunctionEntry, ...] = ()
     max_depth: int = 0
     nprobe: int = 0
+    mirrors: tuple[tuple[int, int], ...] = ()  # (export slot, state slot): sent as the state ends the round
     debug: Debug | None = field(default=None, compare=False)
     hash: int = 0  # filled in by to_bytes/from_bytes
 
@@ -93,7 +94,8 @@ class Bytecode:
         return {"code_len": len(self.code), "nconst": len(self.consts), "nstate": self.nstate,
                 "nexport": self.nexport, "ndomain": self.ndomain, "out_width": self.out_width,
                 "max_stack": self.max_stack, "max_fstack": self.max_fstack,
-                "nfunc": len(self.functions), "max_depth": self.max_depth, "nprobe": self.nprobe}
+                "nfunc": len(self.functions), "max_depth": self.max_depth, "nprobe": self.nprobe,
+                "nmirror": len(self.mirrors)}
 
     def body(self) -> bytes:
         out = bytearray()
@@ -104,6 +106,8 @@ class Bytecode:
             out += struct.pack("<f", c)
         for f in self.functions:
             out += struct.pack("<4H", f.offset, f.nargs, f.nret, f.max_stack)
+        for e, s in self.mirrors:
+            out += bytes([e, s])
         return bytes(out)
 
     def to_bytes(self) -> bytes:
@@ -146,7 +150,7 @@ class Bytecode:
                 if shift >= 21:
                     raise BytecodeError(f"header field {name} is too long")
             vals[name] = n
-        end = pos + vals["code_len"] + 4 * vals["nconst"] + 8 * vals["nfunc"]
+        end = pos + vals["code_len"] + 4 * vals["nconst"] + 8 * vals["nfunc"] + 2 * vals["nmirror"]
         if end > len(data):
             raise BytecodeError(f"truncated: the header promises {end} bytes, the file has {len(data)}")
         if fnv1a(data[8:end]) != hash_:
@@ -156,6 +160,8 @@ class Bytecode:
         consts = struct.unpack_from(f"<{vals['nconst']}f", data, pos)
         pos += 4 * vals["nconst"]
         funcs = tuple(FunctionEntry(*struct.unpack_from("<4H", data, pos + 8 * i)) for i in range(vals["nfunc"]))
+        pos += 8 * vals["nfunc"]
+        mirrors = tuple((data[pos + 2 * i], data[pos + 2 * i + 1]) for i in range(vals["nmirror"]))
         debug = None
         if flags & FLAG_DEBUG:
             debug = Debug.from_bytes(bytes(data[end:]))
@@ -163,4 +169,4 @@ class Bytecode:
             raise BytecodeError(f"{len(data) - end} stray bytes after the body")
         return Bytecode(code, tuple(consts), vals["nstate"], vals["nexport"], vals["ndomain"],
                         vals["out_width"], vals["max_stack"], vals["max_fstack"], funcs,
-                        vals["max_depth"], vals["nprobe"], debug, hash_)
+                        vals["max_depth"], vals["nprobe"], mirrors, debug, hash_)

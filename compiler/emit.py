@@ -32,4 +32,5 @@ def emit_program(low: Lowered, file: str, max_depth: int = MAX_DEPTH_DEFAULT) ->
     debug = Debug(file, tuple((pc, index[f], ln, col) for pc, f, ln, col in lines), tuple(files),
                   tuple(low.probes), tuple(low.symbols), to_json(low.out_shape))
     return Bytecode(code, tuple(low.consts), low.nstate, low.nexport, low.ndomain, low.out_width,
-                    main_stack, max_f, tuple(entries), max_depth if entries else 0, len(low.probes), debug)
+                    main_stack, max_f, tuple(entries), max_depth if entries else 0, len(low.probes),
+                    tuple(low.mirrors), debug)

@@ -54,6 +54,7 @@ class Lowered:
     probes: list[str]
     symbols: list[str]
     out_shape: object
+    mirrors: list[tuple[int, int]]
 
 
 def f32(x: float) -> float:
@@ -102,6 +103,7 @@ class Program:
         self.probe_ids = {name: i for i, (name, _) in enumerate(typed.probes)}
         self.symbol_ids = {name: i for i, name in enumerate(typed.symbols)}
         self.hood_uid = 0
+        self.mirrors: list[tuple[int, int]] = []
 
     def const(self, x: float) -> int:
         bits = struct.pack("<f", x)
@@ -677,6 +679,13 @@ class FnGen:
     def f_Nbr(self, n: A.Nbr) -> None:
         w = n.shape.width  # type: ignore[union-attr]
         slot = self.prog.alloc("export", w, n.span)
+        loc = self.simple_loc(n.value)
+        if loc is not None and loc.kind == "REP":
+            # (nbr x) of a rep variable sends x as the round leaves it: its new state
+            self.prog.mirrors += [(slot + i, loc.pos + i) for i in range(w)]
+            for i in range(w):
+                self.femit("FNBR", slot + i)
+            return
         self.gen(n.value)
         self.emit("EXPORT", slot) if w == 1 else self.emit("EXPORTN", slot, w) if w else None
         for i in range(w):
@@ -914,7 +923,7 @@ def lower_program(typed: Typed) -> Lowered:
         out_shape = out_shape.value
     return Lowered(main.out, functions, prog.consts, prog.nstate, prog.nexport, prog.ndomain,
                    typed.main.shape.width, [name for name, _ in typed.probes], typed.symbols,  # type: ignore[union-attr]
-                   out_shape)
+                   out_shape, prog.mirrors)
 
 
 __all__ = ["Lowered", "lower_program", "components", "pair_components"]

@@ -19,8 +19,9 @@ def test_distance_to_fits_in_48_bytes_stripped():
     data = compile_source("(distance-to (= (id) 0))").to_bytes(strip=True)
     assert len(data) <= 48
     names = [d.op.name for d in instructions(Bytecode.from_bytes(data).code)]
-    assert names == ["REPFRESH", "INF", "PUTREP", "ID", "ZERO", "EQ", "ZERO", "GETREP", "EXPORT", "FBEGIN",
+    assert names == ["REPFRESH", "INF", "PUTREP", "ID", "ZERO", "EQ", "ZERO", "FBEGIN",
                      "FNBR", "FRANGE", "FBIN", "FOLD", "MUX", "SETREP", "RET"]
+    assert Bytecode.from_bytes(data).mirrors == ((0, 0),)  # (nbr d) sends d's new state
 
 
 def test_strip_keeps_the_program_and_its_hash():
@@ -88,7 +89,7 @@ def test_psc_compile_writes_output_and_reports_sizes(tmp_path):
     assert r.returncode == 0, r.stderr
     out = tmp_path / "d.psb"
     assert out.stat().st_size <= 48
-    assert "46 bytes" in r.stderr and "RAM per robot" in r.stderr and "export 4 bytes per round" in r.stderr
+    assert "45 bytes" in r.stderr and "RAM per robot" in r.stderr and "export 4 bytes per round" in r.stderr
     r = run_psc("compile", str(src), "-o", str(tmp_path / "x.psb"), "--listing")
     assert r.returncode == 0 and "FOLD" in r.stdout and (tmp_path / "x.psb").exists()
     r = run_psc("disasm", str(out))

@@ -5,7 +5,7 @@
 
 #include "ps_internal.h"
 
-#define PS_HEADER_FIELDS 11u
+#define PS_HEADER_FIELDS 12u
 #define PS_VARINT_BYTES 3u
 
 /* Upper bounds of the header sizes (one-byte operands, u16 function entries). */
@@ -49,7 +49,7 @@ ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, 
     flags = bytes[3];
     if (flags & ~PS_FLAG_DEBUG) return refuse(prog, err, PS_ERR_HEADER, 3, "unknown flag bits");
 
-    /* code_len nconst nstate nexport ndomain out_width max_stack max_fstack nfunc max_depth nprobe */
+    /* code_len nconst nstate nexport ndomain out_width max_stack max_fstack nfunc max_depth nprobe nmirror */
     for (i = 0; i < PS_HEADER_FIELDS; i++) {
         uint32_t n = 0, k;
         at[i] = pos;
@@ -65,7 +65,7 @@ ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, 
         v[i] = n;
     }
     /* each is < 2^21, so this cannot overflow */
-    end = pos + v[0] + 4u * v[1] + 8u * v[8];
+    end = pos + v[0] + 4u * v[1] + 8u * v[8] + 2u * v[11];
     if (end > len) return refuse(prog, err, PS_ERR_TRUNCATED, len, "the bytes end before the body does");
     if (!(flags & PS_FLAG_DEBUG) && end != len)
         return refuse(prog, err, PS_ERR_HEADER, end, "bytes after the body and no debug flag");
@@ -82,6 +82,7 @@ ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, 
     if (v[8] > PS_MAX_SLOTS) return refuse(prog, err, PS_ERR_HEADER, at[8], "more than 256 functions");
     if (v[9] > PS_MAX_DEPTHS) return refuse(prog, err, PS_ERR_HEADER, at[9], "max_depth above 65535");
     if (v[10] > PS_MAX_SLOTS) return refuse(prog, err, PS_ERR_HEADER, at[10], "more than 256 probes");
+    if (v[11] > v[3]) return refuse(prog, err, PS_ERR_HEADER, at[11], "more mirrors than export slots");
 
     prog->code = bytes + pos;
     prog->code_len = v[0];
@@ -89,6 +90,8 @@ ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, 
     prog->nconst = v[1];
     prog->funcs = prog->consts + 4u * v[1];
     prog->nfunc = v[8];
+    prog->mirrors = prog->funcs + 8u * v[8];
+    prog->nmirror = v[11];
     prog->debug = (flags & PS_FLAG_DEBUG) ? bytes + end : NULL;
     prog->debug_len = (flags & PS_FLAG_DEBUG) ? len - end : 0;
     prog->hash = ps_rd32(bytes + 4);
@@ -110,6 +113,14 @@ ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, 
             return refuse(prog, err, PS_ERR_HEADER, entry, "function offsets must ascend inside the code, after main");
         if (PS_FN_NARGS(prog, i) > PS_FN_MAXSTACK(prog, i) || PS_FN_NRET(prog, i) > PS_FN_MAXSTACK(prog, i))
             return refuse(prog, err, PS_ERR_HEADER, entry, "a function's nargs or nret exceeds its max_stack");
+    }
+
+    /* mirrors: a state slot copied into a value export slot when a round completes */
+    for (i = 0; i < prog->nmirror; i++) {
+        uint32_t e = prog->mirrors[2u * i], s = prog->mirrors[2u * i + 1u];
+        uint32_t entry = (uint32_t)(prog->mirrors - bytes) + 2u * i;
+        if (e < prog->ndomain || e >= prog->nexport || s >= prog->nstate)
+            return refuse(prog, err, PS_ERR_OPERAND, entry, "a mirror names an export or state slot out of range");
     }
 
     st = ps_verify(prog, err);

@@ -61,6 +61,7 @@ typedef struct ps_program {
     const uint8_t *code;      /* code_len bytes; main starts at 0 */
     const uint8_t *consts;    /* nconst little-endian float32s */
     const uint8_t *funcs;     /* nfunc entries of 4 u16 LE: offset, nargs, nret, max_stack */
+    const uint8_t *mirrors;   /* nmirror pairs of u8: export slot, state slot (see below) */
     const uint8_t *debug;     /* debug section payload, or NULL */
     uint32_t code_len, nconst, nfunc, debug_len;
     uint32_t hash;
@@ -72,6 +73,7 @@ typedef struct ps_program {
     uint32_t max_fstack;      /* F depth of the deepest field section */
     uint32_t max_depth;       /* call depth allowed for recursive functions */
     uint32_t nprobe;
+    uint32_t nmirror;         /* exports that send a rep's state as it is at the end of the round */
     uint32_t flags;
 } ps_program;
 

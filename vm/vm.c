@@ -486,6 +486,8 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
     vm->used = r.used;
     if (r.status == PS_OK) {
         float *ex = PS_VM_EXPORT(vm);
+        const float *state = PS_VM_STATE(vm);
+        for (i = 0; i < p->nmirror; i++) sc->exports[p->mirrors[2u * i]] = state[p->mirrors[2u * i + 1u]];
         for (i = 0; i < p->nexport; i++) ex[i] = sc->exports[i];
         vm->rounds++;
         if (hal->send) hal->send(ctx, PS_VM_EXPORT(vm), p->nexport);
