@@ -20,7 +20,7 @@ from .errors import CompileError, CompileErrors, Diagnostics
 from .expand import expand_program
 from .expand import library as expand_library
 from .infer import infer_program
-from .inline import Inliner, inline_program
+from .inline import inline_program
 from .lower import lower_program
 from .parse import parse
 from .simplify import simplify
@@ -48,7 +48,7 @@ def compile_source(text: str, file: str = "<string>", *, max_depth: int = MAX_DE
         inlined = inline_program(expanded, diag)
         if diag:
             raise CompileErrors(diag.errors, sources)
-        typed = infer_program(inlined, diag, Inliner(diag))
+        typed = infer_program(inlined, diag)
         if diag or typed is None:
             raise CompileErrors(diag.errors, sources)
         typed.main = simplify(typed.main)

@@ -197,3 +197,4 @@ class FnVal(Node):
     kind: str  # "lambda", "def" or "prim"
     target: object  # Lambda, expand.Def or primitive name
     env: dict | None = None  # for lambdas: the bindings in force where it was made
+    lets: list | None = None  # (Binding, value) the closure captured; bound again where it is called

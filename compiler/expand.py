@@ -4,7 +4,7 @@ rewrites the derived forms (let*, once, while, wait, aliases) into core ones."""
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -22,8 +22,6 @@ class Def:
     span: Span
     origin: str  # "user" or "library"
     form: SList | None = None
-    recursive: bool = False
-    cycle: list[str] = field(default_factory=list)
 
     def arity(self) -> tuple[int, int]:
         params = self.form.items[2].items if self.form and isinstance(self.form.items[2], SList) else ()

@@ -81,6 +81,12 @@ class Infer:
         main = self.value(self.node(self.prog.main, _Ctx()))
         if isinstance(main, A.FnVal):
             self.err(main.span, "the program's value is a function; call it")
+        # mutually recursive functions may have been typed while another's shape was pending
+        for inst in list(self.instances.values()):
+            fn = self.prog.functions[inst.name]
+            for p, s in zip(fn.params, inst.param_shapes):
+                self.env[p] = s
+            inst.body = self.vnode(fn.body, _Ctx(fn=inst.name))
         return Typed(main, sorted(self.instances.values(), key=lambda i: i.index), self.symbols,
                      list(self.probes.items()))
 
@@ -440,9 +446,9 @@ def elementwise_shape(a: Shape, b: Shape) -> Shape:
     return NUM
 
 
-def infer_program(prog: Inlined, diag: Diagnostics, inliner: Inliner) -> Typed | None:
+def infer_program(prog: Inlined, diag: Diagnostics) -> Typed | None:
     try:
-        return Infer(prog, diag, inliner).run()
+        return Infer(prog, diag, prog.inliner).run()
     except CompileError as e:
         diag.add(e)
         return None

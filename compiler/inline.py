@@ -28,6 +28,7 @@ class RecFunction:
 class Inlined:
     main: A.Node
     functions: dict[str, RecFunction]
+    inliner: Inliner  # the shape pass inlines again to unroll fold
 
 
 def _refs(node: object, out: list[Def]) -> None:
@@ -41,16 +42,19 @@ def _refs(node: object, out: list[Def]) -> None:
                     _refs(x, out)
 
 
-def _find_cycles(defs: dict[str, Def]) -> None:
-    """Mark each def that can reach itself, with the cycle it is on (Tarjan's SCCs)."""
+def _find_cycles(defs: dict[str, Def]) -> dict[Def, list[str]]:
+    """Each def that can reach itself, with the cycle it is on (Tarjan's SCCs). Computed per
+    program: which library functions recurse can depend on the user's overriding defs."""
+    cycles: dict[Def, list[str]] = {}
     graph: dict[Def, list[Def]] = {}
     todo = list(defs.values())
     while todo:
         d = todo.pop()
         if d in graph:
             continue
-        graph[d] = []
-        _refs(d.lam, graph[d])
+        found: list[Def] = []
+        _refs(d.lam, found)
+        graph[d] = [defs.get(t.name, t) for t in found]  # a user def overrides the library's
         todo.extend(graph[d])
     index: dict[Def, int] = {}
     low: dict[Def, int] = {}
@@ -77,12 +81,12 @@ def _find_cycles(defs: dict[str, Def]) -> None:
                     break
             if len(comp) > 1 or v in graph[v]:
                 for w in comp:
-                    w.recursive = True
-                    w.cycle = _cycle_from(w, comp, graph)
+                    cycles[w] = _cycle_from(w, comp, graph)
 
     for v in list(graph):
         if v not in index:
             strong(v)
+    return cycles
 
 
 def _cycle_from(start: Def, comp: list[Def], graph: dict[Def, list[Def]]) -> list[str]:
@@ -111,8 +115,11 @@ def _stateful(node: A.Node) -> A.Node | None:
 
 
 class Inliner:
-    def __init__(self, diag: Diagnostics):
+    def __init__(self, diag: Diagnostics, defs: dict[str, Def] | None = None,
+                 cycles: dict[Def, list[str]] | None = None):
         self.diag = diag
+        self.cycles = cycles or {}
+        self.defs = defs or {}  # by name: a user def overrides a library def, in the library too
         self.functions: dict[str, RecFunction] = {}
         self.depth = 0
         self.call_stack: list[tuple[str, Span | None]] = []
@@ -158,7 +165,7 @@ class Inliner:
         return A.FnVal("lambda", n, env, span=n.span)
 
     def n_FunRef(self, n: A.FunRef, env: dict) -> A.Node:
-        return A.FnVal("def", n.target, None, span=n.span)
+        return A.FnVal("def", self.defs.get(n.name, n.target), None, span=n.span)
 
     def n_PrimRef(self, n: A.PrimRef, env: dict) -> A.Node:
         return A.FnVal("prim", n.name, None, span=n.span)
@@ -230,6 +237,12 @@ class Inliner:
 
     # ---- calls ----------------------------------------------------------------------------
     def apply(self, f: A.FnVal, args: list[A.Node], span: Span | None) -> A.Node:
+        result = self._apply(f, args, span)
+        for b, v in reversed(f.lets or []):
+            result = A.Let(b, v, result, span=span)
+        return result
+
+    def _apply(self, f: A.FnVal, args: list[A.Node], span: Span | None) -> A.Node:
         if f.kind == "prim":
             name = f.target
             info = prims.info(name)  # type: ignore[arg-type]
@@ -245,7 +258,7 @@ class Inliner:
             return A.Prim(name, args, span=span)  # type: ignore[arg-type]
         if f.kind == "def":
             d: Def = f.target  # type: ignore[assignment]
-            if d.recursive:
+            if d in self.cycles:
                 return self.call_recursive(d, args, span)
             assert d.lam is not None
             return self.apply_lambda(d.lam, {}, args, span, d.name)
@@ -289,6 +302,8 @@ class Inliner:
         finally:
             self.depth -= 1
             self.call_stack.pop()
+        if isinstance(body, A.FnVal):  # a closure: its captured arguments travel with it
+            return A.FnVal(body.kind, body.target, body.env, [*lets, *(body.lets or [])], span=body.span)
         for b, v in reversed(lets):
             body = A.Let(b, v, body, span=span)
         return body
@@ -314,7 +329,7 @@ class Inliner:
                         A.NbrSense: type(bad).__name__, A.Loop: "loop"}.get(type(bad), "state")
                 if isinstance(bad, A.NbrSense):
                     what = bad.what
-                self.diag.error(d.span, f"recursion through {what}: {' -> '.join(d.cycle)}; only functions "
+                self.diag.error(d.span, f"recursion through {what}: {' -> '.join(self.cycles[d])}; only functions "
                                 "without nbr, rep or neighbourhood operations may recurse",
                                 [(bad.span, f"{what} is here")])
             self.functions[d.name].body = body
@@ -322,11 +337,10 @@ class Inliner:
 
 
 def inline_program(prog: Expanded, diag: Diagnostics) -> Inlined:
-    _find_cycles(prog.defs)
-    inl = Inliner(diag)
+    inl = Inliner(diag, prog.defs, _find_cycles(prog.defs))
     try:
         main = inl.node(prog.main, {})
     except CompileError as e:
         diag.add(e)
         main = A.Const(0.0)
-    return Inlined(main, inl.functions)
+    return Inlined(main, inl.functions, inl)

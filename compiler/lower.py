@@ -241,17 +241,20 @@ class FnGen:
         return None
 
     def g_Let(self, n: A.Let) -> None:
+        outer = self.env.get(n.binding)  # a closure's captured value may be bound again inside
         loc = self.simple_loc(n.value)
         if loc is not None:
             self.env[n.binding] = loc
             self.gen(n.body)
-            return
-        pos = self.sp
-        self.gen(n.value)
-        w = n.value.shape.width  # type: ignore[union-attr]
-        self.env[n.binding] = Loc("S", pos, w)
-        self.gen(n.body)
-        self.slide(n.body.shape.width, w)  # type: ignore[union-attr]
+        else:
+            pos = self.sp
+            self.gen(n.value)
+            w = n.value.shape.width  # type: ignore[union-attr]
+            self.env[n.binding] = Loc("S", pos, w)
+            self.gen(n.body)
+            self.slide(n.body.shape.width, w)  # type: ignore[union-attr]
+        if outer is not None:
+            self.env[n.binding] = outer
 
     def operands(self, *nodes: A.Node) -> list[Loc]:
         """Evaluate nodes onto S (or find them in place) and return where each is."""
@@ -709,6 +712,7 @@ class FnGen:
     def f_Let(self, n: A.Let) -> None:
         h = self.hood
         assert h is not None
+        outer = self.env.get(n.binding)
         if h.fieldy.get(id(n.value), False):
             pos = h.fsp
             self.fgen(n.value)
@@ -720,6 +724,8 @@ class FnGen:
         else:
             self.env[n.binding] = self.hoist(n.value)
             self.fgen(n.body)
+        if outer is not None:
+            self.env[n.binding] = outer
 
     def fcomponents(self, n: A.Node) -> int:
         """Push n as fields and return the F position of its first component."""
