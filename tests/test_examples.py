@@ -133,3 +133,18 @@ def test_sequencing_cycle() -> None:
 def test_brownian_example_moves_within_range() -> None:
     s = run("brownian", 3)
     assert np.all(np.abs(s.velocity) <= 0.1) and len(np.unique(s.velocity[:, 0])) == N
+
+
+def test_sizes_md_is_current() -> None:
+    """docs/sizes.md lists every example's stripped size; recompile and compare."""
+    import re
+
+    text = (EXAMPLES.parent / "docs" / "sizes.md").read_text()
+    table = {m.group(1): int(m.group(2)) for m in re.finditer(r"^\| `([\w-]+)\.proto` \| .* \| (\d+) \|$",
+                                                               text, re.M)}
+    assert set(table) == {f.stem for f in FILES}
+    for f in FILES:
+        size = len(protoswarm.compile_file(f).to_bytes(strip=True))
+        assert size == table[f.stem], f"{f.name}: {size} bytes, docs/sizes.md says {table[f.stem]}"
+    m = re.search(r"`\(distance-to \(= \(id\) 0\)\)` compiles to \*\*(\d+) bytes\*\*", text)
+    assert m and int(m.group(1)) == len(protoswarm.compile("(distance-to (= (id) 0))").to_bytes(strip=True))
