@@ -2,9 +2,9 @@
 same geometry: Dijkstra over the neighbour graph, connected components, the int-hood formula
 (sum-hood x pi R^2 / (1 + neighbours)), on random layouts of 50-200 robots in lockstep rounds.
 
-Lockstep: a robot's (nbr x) of a rep variable is the value it held in the neighbour's previous
-round, so distance-to spreads one hop per two rounds; each test runs well past 2 x the hop
-diameter of its graph."""
+Lockstep: round k sees the neighbours' state at the end of round k-1, so distance-to spreads one
+hop per round; each test runs past 2 x the hop diameter of its graph (false leaders and stale
+estimates must die out too)."""
 
 from __future__ import annotations
 
@@ -223,7 +223,7 @@ def test_time_agrees_and_advances_by_the_period() -> None:
 
 def test_time_follows_the_fastest_clock() -> None:
     """Robot 0's clock starts 5 s ahead; with the library's rule (own t + dt, or the neighbours'
-    max plus their lag) the whole connected line catches up with it, one hop per two rounds."""
+    max plus their lag) the whole connected line catches up with it, one hop per round."""
     pos = np.array([[i * 1.0, 0.0] for i in range(6)])
     src = "(rep t (if (= (id) 0) 5 0) (max (+ t (dt)) (max-hood (+ (nbr t) (nbr-lag)))))"
     s = swarm(src, pos, 1.5, 20)
