@@ -1,8 +1,14 @@
-"""Where robots start: (N, 2) float64 arrays of x, y in metres; robot i is row i."""
+"""Where robots start: (N, 2) float64 arrays of x, y in metres; robot i is row i.
+
+random and grid fill a square (default sqrt(N) m: one robot per m²), random also a rectangle
+avoiding obstacles; hex is a triangular lattice and line a row, both `spacing` apart; disk is
+uniform in a disk centred on the origin; from_csv reads one `x,y` line per robot.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -25,11 +31,60 @@ def _arena(n: int, arena: float | None) -> float:
     return side
 
 
-def random(n: int, seed: int = 0, arena: float | None = None) -> np.ndarray:
-    """n robots uniform in an arena x arena square (default sqrt(n) metres: one robot per m²)."""
+def _rect(arena: Sequence[float]) -> tuple[float, float, float, float]:
+    try:
+        x0, y0, x1, y1 = (float(v) for v in arena)
+    except (TypeError, ValueError):
+        raise LayoutError(f"an arena rectangle is (x0, y0, x1, y1), got {arena!r}") from None
+    if not all(math.isfinite(v) for v in (x0, y0, x1, y1)) or not (x0 < x1 and y0 < y1):
+        raise LayoutError(f"an arena rectangle needs finite x0 < x1 and y0 < y1, got {arena!r}")
+    return x0, y0, x1, y1
+
+
+def random(n: int, seed: int = 0, arena: float | Sequence[float] | None = None,
+           obstacles: Sequence[Sequence[float]] = (), margin: float = 0.0) -> np.ndarray:
+    """n robots uniform in an arena x arena square from the origin (default sqrt(n) metres: one
+    robot per m²), or in a rectangle arena = (x0, y0, x1, y1). Robots are kept `margin` metres
+    (a robot's radius) inside a rectangle and clear of obstacles: circles (x, y, r) and rectangles
+    (x0, y0, x1, y1), by drawing again where they fall (the same seed, the same positions)."""
     n = _count(n)
-    side = _arena(n, arena)
-    return np.random.default_rng(seed).uniform(0.0, side, size=(n, 2))
+    if arena is None or isinstance(arena, (int, float)):
+        side = _arena(n, arena)
+        x0, y0, x1, y1 = 0.0, 0.0, side, side
+        if not obstacles:  # the historical layout, kept bit-for-bit
+            return np.random.default_rng(seed).uniform(0.0, side, size=(n, 2))
+    else:
+        x0, y0, x1, y1 = _rect(arena)
+        x0, y0, x1, y1 = x0 + margin, y0 + margin, x1 - margin, y1 - margin
+        if not (x0 < x1 and y0 < y1):
+            raise LayoutError(f"robots of radius {margin} do not fit in the arena {tuple(arena)}")
+    rng = np.random.default_rng(seed)
+    pos = np.empty((n, 2))
+    todo = np.arange(n)
+    for _ in range(1000):
+        pos[todo] = rng.uniform((x0, y0), (x1, y1), size=(len(todo), 2))
+        todo = todo[blocked(pos[todo], obstacles, margin)]
+        if not len(todo):
+            return pos
+    raise LayoutError(f"the obstacles leave no room for robots in the arena {(x0, y0, x1, y1)}")
+
+
+def blocked(pos: np.ndarray, obstacles: Sequence[Sequence[float]], margin: float = 0.0) -> np.ndarray:
+    """Which of the points lie within `margin` of an obstacle: a circle (x, y, r) or a rectangle
+    (x0, y0, x1, y1)."""
+    hit = np.zeros(len(pos), bool)
+    for ob in obstacles:
+        if len(ob) == 3:
+            x, y, r = ob
+            hit |= np.hypot(pos[:, 0] - x, pos[:, 1] - y) < r + margin
+        elif len(ob) == 4:
+            x0, y0, x1, y1 = ob
+            dx = np.maximum(np.maximum(x0 - pos[:, 0], pos[:, 0] - x1), 0.0)
+            dy = np.maximum(np.maximum(y0 - pos[:, 1], pos[:, 1] - y1), 0.0)
+            hit |= np.hypot(dx, dy) < max(margin, 1e-12)
+        else:
+            raise LayoutError(f"an obstacle is a circle (x, y, r) or a rectangle (x0, y0, x1, y1), got {ob!r}")
+    return hit
 
 
 def grid(n: int, arena: float | None = None) -> np.ndarray:
@@ -41,6 +96,70 @@ def grid(n: int, arena: float | None = None) -> np.ndarray:
     spacing = side / cols
     i = np.arange(n)
     return np.stack([(i % cols + 0.5) * spacing, (i // cols + 0.5) * spacing], axis=1).astype(np.float64)
+
+
+def _spacing(spacing: float) -> float:
+    s = float(spacing)
+    if not (math.isfinite(s) and s > 0):
+        raise LayoutError(f"the spacing must be a positive number of metres, got {spacing!r}")
+    return s
+
+
+def hex(n: int, spacing: float = 1.0) -> np.ndarray:
+    """n robots on a triangular (hexagonal-packing) lattice, every robot `spacing` metres from its
+    nearest neighbours (up to six): rows of ceil(sqrt(n·sqrt(3)/2)) robots, so the patch is about
+    square, sqrt(3)/2·spacing apart, every other row shifted by half a spacing. Robot 0 is at the
+    origin; rows go up in y."""
+    n = _count(n)
+    s = _spacing(spacing)
+    cols = max(1, math.ceil(math.sqrt(n * math.sqrt(3) / 2)))
+    i = np.arange(n)
+    row, col = i // cols, i % cols
+    return np.stack([(col + 0.5 * (row % 2)) * s, row * (math.sqrt(3) / 2 * s)], axis=1).astype(np.float64)
+
+
+def line(n: int, spacing: float = 1.0) -> np.ndarray:
+    """n robots in a row along x from the origin, `spacing` metres apart (a path graph when the
+    radio range is at least the spacing and below twice it)."""
+    n = _count(n)
+    s = _spacing(spacing)
+    return np.stack([np.arange(n) * s, np.zeros(n)], axis=1).astype(np.float64)
+
+
+def disk(n: int, seed: int = 0, radius: float | None = None) -> np.ndarray:
+    """n robots uniform in a disk centred on the origin, of `radius` metres (default sqrt(n/pi):
+    one robot per m²)."""
+    n = _count(n)
+    r = math.sqrt(n / math.pi) if radius is None else float(radius)
+    if not (math.isfinite(r) and r > 0):
+        raise LayoutError(f"the disk radius must be a positive number of metres, got {radius!r}")
+    rng = np.random.default_rng(seed)
+    rho = r * np.sqrt(rng.uniform(0.0, 1.0, n))
+    theta = rng.uniform(0.0, 2 * math.pi, n)
+    return np.stack([rho * np.cos(theta), rho * np.sin(theta)], axis=1)
+
+
+NAMES = ("random", "grid", "hex", "line", "disk")
+
+
+def by_name(name: str, n: int, seed: int = 0, spacing: float | None = None,
+            arena: Sequence[float] | None = None, obstacles: Sequence[Sequence[float]] = (),
+            margin: float = 0.0) -> np.ndarray:
+    """A named layout (NAMES): random (in the arena rectangle when one is given, clear of the
+    obstacles), grid (spacing apart when given, else filling sqrt(n) m), hex, line (spacing apart,
+    default 1 m) or disk."""
+    if name == "random":
+        return random(n, seed, arena=arena, obstacles=obstacles, margin=margin)
+    if name == "grid":
+        side = None if spacing is None else _spacing(spacing) * math.ceil(math.sqrt(_count(n)))
+        return grid(n, arena=side)
+    if name == "hex":
+        return hex(n, 1.0 if spacing is None else spacing)
+    if name == "line":
+        return line(n, 1.0 if spacing is None else spacing)
+    if name == "disk":
+        return disk(n, seed)
+    raise LayoutError(f"no layout named {name!r} (layouts: {', '.join(NAMES)}, or a .csv file)")
 
 
 def from_csv(path: str | Path) -> np.ndarray:

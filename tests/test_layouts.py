@@ -68,3 +68,96 @@ def test_csv_empty_or_missing(tmp_path):
         layouts.from_csv(f)
     with pytest.raises(layouts.LayoutError, match="cannot read"):
         layouts.from_csv(tmp_path / "missing.csv")
+
+
+def _nearest(pos: np.ndarray) -> np.ndarray:
+    d = np.sqrt(((pos[:, None, :] - pos[None, :, :]) ** 2).sum(-1))
+    np.fill_diagonal(d, np.inf)
+    return d
+
+
+@pytest.mark.parametrize("n, spacing", [(1, 1.0), (7, 1.0), (50, 0.8), (101, 2.5)])
+def test_hex_lattice_spacing_and_six_neighbours(n, spacing):
+    pos = layouts.hex(n, spacing)
+    assert pos.shape == (n, 2) and pos[0].tolist() == [0.0, 0.0]
+    if n == 1:
+        return
+    d = _nearest(pos)
+    assert np.allclose(d.min(axis=1), spacing)  # no robot nearer than the spacing, each has one there
+    near = np.isclose(d, spacing).sum(axis=1)
+    assert near.min() >= 1 and near.max() <= 6  # six inside the lattice, fewer on its edges
+    assert near.max() == 6 or n < 50
+    # rows sqrt(3)/2 spacing apart, every other row shifted by half a spacing
+    ys = np.unique(np.round(pos[:, 1], 9))
+    assert np.allclose(np.diff(ys), math.sqrt(3) / 2 * spacing)
+    row1 = pos[np.isclose(pos[:, 1], ys[1])] if len(ys) > 1 else None
+    if row1 is not None:
+        assert math.isclose(row1[:, 0].min(), spacing / 2)
+
+
+def test_hex_patch_is_about_square():
+    pos = layouts.hex(400)
+    w, h = np.ptp(pos[:, 0]), np.ptp(pos[:, 1])
+    assert 0.8 < w / h < 1.25
+
+
+def test_line_spacing():
+    pos = layouts.line(5, 0.5)
+    assert pos.tolist() == [[0, 0], [0.5, 0], [1.0, 0], [1.5, 0], [2.0, 0]]
+    assert layouts.line(1).tolist() == [[0.0, 0.0]]
+
+
+def test_disk_radius_density_and_seed():
+    pos = layouts.disk(2000, seed=3)
+    r = math.sqrt(2000 / math.pi)  # one robot per m²
+    rho = np.hypot(pos[:, 0], pos[:, 1])
+    assert rho.max() <= r and rho.max() > 0.99 * r
+    # uniform over the area: half the robots within r / sqrt(2) (binomial sd ~ 1.1%)
+    assert abs(np.mean(rho < r / math.sqrt(2)) - 0.5) < 0.04
+    assert abs(pos.mean(axis=0)).max() < 0.5  # centred on the origin
+    np.testing.assert_array_equal(pos, layouts.disk(2000, seed=3))
+    assert not np.array_equal(pos, layouts.disk(2000, seed=4))
+    assert np.hypot(*layouts.disk(50, seed=0, radius=2.0).T).max() <= 2.0
+
+
+def test_random_in_a_rectangle_clear_of_obstacles():
+    obstacles = [(5.0, 5.0, 2.0), (0.0, 0.0, 3.0, 3.0)]
+    pos = layouts.random(500, seed=2, arena=(0, 0, 10, 8), obstacles=obstacles, margin=0.1)
+    assert pos[:, 0].min() >= 0.1 and pos[:, 0].max() <= 9.9
+    assert pos[:, 1].min() >= 0.1 and pos[:, 1].max() <= 7.9
+    assert np.hypot(pos[:, 0] - 5, pos[:, 1] - 5).min() >= 2.1
+    assert not np.any((pos[:, 0] < 3.1) & (pos[:, 1] < 3.1))
+    np.testing.assert_array_equal(pos, layouts.random(500, seed=2, arena=(0, 0, 10, 8),
+                                                      obstacles=obstacles, margin=0.1))
+    # the default square arena is unchanged by the new arguments
+    np.testing.assert_array_equal(layouts.random(30, seed=1), layouts.random(30, seed=1, arena=None))
+
+
+def test_random_with_no_room_or_bad_shapes():
+    with pytest.raises(layouts.LayoutError, match="no room"):
+        layouts.random(3, arena=(0, 0, 1, 1), obstacles=[(0.5, 0.5, 5.0)])
+    with pytest.raises(layouts.LayoutError, match="x0 < x1"):
+        layouts.random(3, arena=(0, 0, -1, 1))
+    with pytest.raises(layouts.LayoutError, match="do not fit"):
+        layouts.random(3, arena=(0, 0, 1, 1), margin=0.6)
+    with pytest.raises(layouts.LayoutError, match="circle"):
+        layouts.random(3, arena=(0, 0, 1, 1), obstacles=[(1, 2)])
+
+
+@pytest.mark.parametrize("bad", [0, -1, math.nan, math.inf])
+def test_bad_spacing_and_radius(bad):
+    with pytest.raises(layouts.LayoutError, match="spacing"):
+        layouts.hex(4, bad)
+    with pytest.raises(layouts.LayoutError, match="spacing"):
+        layouts.line(4, bad)
+    with pytest.raises(layouts.LayoutError, match="radius"):
+        layouts.disk(4, radius=bad)
+
+
+def test_by_name():
+    np.testing.assert_array_equal(layouts.by_name("hex", 9, spacing=2), layouts.hex(9, 2))
+    np.testing.assert_array_equal(layouts.by_name("disk", 9, seed=4), layouts.disk(9, 4))
+    np.testing.assert_array_equal(layouts.by_name("random", 9, seed=4), layouts.random(9, 4))
+    assert np.allclose(np.diff(layouts.by_name("grid", 9, spacing=0.5)[:3, 0]), 0.5)
+    with pytest.raises(layouts.LayoutError, match="no layout named 'spiral'"):
+        layouts.by_name("spiral", 3)
