@@ -393,7 +393,8 @@ def expand_program(forms: list[SExpr], diag: Diagnostics, file: str) -> Expanded
     visible = {**lib, **user}
     _expand_defs(user, visible, diag)
     if not rest:
-        diag.error(Span(file, 1, 1, 1, 1), "the program has no expression to evaluate (only definitions)")
+        what = "only definitions" if user else "nothing"
+        diag.error(Span(file, 1, 1, 1, 1), f"the program has no expression to evaluate (it holds {what})")
         return None
     if len(rest) > 1:
         diag.error(rest[1].span, f"a program is one expression, but this file has {len(rest)}; "

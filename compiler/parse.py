@@ -46,6 +46,7 @@ class SList:
 SExpr = Atom | Quoted | SList
 
 _NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
+_NUMBERISH = re.compile(r"[+-]?\.?\d[\d.eE+-]*$")  # looks like a number but may not be one
 
 
 @cache
@@ -66,6 +67,8 @@ def _atom(file: str, tok: lark.Token) -> Atom:
     span = _tok_span(file, tok)
     if _NUMBER.match(text):
         return Atom(float(text), span, text)
+    if _NUMBERISH.match(text):
+        raise CompileError(span, f"bad number '{text}'")
     if text in ("#t", "#f"):
         return Atom(1.0 if text == "#t" else 0.0, span, text)
     if text.startswith("#"):

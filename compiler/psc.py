@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import CompileErrors, compile_file, compile_source
+from . import CompileErrors, compile_source
 from .bytecode import Bytecode, BytecodeError
 from .disasm import DecodeError, listing
 
@@ -33,9 +33,30 @@ def _ram(data: bytes, capacity: int) -> tuple[int, int] | None:
     return p.vm_size(), p.scratch_size(capacity)
 
 
+def _read_source(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise UserError(f"cannot read {path}: {e.strerror}") from None
+    except UnicodeDecodeError:
+        raise UserError(f"cannot read {path}: it is not UTF-8 text") from None
+
+
+def _verified(path: Path, data: bytes) -> None:
+    """Have the VM's own verifier check the code, so a tool never lists what a robot refuses."""
+    try:
+        from ..native import Program
+    except ImportError:
+        return
+    try:
+        Program(data)
+    except BytecodeError as e:
+        raise UserError(f"{path}: {e}") from None
+
+
 def cmd_compile(args: argparse.Namespace) -> int:
     src = Path(args.source)
-    compiled = compile_file(src, max_depth=args.max_depth)
+    compiled = compile_source(_read_source(src), str(src), max_depth=args.max_depth)
     data = compiled.to_bytes(strip=args.strip)
     out = Path(args.output) if args.output else src.with_suffix(".psb")
     try:
@@ -69,6 +90,7 @@ def _read_psb(path: Path) -> Bytecode:
 
 def cmd_disasm(args: argparse.Namespace) -> int:
     bc = _read_psb(Path(args.program))
+    _verified(Path(args.program), Path(args.program).read_bytes())
     try:
         print(listing(bc))
     except DecodeError as e:
@@ -89,8 +111,10 @@ def cmd_sim(args: argparse.Namespace) -> int:
         path = Path(args.program)
         _read_psb(path)
         data = path.read_bytes()
+        _verified(path, data)
     else:
-        data = compile_file(args.program).to_bytes()
+        path = Path(args.program)
+        data = compile_source(_read_source(path), str(path)).to_bytes()
     return sim_cli.run(args, data)
 
 
