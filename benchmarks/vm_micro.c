@@ -15,7 +15,8 @@
  * Before timing, both run the same rounds from the same start and must agree bit for bit.
  *
  * Prints one line per (N, K), key=value pairs (benchmarks/bench_vm.py makes the table):
- *   n k deg cap dist_vm dist_c grad_vm disp_vm (robot-rounds per second; the best of R runs)
+ *   n k deg cap dist_vm dist_c grad_vm disp_vm (robot-rounds per second; the best of R runs,
+ *   the VM's and the hand loop's runs interleaved)
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -352,26 +353,42 @@ typedef void (*step_fn)(void *obj, uint32_t rounds);
 static void step_swarm(void *o, uint32_t r) { swarm_rounds(o, r); }
 static void step_hand(void *o, uint32_t r) { hand_rounds(o, r); }
 
-/* robot-rounds per second: the best of `reps` runs of at least `seconds` each */
-static double measure(step_fn step, void *obj, uint32_t n, double seconds, int reps)
+/* rounds that take at least `seconds` (from one timed round) */
+static uint32_t calibrate(step_fn step, void *obj, double seconds)
 {
-    double t0, t1, best = 0.0;
+    double t0 = now_s(), t1;
     uint32_t rounds;
-    int rep;
-    t0 = now_s();
     step(obj, 1);
     t1 = now_s();
     rounds = (uint32_t)(seconds / (t1 - t0 > 1e-9 ? t1 - t0 : 1e-9)) + 1u;
-    if (rounds < 2) rounds = 2;
-    for (rep = 0; rep < reps; rep++) {
-        double rate;
-        t0 = now_s();
-        step(obj, rounds);
-        t1 = now_s();
-        rate = (double)n * rounds / (t1 - t0);
-        if (rate > best) best = rate;
+    return rounds < 2 ? 2 : rounds;
+}
+
+static double timed(step_fn step, void *obj, uint32_t n, uint32_t rounds)
+{
+    double t0 = now_s(), t1;
+    step(obj, rounds);
+    t1 = now_s();
+    return (double)n * rounds / (t1 - t0);
+}
+
+/* robot-rounds per second of up to two subjects, the best of `reps` runs of at least
+ * `seconds` each, their runs interleaved so that both see the same machine */
+static void measure(step_fn step[2], void *obj[2], int nsub, uint32_t n, double seconds, int reps,
+                    double best[2])
+{
+    uint32_t rounds[2];
+    int rep, k;
+    for (k = 0; k < nsub; k++) {
+        rounds[k] = calibrate(step[k], obj[k], seconds);
+        best[k] = 0.0;
     }
-    return best;
+    for (rep = 0; rep < reps; rep++) {
+        for (k = 0; k < nsub; k++) {
+            double rate = timed(step[k], obj[k], n, rounds[k]);
+            if (rate > best[k]) best[k] = rate;
+        }
+    }
 }
 
 int main(int argc, char **argv)
@@ -403,7 +420,9 @@ int main(int argc, char **argv)
     }
     for (; a + 1 < argc; a += 2) {
         uint32_t n = (uint32_t)atol(argv[a]), i;
-        double k = atof(argv[a + 1]), dist_vm, dist_c, grad_vm, disp_vm;
+        double k = atof(argv[a + 1]), best[2], dist_vm, dist_c, grad_vm, disp_vm;
+        step_fn steps[2];
+        void *objs[2];
         graph g;
         swarm s;
         hand h;
@@ -422,17 +441,23 @@ int main(int argc, char **argv)
                 die("distance-to: the VM and the hand-written loop disagree");
             }
         }
-        dist_c = measure(step_hand, &h, n, seconds, reps);
-        dist_vm = measure(step_swarm, &s, n, seconds, reps);
+        steps[0] = step_swarm; objs[0] = &s;
+        steps[1] = step_hand; objs[1] = &h;
+        measure(steps, objs, 2, n, seconds, reps, best);
+        dist_vm = best[0];
+        dist_c = best[1];
         swarm_free(&s);
         free(h.d[0]); free(h.d[1]); free(h.source);
 
         swarm_init(&s, &g, &progs[1], INFINITY);
-        grad_vm = measure(step_swarm, &s, n, seconds, reps);
+        objs[0] = &s;
+        measure(steps, objs, 1, n, seconds, reps, best);
+        grad_vm = best[0];
         swarm_free(&s);
 
         swarm_init(&s, &g, &progs[2], 0.0f);
-        disp_vm = measure(step_swarm, &s, n, seconds, reps);
+        measure(steps, objs, 1, n, seconds, reps, best);
+        disp_vm = best[0];
         if (s.sink != s.sink) fprintf(stderr, "(disperse sink is NaN)\n");
         swarm_free(&s);
 
