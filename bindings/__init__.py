@@ -16,9 +16,9 @@ from typing import Any
 
 from .compiler.bytecode import BytecodeError
 from .native import LoadError, Program, status_name
-from .sim import Swarm, layouts
+from .sim import Swarm, World, layouts
 
-__all__ = ["BytecodeError", "LoadError", "Program", "Swarm", "compile", "compile_file", "layouts",
+__all__ = ["BytecodeError", "LoadError", "Program", "Swarm", "World", "compile", "compile_file", "layouts",
            "status_name"]
 
 

@@ -6,5 +6,6 @@ round k-1's exports. layouts.py places robots; cli.py is `psc sim`.
 
 from . import layouts
 from .swarm import Swarm
+from .world import World
 
-__all__ = ["Swarm", "layouts"]
+__all__ = ["Swarm", "World", "layouts"]
