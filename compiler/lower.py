@@ -177,7 +177,7 @@ class FnGen:
             self.emit("ONE")
         elif x == math.inf:
             self.emit("INF")
-        elif x == int(x) and -128 <= x <= 127 and not (x == 0.0):
+        elif math.isfinite(x) and x == int(x) and -128 <= x <= 127 and x != 0.0:
             self.emit("INT", int(x))
         else:
             self.emit("CONST", self.prog.const(x))

@@ -1,13 +1,57 @@
 """Between infer and lower: substitute each pure value bound by `let` (or by inlining a call)
-and used once at its use, so `(distance-to (= (id) 0))` needs no stack slot for its argument.
+and used once at its use, so `(distance-to (= (id) 0))` needs no stack slot for its argument;
+then fold constant arithmetic.
 
 Only pure values move: no state, no neighbours, no effects, no randomness, so evaluating them
-later, or not at all in an untaken branch, changes nothing."""
+later, or not at all in an untaken branch, changes nothing. Only operations that IEEE-754
+rounds exactly in float32 are folded (numpy float32 gives the bits the VM would), never a
+transcendental function, whose result depends on the target's maths library."""
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
 from . import ast as A
 from .lower import _children, _pure
+from .shapes import NUM
+
+
+def _f32_min(a: np.float32, b: np.float32) -> np.float32:  # ps_min: a NaN loses
+    return b if np.isnan(a) else a if np.isnan(b) else min(a, b)
+
+
+def _f32_max(a: np.float32, b: np.float32) -> np.float32:
+    return b if np.isnan(a) else a if np.isnan(b) else max(a, b)
+
+
+def _mod_floor(a: np.float32, b: np.float32) -> np.float32:
+    r = np.fmod(a, b)
+    return r + b if r != 0 and (r < 0) != (b < 0) else r
+
+
+_FOLD = {
+    "+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b, "/": lambda a, b: a / b,
+    "min": _f32_min, "max": _f32_max, "mod": _mod_floor, "rem": np.fmod,
+    "<": lambda a, b: a < b, "<=": lambda a, b: a <= b, ">": lambda a, b: a > b, ">=": lambda a, b: a >= b,
+    "=": lambda a, b: a == b, "and": lambda a, b: a != 0 and b != 0, "or": lambda a, b: a != 0 or b != 0,
+    "neg": lambda a: -a, "abs": abs, "floor": np.floor, "ceil": np.ceil, "sqrt": np.sqrt,
+    "not": lambda a: a == 0,
+}
+_CONSTANTS = {"pi": math.pi, "e": math.e, "inf": math.inf}
+
+
+def _fold(n: A.Node) -> A.Node:
+    if not isinstance(n, A.Prim) or n.shape != NUM:
+        return n
+    if n.name in _CONSTANTS:
+        return A.Const(float(np.float32(_CONSTANTS[n.name])), span=n.span, shape=NUM)
+    if n.name not in _FOLD or not all(isinstance(a, A.Const) and a.shape == NUM for a in n.args):
+        return n
+    with np.errstate(all="ignore"):
+        value = _FOLD[n.name](*(np.float32(a.value) for a in n.args))  # type: ignore[attr-defined]
+    return A.Const(float(np.float32(value)), span=n.span, shape=NUM)
 
 
 def _count(n: A.Node, counts: dict[A.Binding, int]) -> None:
@@ -20,10 +64,12 @@ def _count(n: A.Node, counts: dict[A.Binding, int]) -> None:
 def _rewrite(n: A.Node, subst: dict[A.Binding, A.Node], counts: dict[A.Binding, int]) -> A.Node:
     if isinstance(n, A.Var) and n.binding in subst:
         return subst[n.binding]
-    if isinstance(n, A.Let) and counts.get(n.binding, 0) == 1 and _pure(n.value) \
-            and not isinstance(n.value, A.Var):
-        subst[n.binding] = _rewrite(n.value, subst, counts)
-        return _rewrite(n.body, subst, counts)
+    if isinstance(n, A.Let):
+        value = _rewrite(n.value, subst, counts)
+        n.value = value
+        if counts.get(n.binding, 0) == 1 and _pure(value) and not isinstance(value, A.Var):
+            subst[n.binding] = value
+            return _rewrite(n.body, subst, counts)
     for k, v in vars(n).items():
         if k in ("span", "shape", "instance"):
             continue
@@ -32,7 +78,7 @@ def _rewrite(n: A.Node, subst: dict[A.Binding, A.Node], counts: dict[A.Binding, 
                            else x for x in v])
         elif isinstance(v, A.Node) and not isinstance(v, A.FnVal):
             setattr(n, k, _rewrite(v, subst, counts))
-    return n
+    return _fold(n)
 
 
 def simplify(node: A.Node) -> A.Node:
