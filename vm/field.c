@@ -1,127 +1,119 @@
 /* field.c: field sections, the instructions between FBEGIN(IF) and FOLD(N)/FOLDKEY.
  *
- * A field is one float per neighbour taking part in the section (sc->m of them, packed).
- * Each instruction is one tight loop over the neighbours: gathering from the HAL's table,
- * filling, or folding. FBEGINIF packs the indices of the neighbours in the domain; FBEGIN
- * takes all of them and the loops skip the index list.
+ * A field is one float per neighbour taking part in the section (m of them, packed), reached
+ * through the field stack of pointers (see struct ps_scratch). The gathers are short loops in
+ * vm.c; here are the domain selection, FMUX and the folds.
  */
-#include <string.h>
-
 #include "ps_internal.h"
 #include "ps_math.h"
 #include "opcodes.h"
 
-void ps_field_begin(ps_scratch *sc)
+/* FBEGINIF: the indices of the neighbours whose export[slot] != 0, packed into idx. */
+uint32_t ps_field_select(const ps_nbr_table *nbr, uint32_t slot, uint32_t *idx)
 {
-    sc->m = sc->nbr.count;
-    sc->all = 1;
-}
-
-void ps_field_begin_if(ps_scratch *sc, uint32_t slot)
-{
-    const float *const *ex = sc->nbr.exports;
-    uint32_t k, m = 0, n = sc->nbr.count;
+    const float *const *ex = nbr->exports;
+    uint32_t k, m = 0, n = nbr->count;
     for (k = 0; k < n; k++)
-        if (ex[k][slot] != 0.0f) sc->idx[m++] = k;
-    sc->m = m;
-    sc->all = 0;
+        if (ex[k][slot] != 0.0f) idx[m++] = k;
+    return m;
 }
 
-void ps_field_nbr(const ps_scratch *sc, float *dst, uint32_t slot)
+/* out := (c != 0 ? a : b), per neighbour. */
+void ps_field_mux(float *out, const float *c, const float *a, const float *b, uint32_t m)
 {
-    const float *const *ex = sc->nbr.exports;
-    uint32_t j, m = sc->m;
-    if (sc->all) {
-        for (j = 0; j < m; j++) dst[j] = ex[j][slot];
-    } else {
-        const uint32_t *idx = sc->idx;
-        for (j = 0; j < m; j++) dst[j] = ex[idx[j]][slot];
-    }
+    uint32_t j;
+    for (j = 0; j < m; j++) out[j] = c[j] != 0.0f ? a[j] : b[j];
 }
 
-/* dst := src (one of the HAL's per-neighbour arrays) for the section's neighbours. */
-void ps_field_gather(const ps_scratch *sc, float *dst, const float *src)
-{
-    uint32_t j, m = sc->m;
-    if (sc->all) {
-        for (j = 0; j < m; j++) dst[j] = src[j];   /* a loop: m is often a handful */
-    } else {
-        const uint32_t *idx = sc->idx;
-        for (j = 0; j < m; j++) dst[j] = src[idx[j]];
-    }
-}
-
-void ps_field_fill(const ps_scratch *sc, float *dst, float v)
-{
-    uint32_t j, m = sc->m;
-    for (j = 0; j < m; j++) dst[j] = v;
-}
-
-void ps_field_copy(const ps_scratch *sc, float *dst, const float *src)
-{
-    if (sc->m && dst != src) memmove(dst, src, sc->m * sizeof *dst);
-}
-
-/* c := (c != 0 ? a : b), per neighbour. */
-void ps_field_mux(const ps_scratch *sc, float *c, const float *a, const float *b)
-{
-    uint32_t j, m = sc->m;
-    for (j = 0; j < m; j++) c[j] = c[j] != 0.0f ? a[j] : b[j];
-}
-
-/* Does tuple x (component i at x[i * xs]) beat tuple y lexicographically, for MIN (max 0)
- * or MAX (max 1)? A NaN component never wins; equal tuples do not beat each other. */
-static int beats(const float *x, uint32_t xs, const float *y, uint32_t ys, uint32_t w, int max)
+/* Does the tuple of f at neighbour j beat the tuple of g at k (g NULL: every component id),
+ * lexicographically, for MIN (max 0) or MAX (max 1)? +1 it wins, -1 it loses, 0 equal.
+ * At the first component where they differ, a NaN loses; both NaN count as equal. */
+static int lex(const float *const *f, uint32_t j, const float *const *g, uint32_t k, uint32_t w,
+               float id, int max)
 {
     uint32_t i;
     for (i = 0; i < w; i++) {
-        float a = x[i * xs], b = y[i * ys];
-        if (a == b) continue;
-        if (a != a) {
-            if (b != b) continue;   /* both NaN: equal here */
-            return 0;
-        }
+        float a = f[i][j], b = g ? g[i][k] : id;
+        if (a == b || (a != a && b != b)) continue;
+        if (a != a) return -1;
         if (b != b) return 1;
-        return max ? a > b : a < b;
+        return (max ? a > b : a < b) ? 1 : -1;
     }
     return 0;
 }
 
-/* Fold `width` fields f[0], f[1*cap], ... into out[0 .. width). */
-void ps_fold(const ps_scratch *sc, uint32_t kind, const float *f, uint32_t width, float range,
+/* The first neighbour whose tuple (w fields f) is least (MIN) or greatest (MAX), among those
+ * that do not lose to the identity (every component +inf for MIN, -inf for MAX); m if none. */
+static uint32_t lex_best(const float *const *f, uint32_t w, uint32_t m, float id, int max)
+{
+    uint32_t j, best = m;
+    for (j = 0; j < m; j++) {
+        if (best == m ? lex(f, j, 0, 0, w, id, max) >= 0 : lex(f, j, f, best, w, id, max) > 0)
+            best = j;
+    }
+    return best;
+}
+
+/* min-hood (max 0) or max-hood (max 1) of one field: the first value that is least (greatest);
+ * a NaN never wins; +inf (-inf) if there is none. Four partial folds break the chain of
+ * dependent compares; they give the same value except that, among equal values, the
+ * sequential fold keeps the first, which matters only for the sign of a zero: it is fixed up. */
+static float fold_minmax(const float *x, uint32_t m, int max)
+{
+    float a0, a1, a2, a3;
+    uint32_t j = 0;
+    a0 = a1 = a2 = a3 = max ? -INFINITY : INFINITY;
+    if (max) {
+        for (; j + 4u <= m; j += 4u) {
+            a0 = x[j] > a0 ? x[j] : a0;
+            a1 = x[j + 1u] > a1 ? x[j + 1u] : a1;
+            a2 = x[j + 2u] > a2 ? x[j + 2u] : a2;
+            a3 = x[j + 3u] > a3 ? x[j + 3u] : a3;
+        }
+        for (; j < m; j++) a0 = x[j] > a0 ? x[j] : a0;
+        a0 = a1 > a0 ? a1 : a0;
+        a2 = a3 > a2 ? a3 : a2;
+        a0 = a2 > a0 ? a2 : a0;
+    } else {
+        for (; j + 4u <= m; j += 4u) {
+            a0 = x[j] < a0 ? x[j] : a0;
+            a1 = x[j + 1u] < a1 ? x[j + 1u] : a1;
+            a2 = x[j + 2u] < a2 ? x[j + 2u] : a2;
+            a3 = x[j + 3u] < a3 ? x[j + 3u] : a3;
+        }
+        for (; j < m; j++) a0 = x[j] < a0 ? x[j] : a0;
+        a0 = a1 < a0 ? a1 : a0;
+        a2 = a3 < a2 ? a3 : a2;
+        a0 = a2 < a0 ? a2 : a0;
+    }
+    if (a0 == 0.0f)   /* +0 or -0: the first zero's */
+        for (j = 0; j < m; j++)
+            if (x[j] == 0.0f) return x[j];
+    return a0;
+}
+
+void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, float range,
              float *out)
 {
-    uint32_t cap = sc->capacity, m = sc->m, i, j;
+    uint32_t i, j;
 
-    if ((kind == PS_HOOD_MIN || kind == PS_HOOD_MAX) && width > 1) {
-        /* lexicographic: the first neighbour that beats the best so far; the identity
-         * (every component +inf for MIN, -inf for MAX) stands until one does not lose to it */
+    if (kind == PS_HOOD_MIN || kind == PS_HOOD_MAX) {
         int max = kind == PS_HOOD_MAX;
         float id = max ? -INFINITY : INFINITY;
-        uint32_t best = m;   /* m: none yet */
-        for (i = 0; i < width; i++) out[i] = id;
-        for (j = 0; j < m; j++) {
-            if (best == m ? !beats(out, 1, f + j, cap, width, max)
-                          : beats(f + j, cap, f + best, cap, width, max))
-                best = j;
+        if (width == 1) {
+            out[0] = fold_minmax(f[0], m, max);
+        } else {
+            /* lexicographic: the first neighbour that beats the best so far */
+            uint32_t best = lex_best(f, width, m, id, max);
+            for (i = 0; i < width; i++) out[i] = best < m ? f[i][best] : id;
         }
-        if (best < m)
-            for (i = 0; i < width; i++) out[i] = f[i * cap + best];
         return;
     }
 
     for (i = 0; i < width; i++) {
-        const float *x = f + i * cap;
+        const float *x = f[i];
         float acc;
         switch (kind) {
-        case PS_HOOD_MIN:
-            acc = INFINITY;
-            for (j = 0; j < m; j++) acc = x[j] < acc ? x[j] : acc;   /* a NaN never wins */
-            break;
-        case PS_HOOD_MAX:
-            acc = -INFINITY;
-            for (j = 0; j < m; j++) acc = x[j] > acc ? x[j] : acc;
-            break;
         case PS_HOOD_SUM:
         case PS_HOOD_INT:
             acc = 0.0f;
@@ -144,22 +136,14 @@ void ps_fold(const ps_scratch *sc, uint32_t kind, const float *f, uint32_t width
     }
 }
 
-/* FOLDKEY: the values (nvalues fields from `values`) of the neighbour whose key (nkeys fields
- * from `keys`) is least (MIN) or greatest (MAX), lexicographically, the first on ties.
+/* FOLDKEY: the values (nvalues fields) of the neighbour whose key (nkeys fields) is least
+ * (MIN) or greatest (MAX), lexicographically, the first on ties.
  * No neighbour (or none whose key stands against the identity): +inf / -inf everywhere. */
-void ps_fold_key(const ps_scratch *sc, uint32_t kind, const float *values, uint32_t nvalues,
-                 const float *keys, uint32_t nkeys, float *out)
+void ps_fold_key(uint32_t kind, const float *const *values, uint32_t nvalues,
+                 const float *const *keys, uint32_t nkeys, uint32_t m, float *out)
 {
-    uint32_t cap = sc->capacity, m = sc->m, best = m, i, j;
     int max = kind == PS_HOOD_MAX;
     float id = max ? -INFINITY : INFINITY;
-    float ident[1];
-
-    ident[0] = id;
-    for (j = 0; j < m; j++) {
-        if (best == m ? !beats(ident, 0, keys + j, cap, nkeys, max)
-                      : beats(keys + j, cap, keys + best, cap, nkeys, max))
-            best = j;
-    }
-    for (i = 0; i < nvalues; i++) out[i] = best < m ? values[i * cap + best] : id;
+    uint32_t i, best = lex_best(keys, nkeys, m, id, max);
+    for (i = 0; i < nvalues; i++) out[i] = best < m ? values[i][best] : id;
 }

@@ -52,40 +52,45 @@ typedef struct ps_frame {
 } ps_frame;
 
 /* One thread's working memory: this struct, then S, the frames, F (max_fstack fields of
- * capacity floats each), the section's neighbour index list and the round's export copy. */
+ * capacity floats each), the field stack (max_fstack pointers), the section's neighbour index
+ * list and the round's export copy.
+ *
+ * The field stack holds pointers, not floats: slot j of a field section points either at an
+ * array of the HAL's table (FRANGE, FVEC, FLAG over every neighbour alias it, read-only) or
+ * at a buffer of F, and an instruction that computes a field writes it into its destination
+ * slot's own buffer F + j * capacity. FLOCAL copies a pointer. So that no write can reach a
+ * field still in use, slot j only ever points at a HAL array or at the buffer of a slot
+ * k <= j (FSLIDE copies a field down when it would break this). */
 struct ps_scratch {
     const ps_program *prog;
     uint32_t capacity;        /* neighbours a round can see (more are ignored) */
     uint32_t has_fields;      /* the program has a field section: read the neighbour table */
+    uint32_t writes_exports;  /* the code has EXPORT, EXPORTN or DOMAIN */
     uint32_t s_size;          /* floats in S */
     float *S;
     ps_frame *frames;         /* prog->max_depth of them */
-    float *F;                 /* field j is F + j * capacity */
+    float *F;                 /* the own buffer of field slot j is F + j * capacity */
+    const float **fl;         /* the field stack: prog->max_fstack pointers */
     uint32_t *idx;            /* neighbours in the current section, when not all of them */
     float *exports;           /* this round's export, committed to the robot at its end */
     ps_nbr_table nbr;         /* this round's neighbours, count clamped to capacity */
-    uint32_t m;               /* neighbours in the current section */
-    uint32_t all;             /* 1: the section is every neighbour, idx is not used */
 };
 
 /* verify.c: check every instruction of a loaded program (docs/bytecode.md "Verification"). */
 ps_status ps_verify(const ps_program *prog, ps_error *err);
 
-/* pointwise.c: apply function fn to n values: x[i] := fn(x[i]) or x[i] := x[i] fn y[i]. */
-void ps_apply1(uint32_t fn, float *x, uint32_t n);
-void ps_apply2(uint32_t fn, float *x, const float *y, uint32_t n);
+/* pointwise.c: apply function fn to n values: out[i] := fn(x[i]) or out[i] := x[i] fn y[i].
+ * out may be x or y (each element is read before it is written). */
+void ps_apply1(uint32_t fn, float *out, const float *x, uint32_t n);
+void ps_apply2(uint32_t fn, float *out, const float *x, const float *y, uint32_t n);
 
-/* field.c: the field-section instructions and folds. Fields hold sc->m floats. */
-void ps_field_begin(ps_scratch *sc);
-void ps_field_begin_if(ps_scratch *sc, uint32_t slot);
-void ps_field_nbr(const ps_scratch *sc, float *dst, uint32_t slot);
-void ps_field_gather(const ps_scratch *sc, float *dst, const float *src);
-void ps_field_fill(const ps_scratch *sc, float *dst, float v);
-void ps_field_copy(const ps_scratch *sc, float *dst, const float *src);
-void ps_field_mux(const ps_scratch *sc, float *c, const float *a, const float *b);
-void ps_fold(const ps_scratch *sc, uint32_t kind, const float *f, uint32_t width, float range,
+/* field.c: the field-section loops and folds over the m neighbours of a section. */
+uint32_t ps_field_select(const ps_nbr_table *nbr, uint32_t slot, uint32_t *idx);
+void ps_field_mux(float *out, const float *c, const float *a, const float *b, uint32_t m);
+/* Fold fields f[0 .. width) into out[0 .. width) (range: the comm range, for INT). */
+void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, float range,
              float *out);
-void ps_fold_key(const ps_scratch *sc, uint32_t kind, const float *values, uint32_t nvalues,
-                 const float *keys, uint32_t nkeys, float *out);
+void ps_fold_key(uint32_t kind, const float *const *values, uint32_t nvalues,
+                 const float *const *keys, uint32_t nkeys, uint32_t m, float *out);
 
 #endif

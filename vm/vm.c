@@ -116,18 +116,19 @@ uint32_t ps_scratch_size(const ps_program *prog, uint32_t nbr_capacity)
     n = add_sz(n, array_sz(s_floats(prog), 4));
     n = add_sz(n, array_sz(prog->max_depth, (uint32_t)sizeof(ps_frame)));
     n = add_sz(n, array_sz(mul_sz(prog->max_fstack, nbr_capacity), 4));
+    n = add_sz(n, array_sz(prog->max_fstack, (uint32_t)sizeof(const float *)));
     n = add_sz(n, array_sz(nbr_capacity, 4));
     n = add_sz(n, array_sz(prog->nexport, 4));
     return n == SIZE_OVERFLOW ? 0 : n;
 }
 
-/* does the (verified) code contain a field section? */
-static uint32_t has_fields(const ps_program *prog)
+/* does the (verified) code contain opcode a, b or c? */
+static uint32_t has_op(const ps_program *prog, uint32_t a, uint32_t b, uint32_t c)
 {
     uint32_t pc = 0;
     while (pc < prog->code_len) {
         uint32_t op = prog->code[pc];
-        if (op == PS_OP_FBEGIN || op == PS_OP_FBEGINIF) return 1;
+        if (op == a || op == b || op == c) return 1;
         pc += ps_op_size(op);
     }
     return 0;
@@ -145,7 +146,8 @@ ps_scratch *ps_scratch_init(void *mem, uint32_t size, const ps_program *prog, ui
     memset(sc, 0, sizeof *sc);
     sc->prog = prog;
     sc->capacity = nbr_capacity;
-    sc->has_fields = has_fields(prog);
+    sc->has_fields = has_op(prog, PS_OP_FBEGIN, PS_OP_FBEGINIF, PS_OP_FBEGIN);
+    sc->writes_exports = has_op(prog, PS_OP_EXPORT, PS_OP_EXPORTN, PS_OP_DOMAIN);
     sc->s_size = s_floats(prog);
     at = (uint8_t *)mem + align_up((uint32_t)sizeof(struct ps_scratch));
     sc->S = (float *)(void *)at;
@@ -154,6 +156,8 @@ ps_scratch *ps_scratch_init(void *mem, uint32_t size, const ps_program *prog, ui
     at += array_sz(prog->max_depth, (uint32_t)sizeof(ps_frame));
     sc->F = (float *)(void *)at;
     at += array_sz(prog->max_fstack * nbr_capacity, 4);
+    sc->fl = (const float **)(void *)at;
+    at += array_sz(prog->max_fstack, (uint32_t)sizeof(const float *));
     sc->idx = (uint32_t *)(void *)at;
     at += array_sz(nbr_capacity, 4);
     sc->exports = (float *)(void *)at;
@@ -188,6 +192,16 @@ static float rnd01(ps_vm *vm)
     return (float)(hash32(vm->rng) >> 8) * (1.0f / 16777216.0f);
 }
 
+/* A field of the HAL's table over the section's neighbours: the array itself when the section
+ * is all of them, else gathered into dst. */
+static const float *hal_field(float *dst, const float *src, const uint32_t *sel, uint32_t m)
+{
+    uint32_t j;
+    if (!sel) return src;
+    for (j = 0; j < m; j++) dst[j] = src[sel[j]];
+    return dst;
+}
+
 typedef struct run_result {
     ps_status status;
     uint32_t pc;
@@ -206,7 +220,10 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
     uint32_t *const stamp = PS_VM_STAMP(vm);
     float *const ex = sc->exports;
     float *const F = sc->F;
-    const uint32_t cap = sc->capacity;
+    const float **const fl = sc->fl;
+    const uint32_t cap = sc->capacity, round = vm->round;
+    const uint32_t *sel = NULL;   /* the section's neighbours, NULL: all of them */
+    uint32_t m = 0;               /* how many */
     uint32_t fdepth = 0, depth = 0, nret = p->out_width, left = budget;
     run_result res;
 
@@ -291,11 +308,11 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         }
         case PS_OP_VUN:
             A = ip[0]; B = ip[1]; ip += 2;
-            ps_apply1(A, sp - B, B);
+            ps_apply1(A, sp - B, sp - B, B);
             break;
         case PS_OP_VBIN:
             A = ip[0]; B = ip[1]; ip += 2;
-            ps_apply2(A, sp - 2 * B, sp - B, B);
+            ps_apply2(A, sp - 2 * B, sp - 2 * B, sp - B, B);
             sp -= B;
             break;
 
@@ -314,7 +331,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         /* state */
         case PS_OP_REPFRESH:
             A = ip[0]; off = ps_rd16(ip + 1); ip += 3;
-            if (stamp[A] == vm->round - 1u) ip += off;
+            if (stamp[A] == round - 1u) ip += off;
             break;
         case PS_OP_GETREP: *sp++ = state[*ip++]; break;
         case PS_OP_GETREPN:
@@ -331,12 +348,12 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         case PS_OP_SETREP:
             A = *ip++;
             state[A] = sp[-1];
-            stamp[A] = vm->round;
+            stamp[A] = round;
             break;
         case PS_OP_SETREPN:
             A = ip[0]; B = ip[1]; ip += 2;
             for (i = 0; i < B; i++) state[A + i] = sp[(int32_t)i - (int32_t)B];
-            stamp[A] = vm->round;
+            stamp[A] = round;
             break;
 
         /* exports */
@@ -376,47 +393,80 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             if (hal->probe) hal->probe(ctx, A, sp - B, B);
             break;
 
-        /* field sections: field j is F + j * cap */
-        case PS_OP_FBEGIN: ps_field_begin(sc); break;
-        case PS_OP_FBEGINIF: ps_field_begin_if(sc, *ip++); break;
-        case PS_OP_FNBR: ps_field_nbr(sc, F + fdepth++ * cap, *ip++); break;
-        case PS_OP_FRANGE: ps_field_gather(sc, F + fdepth++ * cap, sc->nbr.range); break;
-        case PS_OP_FVEC:
-            ps_field_gather(sc, F + fdepth++ * cap, sc->nbr.vec_x);
-            ps_field_gather(sc, F + fdepth++ * cap, sc->nbr.vec_y);
+        /* field sections: slot j of the field stack fl points at its field (struct
+         * ps_scratch says which); a computed field goes into its slot's own buffer OWN(j) */
+#define OWN(j) (F + (j) * cap)
+        case PS_OP_FBEGIN: m = sc->nbr.count; sel = NULL; break;
+        case PS_OP_FBEGINIF: sel = sc->idx; m = ps_field_select(&sc->nbr, *ip++, sc->idx); break;
+        case PS_OP_FNBR: {
+            const float *const *nx = sc->nbr.exports;
+            float *d = OWN(fdepth);
+            A = *ip++;
+            if (sel) for (i = 0; i < m; i++) d[i] = nx[sel[i]][A];
+            else for (i = 0; i < m; i++) d[i] = nx[i][A];
+            fl[fdepth++] = d;
             break;
-        case PS_OP_FLAG: ps_field_gather(sc, F + fdepth++ * cap, sc->nbr.lag); break;
-        case PS_OP_FSCALAR: ps_field_fill(sc, F + fdepth++ * cap, fp[*ip++]); break;
-        case PS_OP_FLOCAL: ps_field_copy(sc, F + fdepth * cap, F + *ip++ * cap); fdepth++; break;
+        }
+        case PS_OP_FRANGE: fl[fdepth] = hal_field(OWN(fdepth), sc->nbr.range, sel, m); fdepth++; break;
+        case PS_OP_FVEC:
+            fl[fdepth] = hal_field(OWN(fdepth), sc->nbr.vec_x, sel, m);
+            fdepth++;
+            fl[fdepth] = hal_field(OWN(fdepth), sc->nbr.vec_y, sel, m);
+            fdepth++;
+            break;
+        case PS_OP_FLAG: fl[fdepth] = hal_field(OWN(fdepth), sc->nbr.lag, sel, m); fdepth++; break;
+        case PS_OP_FSCALAR: {
+            float v = fp[*ip++], *d = OWN(fdepth);
+            for (i = 0; i < m; i++) d[i] = v;
+            fl[fdepth++] = d;
+            break;
+        }
+        case PS_OP_FLOCAL: fl[fdepth] = fl[*ip++]; fdepth++; break;
         case PS_OP_FSLIDE:
             A = ip[0]; B = ip[1]; ip += 2;
-            for (i = 0; i < A; i++)
-                ps_field_copy(sc, F + (fdepth - A - B + i) * cap, F + (fdepth - A + i) * cap);
+            for (i = 0; i < A; i++) {
+                /* slot t := slot s; copied down if s points at the buffer of a slot above t */
+                uint32_t t = fdepth - A - B + i, s = fdepth - A + i, k;
+                const float *src = fl[s];
+                for (k = t + 1u; k <= s && src != OWN(k); k++) continue;
+                if (k <= s) {
+                    float *d = OWN(t);
+                    for (k = 0; k < m; k++) d[k] = src[k];
+                    src = d;
+                }
+                fl[t] = src;
+            }
             fdepth -= B;
             break;
-        case PS_OP_FUN: ps_apply1(*ip++, F + (fdepth - 1) * cap, sc->m); break;
+        case PS_OP_FUN:
+            ps_apply1(*ip++, OWN(fdepth - 1), fl[fdepth - 1], m);
+            fl[fdepth - 1] = OWN(fdepth - 1);
+            break;
         case PS_OP_FBIN:
-            ps_apply2(*ip++, F + (fdepth - 2) * cap, F + (fdepth - 1) * cap, sc->m);
+            ps_apply2(*ip++, OWN(fdepth - 2), fl[fdepth - 2], fl[fdepth - 1], m);
+            fl[fdepth - 2] = OWN(fdepth - 2);
             fdepth--;
             break;
         case PS_OP_FMUX:
-            ps_field_mux(sc, F + (fdepth - 3) * cap, F + (fdepth - 2) * cap, F + (fdepth - 1) * cap);
+            ps_field_mux(OWN(fdepth - 3), fl[fdepth - 3], fl[fdepth - 2], fl[fdepth - 1], m);
+            fl[fdepth - 3] = OWN(fdepth - 3);
             fdepth -= 2;
             break;
+#undef OWN
         case PS_OP_FOLD:
         case PS_OP_FOLDN:
             A = ip[0];
             B = at[0] == PS_OP_FOLD ? 1u : ip[1];
             ip += at[0] == PS_OP_FOLD ? 1 : 2;
-            ps_fold(sc, A, F, B, A == PS_HOOD_INT ? sense1(hal, ctx, PS_SENSE_COMM_RANGE) : 0.0f, sp);
+            ps_fold(A, fl, B, m, A == PS_HOOD_INT ? sense1(hal, ctx, PS_SENSE_COMM_RANGE) : 0.0f, sp);
             sp += B;
             fdepth = 0;
             break;
         case PS_OP_FOLDKEY: {
             uint32_t C;
             A = ip[0]; B = ip[1]; C = ip[2]; ip += 3;
-            /* F holds the C value fields, then the B key fields on top */
-            ps_fold_key(sc, A, F, C, F + C * cap, B, sp);
+            /* the C value fields, then the B key fields on top */
+            ps_fold_key(A, fl, C, fl + C, B, m, sp);
             sp += C;
             fdepth = 0;
             break;
@@ -461,8 +511,9 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
     }
     p = vm->prog;
     vm->round++;
-    /* this round's export starts as the last one, with the domain flags down */
-    {
+    /* this round's export starts as the last one, with the domain flags down; a program that
+     * never writes an export (only mirrors) needs no copy of it */
+    if (sc->writes_exports) {
         const float *prev = PS_VM_EXPORT(vm);
         for (i = 0; i < p->ndomain; i++) sc->exports[i] = 0.0f;
         for (; i < p->nexport; i++) sc->exports[i] = prev[i];
@@ -477,8 +528,6 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         hal->neighbours(ctx, &sc->nbr);
         if (sc->nbr.count > sc->capacity) sc->nbr.count = sc->capacity;
     }
-    sc->m = 0;
-    sc->all = 1;
 
     r = run(vm, sc, hal, ctx, budget, dt);
     vm->status = r.status;
@@ -487,8 +536,11 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
     if (r.status == PS_OK) {
         float *ex = PS_VM_EXPORT(vm);
         const float *state = PS_VM_STATE(vm);
-        for (i = 0; i < p->nmirror; i++) sc->exports[p->mirrors[2u * i]] = state[p->mirrors[2u * i + 1u]];
-        for (i = 0; i < p->nexport; i++) ex[i] = sc->exports[i];
+        if (sc->writes_exports)
+            for (i = 0; i < p->nexport; i++) ex[i] = sc->exports[i];
+        else
+            for (i = 0; i < p->ndomain; i++) ex[i] = 0.0f;
+        for (i = 0; i < p->nmirror; i++) ex[p->mirrors[2u * i]] = state[p->mirrors[2u * i + 1u]];
         vm->rounds++;
         if (hal->send) hal->send(ctx, PS_VM_EXPORT(vm), p->nexport);
     }
