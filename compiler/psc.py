@@ -106,7 +106,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
             raise UserError("give a program file or -e EXPR, not both")
         data = compile_source(args.expr, "<-e>").to_bytes()
     elif args.program is None:
-        raise UserError("psc sim needs a program: SRC.proto, OUT.psb or -e EXPR")
+        if getattr(args, "scenario", None):
+            return sim_cli.run(args, None)  # the scenario file names the program
+        raise UserError("psc sim needs a program: SRC.proto, OUT.psb, -e EXPR or --scenario FILE.json")
     elif args.program.endswith(".psb"):
         path = Path(args.program)
         _read_psb(path)

@@ -1,13 +1,17 @@
 """`psc sim`: run a program on a simulated swarm and report each robot's result.
 
 compiler/psc.py owns the parser and the program argument (SRC.proto, OUT.psb or -e EXPR); it
-calls add_arguments(parser) for the options below and run(args, program_bytes). Options are
-read as text and checked here, so every bad value gives a one-line message and exit status 1.
+calls add_arguments(parser) for the options below and run(args, program_bytes), with
+program_bytes None when only a scenario names the program. Options are read as text and checked
+here by the checkers sim/scenario.py uses for scenario files, so every bad value gives a one-line
+message naming the option, and exit status 1. The world is, lowest first: the defaults, the
+scenario file (--scenario), the options given; a repeatable option replaces its whole list.
 """
 
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import sys
@@ -17,63 +21,287 @@ from typing import Any
 import numpy as np
 
 from ..compiler.bytecode import BytecodeError
-from . import layouts
+from . import layouts, progress
+from . import scenario as scn
 from .swarm import Swarm
+from .world import World
+
+_DEFAULT = World()  # the world's defaults are the command line's
+DEFAULT_ROBOTS, DEFAULT_COMM_RANGE, DEFAULT_PERIOD = _DEFAULT.robots, _DEFAULT.comm_range, _DEFAULT.period
+DEFAULT_ROUNDS = 100
 
 
 class CliError(Exception):
     pass
 
 
+# option -> (field, parser of its text); the parsed value goes through scenario.WORLD / RUN's
+# checker of that field
+def _add(group: Any, flag: str, metavar: str, help: str, append: bool = False) -> None:
+    group.add_argument(flag, metavar=metavar, help=help, action="append" if append else "store",
+                       default=None)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--robots", metavar="N", help="how many robots (default 100; with a CSV layout, "
-                        "the file's count)")
-    parser.add_argument("--rounds", metavar="K", default="100", help="rounds to run (default 100)")
-    parser.add_argument("--layout", metavar="random|grid|FILE.csv", default="random",
-                        help="where robots start: uniform random or a grid in a sqrt(N) m square "
-                        "(one robot per m²), or one 'x,y' line per robot (default random)")
-    parser.add_argument("--comm-range", metavar="R", default="2.0", help="radio range in metres (default 2)")
-    parser.add_argument("--seed", metavar="S", default="0", help="run seed: layout and (rnd) (default 0)")
-    parser.add_argument("--period", metavar="SECONDS", default="0.1", help="seconds per round (default 0.1)")
-    parser.add_argument("--sync", action="store_true", default=True,
-                        help="lockstep rounds, round k seeing round k-1's exports (the default, and "
-                        "for now the only mode)")
-    parser.add_argument("--json", metavar="PATH|-", help="write the results as JSON to PATH (- for stdout)")
+    run = parser.add_argument_group("the run")
+    _add(run, "--scenario", "FILE.json", "a whole world from a JSON file (docs/scenarios.md); the "
+         "options below override its keys")
+    _add(run, "--rounds", "K", f"rounds to run (default {DEFAULT_ROUNDS})")
+    _add(run, "--seconds", "S", "simulated seconds to run, instead of --rounds")
+    _add(run, "--seed", "S", "run seed: layout, (rnd), phases, loss, noise, failures (default 0)")
+    _add(run, "--threads", "N", "threads stepping the robots (results do not depend on it)")
+    _add(run, "--budget", "K", "VM instructions per robot per round")
+    _add(run, "--nbr-capacity", "K", "the most neighbours a robot hears (default: the largest "
+         "neighbour count at the start)")
+
+    lay = parser.add_argument_group("where robots start")
+    _add(lay, "--robots", "N", f"how many robots (default {DEFAULT_ROBOTS}; with a CSV layout, the file's count)")
+    _add(lay, "--layout", "NAME|FILE.csv", "random (uniform in a sqrt(N) m square, or in the --arena), "
+         "grid (sqrt(N) m square), hex (triangular lattice), line, disk (one robot per m² around the "
+         "origin), or a file of 'x,y' lines (default random)")
+    _add(lay, "--spacing", "M", "metres between neighbours in a grid, hex or line layout (default 1 "
+         "for hex and line; grid fills sqrt(N) m)")
+
+    time = parser.add_argument_group("time")
+    _add(time, "--period", "S", f"seconds per round (default {DEFAULT_PERIOD})")
+    _add(time, "--phase", "random|zero|S", "when each robot's first round is")
+    _add(time, "--jitter", "F", "each round interval is period x (1 + F u), u uniform in [-1, 1]")
+    _add(time, "--drift", "F", "clock rates spread over 1 +- F")
+    _add(time, "--tick", "S", "simulation tick (default period / 4)")
+    mode = time.add_mutually_exclusive_group()
+    mode.add_argument("--sync", dest="sync", action="store_const", const=True, default=None,
+                      help="lockstep rounds and a perfect radio: round k sees round k-1's exports")
+    mode.add_argument("--async", dest="sync", action="store_const", const=False,
+                      help="robots on their own clocks, with the radio below")
+
+    radio = parser.add_argument_group("radio")
+    _add(radio, "--comm-range", "R", f"radio range in metres (default {DEFAULT_COMM_RANGE:g})")
+    _add(radio, "--loss", "P", "probability a message is lost")
+    _add(radio, "--loss-growth", "G", "extra loss probability G x (d / comm-range)² at distance d")
+    _add(radio, "--delay", "S", "seconds a message takes to arrive")
+    _add(radio, "--noise", "M", "standard deviation (metres per axis) of measured neighbour positions")
+    _add(radio, "--timeout", "S", "a neighbour unheard for S seconds is dropped")
+    _add(radio, "--history", "K", "messages kept per robot (for delay)")
+
+    world = parser.add_argument_group("the world")
+    _add(world, "--arena", "X0,Y0,X1,Y1", "walls around a rectangle")
+    _add(world, "--obstacle", "circle:X,Y,R|rect:X0,Y0,X1,Y1", "an obstacle (repeatable)", append=True)
+    _add(world, "--light", "disk:X,Y,R[,LEVEL]|point:X,Y,R[,LEVEL]",
+         "a lit disk, or a point source falling off as LEVEL / (1 + (d/R)²) (repeatable; LEVEL 1)",
+         append=True)
+    _add(world, "--button", "TIME:DURATION:IDS", "press the buttons of robots IDS (e.g. 0,3,5-9) "
+         "for DURATION seconds (repeatable)", append=True)
+    _add(world, "--radius", "M", "robot radius in metres")
+    _add(world, "--max-speed", "V", "top speed in m/s")
+    for action, what in (("fail", "fail"), ("revive", "reboot"), ("arrive", "arrive (absent until then)")):
+        _add(world, f"--{action}", "TIME:FRACTION|IDS", f"robots that {what} at TIME seconds: a "
+             "fraction of the swarm (0.2 or 20%%, chosen by the seed) or ids (3 or 0,4,10-19) "
+             "(repeatable)", append=True)
+
+    out = parser.add_argument_group("output")
+    _add(out, "--json", "PATH|-", "write the results as JSON to PATH (- for stdout)")
+    _add(out, "--every", "K", "also report every K rounds: snapshots in the JSON, a line in the summary")
+    out.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
 
-def _int(text: str | None, what: str, lo: int) -> int:
+# text -> value ------------------------------------------------------------------------------
+
+def _num(text: str) -> Any:
+    """A number if the text reads as one (whole numbers as int), else the text itself, so the
+    field's checker says what it expected."""
     try:
-        value = int(str(text), 10)
+        return int(text, 10)
     except ValueError:
-        raise CliError(f"{what} must be a whole number, got {text!r}") from None
-    if value < lo:
-        raise CliError(f"{what} must be at least {lo}, got {value}")
-    return value
-
-
-def _float(text: str, what: str, positive: bool = False) -> float:
+        pass
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
-        raise CliError(f"{what} must be a number, got {text!r}") from None
-    if not math.isfinite(value) or value < 0 or (positive and value == 0):
-        kind = "positive" if positive else "non-negative"
-        raise CliError(f"{what} must be a {kind} finite number, got {text!r}")
-    return value
+        return text
 
 
-def _positions(args: argparse.Namespace, seed: int) -> np.ndarray:
-    robots = None if args.robots is None else _int(args.robots, "--robots", 1)
-    if args.layout in ("random", "grid"):
-        n = 100 if robots is None else robots
-        return layouts.random(n, seed) if args.layout == "random" else layouts.grid(n)
-    if not args.layout.lower().endswith(".csv") and not Path(args.layout).is_file():
-        raise CliError(f"--layout must be random, grid or a .csv file, got {args.layout!r}")
-    pos = layouts.from_csv(args.layout)
-    if robots is not None and robots != len(pos):
-        raise CliError(f"--robots {robots} but {args.layout} places {len(pos)} robots")
-    return pos
+def _nums(text: str) -> list[Any]:
+    return [_num(t.strip()) for t in text.split(",")]
 
+
+def _ids(text: str, flag: str) -> list[int]:
+    out: list[int] = []
+    for part in text.split(","):
+        a, sep, b = part.strip().partition("-")
+        try:
+            lo = int(a, 10)
+            hi = int(b, 10) if sep else lo
+        except ValueError:
+            raise CliError(f"{flag} robot ids are whole numbers or ranges like 5-9, got {part.strip()!r}") from None
+        if lo < 0 or hi < lo:
+            raise CliError(f"{flag} robot ids are whole numbers from 0 or ranges like 5-9, got {part.strip()!r}")
+        out.extend(range(lo, hi + 1))
+    return out
+
+
+def _shape(text: str, flag: str, kinds: dict[str, tuple[int, ...]]) -> tuple[str, list[Any]]:
+    kind, sep, rest = text.partition(":")
+    form = " or ".join(kinds)
+    if not sep or kind not in kinds:
+        raise CliError(f"{flag} must be {form} followed by ':' and numbers, got {text!r}")
+    values = _nums(rest)
+    if len(values) not in kinds[kind]:
+        counts = " or ".join(str(k) for k in kinds[kind])
+        raise CliError(f"{flag} {kind}: takes {counts} numbers, got {text!r}")
+    return kind, values
+
+
+def _obstacle(text: str, flag: str) -> Any:
+    return _shape(text, flag, {"circle": (3,), "rect": (4,)})[1]
+
+
+def _light(text: str, flag: str) -> Any:
+    kind, values = _shape(text, flag, {"disk": (3, 4), "point": (3, 4)})
+    return [kind, *values]
+
+
+def _button(text: str, flag: str) -> Any:
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise CliError(f"{flag} must be TIME:DURATION:IDS, got {text!r}")
+    return [_num(parts[0]), _num(parts[1]), _ids(parts[2], flag)]
+
+
+def _event(action: str) -> Any:
+    def parse(text: str, flag: str) -> Any:
+        t, sep, who = text.partition(":")
+        if not sep or not who:
+            raise CliError(f"{flag} must be TIME:FRACTION or TIME:IDS, got {text!r}")
+        who = who.strip()
+        if who.endswith("%"):
+            frac = _num(who[:-1])
+            return [_num(t), action, frac / 100 if isinstance(frac, (int, float)) else who]
+        if "." in who:  # a fraction is written with a decimal point: 1 is robot 1, 1.0 everyone
+            return [_num(t), action, _num(who)]
+        return [_num(t), action, _ids(who, flag)]
+    return parse
+
+
+def _plain(text: str, flag: str) -> Any:
+    return _num(text)
+
+
+def _layout(text: str, flag: str) -> Any:
+    if text in layouts.NAMES or text.lower().endswith(".csv"):
+        return text
+    if Path(text).is_file():
+        return text  # a positions file by another name
+    raise CliError(f"{flag} must be {', '.join(layouts.NAMES)} or a .csv file, got {text!r}")
+
+
+# option dest -> (field, parser); lists gather several options into one field
+OPTIONS: dict[str, tuple[str, Any]] = {
+    "seed": ("seed", _plain), "rounds": ("rounds", _plain), "seconds": ("seconds", _plain),
+    "every": ("every", _plain), "spacing": ("spacing", _plain), "threads": ("threads", _plain),
+    "budget": ("budget", _plain), "nbr_capacity": ("nbr_capacity", _plain), "robots": ("robots", _plain),
+    "layout": ("layout", _layout), "period": ("period", _plain), "phase": ("phase", _plain),
+    "jitter": ("jitter", _plain), "drift": ("drift", _plain), "tick": ("tick", _plain),
+    "comm_range": ("comm_range", _plain), "loss": ("loss", _plain), "loss_growth": ("loss_growth", _plain),
+    "delay": ("delay", _plain), "noise": ("noise", _plain), "timeout": ("timeout", _plain),
+    "history": ("history", _plain), "arena": ("arena", lambda t, f: _nums(t)),
+    "obstacle": ("obstacles", _obstacle), "light": ("lights", _light), "button": ("buttons", _button),
+    "radius": ("radius", _plain), "max_speed": ("max_speed", _plain),
+    "fail": ("events", _event("fail")), "revive": ("events", _event("revive")),
+    "arrive": ("events", _event("arrive")),
+}
+
+
+def _flag(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+FIELD_FLAGS = {"events": "--fail/--revive/--arrive", "obstacles": "--obstacle", "lights": "--light",
+               "buttons": "--button"}
+
+
+def field_flag(name: str) -> str:
+    """The option that sets a field (a scenario's key), for messages."""
+    return FIELD_FLAGS.get(name) or _flag(name)
+
+
+def fields_of(args: argparse.Namespace) -> tuple[dict[str, Any], scn.Scenario | None]:
+    """The run's fields: the scenario's, overridden by the options given."""
+    sc = None
+    fields: dict[str, Any] = {}
+    if getattr(args, "scenario", None):
+        sc = scn.load(args.scenario)
+        fields.update(sc.fields)
+    given: dict[str, Any] = {}
+    for dest, (name, parse) in OPTIONS.items():
+        raw = getattr(args, dest, None)
+        if raw is None:
+            continue
+        check = scn.WORLD.get(name) or scn.RUN[name]
+        if isinstance(raw, list):  # a repeatable option: each value checked as an item of its list
+            items = given.setdefault(name, [])
+            for text in raw:
+                value = parse(text, _flag(dest))
+                try:
+                    items.extend(check([value]))
+                except scn.FieldError as e:
+                    raise CliError(f"{_flag(dest)} {text}: {str(e).removeprefix('item 0 ')}") from None
+            continue
+        value = parse(raw, _flag(dest))
+        if name == "layout":  # _layout has checked it (a positions file may have any name)
+            given[name] = value
+            continue
+        try:
+            given[name] = check(value)
+        except scn.FieldError as e:
+            raise CliError(f"{_flag(dest)} {e}") from None
+    if "rounds" in given and "seconds" in given:
+        raise CliError("give --rounds or --seconds, not both")
+    if "rounds" in given:
+        fields.pop("seconds", None)
+    if "seconds" in given:
+        fields.pop("rounds", None)
+    if isinstance(given.get("layout"), str) and given["layout"] not in layouts.NAMES:
+        fields.pop("robots", None)  # a positions file on the command line: its count, not the scenario's
+    if getattr(args, "sync", None) is not None:
+        given["sync"] = args.sync
+    fields.update(given)
+    return fields, sc
+
+
+# the world ----------------------------------------------------------------------------------
+
+def worlds_run() -> bool:
+    """Whether this build's Swarm runs a World (Swarm(program, world, seed=...), run(seconds=...)),
+    rather than only lockstep rounds at fixed positions."""
+    return "seconds" in inspect.signature(Swarm.run).parameters
+
+
+def world_of(fields: dict[str, Any]) -> World:
+    """The World the fields describe (a positions file read into an array)."""
+    kw = {k: v for k, v in fields.items() if k in scn.WORLD}
+    kw["layout"] = scn.layout_of(fields)
+    return World(**kw)
+
+
+# what the lockstep-only Swarm can take: the rest of a world needs worlds_run()
+LOCKSTEP = {"comm_range", "period", "nbr_capacity", "budget", "timeout", "robots", "layout", "spacing", "sync"}
+
+
+def make_swarm(program: bytes, world: World, fields: dict[str, Any], seed: int) -> tuple[Any, str]:
+    """The swarm running `program` in `world`, and its mode ("sync" or "async")."""
+    if worlds_run():
+        return Swarm(program, world, seed=seed), "sync" if world.sync else "async"
+    extra = sorted(k for k in fields if k in scn.WORLD and k not in LOCKSTEP)
+    if extra or fields.get("sync") is False:
+        what = field_flag(extra[0]) if extra else "--async"
+        raise CliError(f"{what} needs the asynchronous simulator core, which this build does not "
+                       "have yet: only lockstep rounds at fixed positions")
+    kw = {k: fields[k] for k in ("nbr_capacity", "budget", "timeout") if k in fields}
+    swarm = Swarm(program, world.positions(seed), comm_range=world.comm_range, seed=seed,
+                  period=world.period, **kw)
+    return swarm, "sync"
+
+
+# output -------------------------------------------------------------------------------------
 
 def json_number(x: float) -> float | str:
     """A float32 as JSON: its shortest round-tripping decimal, or "inf", "-inf", "nan"."""
@@ -92,26 +320,49 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
-def results(swarm: Swarm) -> list[dict[str, Any]]:
+def results(swarm: Any) -> list[dict[str, Any]]:
     pos, rgb = swarm.positions, swarm.rgb
-    return [{"id": i, "position": [json_number(float(pos[i, 0])), json_number(float(pos[i, 1]))],
+    alive = getattr(swarm, "alive", None)
+    out = []
+    for i in range(swarm.n):
+        r = {"id": i, "position": [json_number(float(pos[i, 0])), json_number(float(pos[i, 1]))],
              "value": _jsonable(swarm.value(i)), "rgb": [json_number(float(c)) for c in rgb[i]]}
-            for i in range(swarm.n)]
+        if alive is not None:
+            r["alive"] = bool(alive[i])
+        out.append(r)
+    return out
 
 
-def _summary(swarm: Swarm, out: Any) -> None:
+def _fmt(v: np.ndarray) -> str:
+    return " ".join(f"{x:.4g}" for x in v)
+
+
+def _finite_line(swarm: Any) -> str:
+    o = np.asarray(swarm.outputs)
+    alive = getattr(swarm, "alive", None)
+    if alive is not None:
+        o = o[np.asarray(alive, bool)]
+    finite = o[np.isfinite(o).all(axis=1)]
+    if not len(finite):
+        return "no finite outputs"
+    return (f"finite outputs: {len(finite)}; min {_fmt(finite.min(axis=0))}, mean "
+            f"{_fmt(finite.mean(axis=0))}, max {_fmt(finite.max(axis=0))}")
+
+
+def _summary(swarm: Any, mode: str, out: Any) -> None:
     o = swarm.outputs
-    print(f"{swarm.n} robots, {swarm.round} rounds (sync), output width {o.shape[1]}", file=out)
+    t = getattr(swarm, "time", None)
+    when = f", {t:.4g} s" if isinstance(t, (int, float)) else ""
+    print(f"{swarm.n} robots, {swarm.round} rounds ({mode}{when}), output width {o.shape[1]}", file=out)
+    alive = getattr(swarm, "alive", None)
+    if alive is not None and not np.all(alive):
+        print(f"failed robots: {swarm.n - int(np.count_nonzero(alive))}", file=out)
     if swarm.failed:
         errs = ", ".join(f"{k} x{v}" for k, v in swarm.errors().items())
         print(f"robots whose last round failed: {swarm.failed} ({errs})", file=out)
     finite = o[np.isfinite(o).all(axis=1)]
     if len(finite):
-        def fmt(v: np.ndarray) -> str:
-            return " ".join(f"{x:.4g}" for x in v)
-
-        print(f"finite outputs: {len(finite)}; min {fmt(finite.min(axis=0))}, mean "
-              f"{fmt(finite.mean(axis=0))}, max {fmt(finite.max(axis=0))}", file=out)
+        print(_finite_line(swarm), file=out)
     if len(finite) < swarm.n:
         print(f"non-finite outputs: {swarm.n - len(finite)}", file=out)
     for i in range(min(swarm.n, 5)):
@@ -120,20 +371,92 @@ def _summary(swarm: Swarm, out: Any) -> None:
         print(f"  ... ({swarm.n - 5} more; --json for all)", file=out)
 
 
-def run(args: argparse.Namespace, program_bytes: bytes) -> int:
+# running ------------------------------------------------------------------------------------
+
+def _run(swarm: Any, fields: dict[str, Any], period: float, bar: progress.Progress, every: int | None,
+         on_snapshot: Any) -> None:
+    """Run for the fields' rounds or seconds, calling bar.update and on_snapshot (every K rounds)."""
+    seconds = fields.get("seconds")
+    total = bar.total
+    step = progress.every(total) if bar.enabled else None
+    if every is not None:
+        step = every if step is None else math.gcd(step, every)
+    last_snap = [0]
+
+    def callback(s: Any) -> None:
+        bar.update(s.round)
+        if every is not None and s.round >= last_snap[0] + every:
+            last_snap[0] = s.round - s.round % every
+            on_snapshot(s)
+
+    if not worlds_run():  # the lockstep Swarm: run(rounds) only; seconds are rounds of the period
+        rounds = round(seconds / period) if seconds is not None else fields.get("rounds", DEFAULT_ROUNDS)
+        done = 0
+        while done < rounds:
+            k = min(step or rounds, rounds - done)
+            swarm.run(k)
+            done += k
+            callback(swarm)
+        return
+    kw: dict[str, Any] = {"seconds": seconds} if seconds is not None else {
+        "rounds": fields.get("rounds", DEFAULT_ROUNDS)}
+    if step is not None:
+        kw.update(every=step, callback=callback)
+    swarm.run(**kw)
+
+
+def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
+    from ..compiler import CompileErrors
+
     try:
-        seed = _int(args.seed, "--seed", 0)
-        rounds = _int(args.rounds, "--rounds", 0)
-        comm_range = _float(args.comm_range, "--comm-range")
-        period = _float(args.period, "--period", positive=True)
-        positions = _positions(args, seed)
-        swarm = Swarm(program_bytes, positions, comm_range=comm_range, seed=seed, period=period)
-        swarm.run(rounds)
+        fields, sc = fields_of(args)
+        if program_bytes is None:
+            program_bytes = sc.program_bytes() if sc is not None else None
+            if program_bytes is None:
+                where = f"{sc.path} names no program ('program' or 'expr')" if sc else "no program"
+                raise CliError(f"{where}: give SRC.proto, OUT.psb or -e EXPR")
+        seed = fields.get("seed", 0)
+        try:
+            world = world_of(fields)
+        except scn.FieldError as e:
+            raise CliError(str(e)) from None
+        swarm, mode = make_swarm(program_bytes, world, fields, seed)
+        period = world.period if isinstance(world.period, (int, float)) else float(np.mean(world.period))
+        total = (round(fields["seconds"] / period) if "seconds" in fields
+                 else fields.get("rounds", DEFAULT_ROUNDS))
+        quiet = args.quiet or args.json == "-"
+        bar = progress.Progress(total, enabled=False if quiet else None)
+        snapshots: list[dict[str, Any]] = []
+        every = fields.get("every")
+
+        def on_snapshot(s: Any) -> None:
+            if args.json is not None:
+                snap = {"round": s.round, "results": results(s)}
+                t = getattr(s, "time", None)
+                if isinstance(t, (int, float)):
+                    snap["seconds"] = json_number(t)
+                snapshots.append(snap)
+            else:
+                bar.close()
+                print(f"round {s.round}: {_finite_line(s)}", file=sys.stdout)
+
+        with bar:
+            _run(swarm, fields, period, bar, every, on_snapshot)
         if args.json is None:
-            _summary(swarm, sys.stdout)
+            _summary(swarm, mode, sys.stdout)
             return 0
-        doc = {"robots": swarm.n, "rounds": swarm.round, "seed": seed, "mode": "sync",
-               "comm_range": comm_range, "layout": args.layout, "results": results(swarm)}
+        layout = fields.get("layout", "random")
+        doc: dict[str, Any] = {"robots": swarm.n, "rounds": swarm.round, "seed": seed, "mode": mode,
+                               "comm_range": world.comm_range,
+                               "layout": layout if isinstance(layout, str) else "positions"}
+        t = getattr(swarm, "time", None)
+        if isinstance(t, (int, float)):
+            doc["seconds"] = json_number(t)
+        if sc is not None:
+            doc["scenario"] = str(sc.path)
+        doc["results"] = results(swarm)
+        if every is not None:
+            doc["snapshots"] = snapshots
         text = json.dumps(doc, separators=(",", ":"))
         if args.json == "-":
             sys.stdout.write(text + "\n")
@@ -142,6 +465,13 @@ def run(args: argparse.Namespace, program_bytes: bytes) -> int:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(text + "\n", encoding="utf-8")
         return 0
-    except (CliError, layouts.LayoutError, BytecodeError, ValueError, OSError, MemoryError) as e:
+    except CompileErrors as e:
+        print(e.format(), file=sys.stderr)
+        return 1
+    except BrokenPipeError:  # stdout closed early (| head): nothing more to say
+        sys.stderr.close()
+        return 0
+    except (CliError, scn.ScenarioError, layouts.LayoutError, BytecodeError, ValueError, OSError,
+            MemoryError) as e:
         print(f"psc sim: {e}", file=sys.stderr)
         return 1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import math
 import subprocess
@@ -11,7 +12,7 @@ import sys
 import pytest
 
 import protoswarm
-from protoswarm.sim import cli
+from protoswarm.sim import cli, progress
 
 
 def sim(argv: list[str], program: bytes) -> int:
@@ -82,7 +83,7 @@ def test_seed_changes_a_random_layout(capsys, distance):
     (["--comm-range", "nan"], "--comm-range must be a non-negative"),
     (["--period", "0"], "--period must be a positive"),
     (["--seed", "1.5"], "--seed must be a whole number"),
-    (["--layout", "hexagonal"], "--layout must be random, grid or a .csv file"),
+    (["--layout", "hexagonal"], "--layout must be random, grid, hex, line, disk or a .csv file"),
     (["--layout", "missing.csv"], "missing.csv: cannot read"),
 ])
 def test_bad_options_exit_1_with_a_message(capsys, distance, argv, message):
@@ -117,3 +118,120 @@ def test_psc_sim_end_to_end(tmp_path):
     values = [x["value"] for x in json.loads(out.read_text())["results"]]
     assert values[0] == 0 and values[15] == 6 and all(not isinstance(v, str) or math.isinf(float(v))
                                                        for v in values)
+
+
+def world(argv: list[str]) -> protoswarm.World:
+    parser = argparse.ArgumentParser()
+    cli.add_arguments(parser)
+    fields, _ = cli.fields_of(parser.parse_args(argv))
+    return cli.world_of(fields)
+
+
+def test_every_option_reaches_the_world():
+    w = world(["--robots", "12", "--layout", "hex", "--spacing", "0.7", "--comm-range", "1.5",
+               "--period", "0.2", "--phase", "zero", "--jitter", "0.1", "--drift", "0.02", "--tick", "0.05",
+               "--async", "--loss", "0.3", "--loss-growth", "0.2", "--delay", "0.01", "--noise", "0.03",
+               "--timeout", "0.9", "--history", "6", "--arena", "0,0,10,5",
+               "--obstacle", "circle:5,2,1", "--obstacle", "rect:1,1,2,2",
+               "--light", "disk:5,5,2", "--light", "point:0,0,1,0.5", "--button", "1:0.5:0,2-4",
+               "--radius", "0.1", "--max-speed", "0.3", "--fail", "2:0.2", "--fail", "3:20%",
+               "--revive", "4:1,5", "--arrive", "1:1.0", "--threads", "2", "--budget", "5000",
+               "--nbr-capacity", "9"])
+    assert (w.robots, w.layout, w.spacing, w.comm_range, w.period, w.phase) == (12, "hex", 0.7, 1.5, 0.2, "zero")
+    assert (w.jitter, w.drift, w.tick, w.sync, w.loss, w.loss_growth) == (0.1, 0.02, 0.05, False, 0.3, 0.2)
+    assert (w.delay, w.noise, w.timeout, w.history, w.arena) == (0.01, 0.03, 0.9, 6, (0, 0, 10, 5))
+    assert w.obstacles == [(5, 2, 1), (1, 1, 2, 2)]
+    assert w.lights == [("disk", 5, 5, 2, 1.0), ("point", 0, 0, 1, 0.5)]
+    assert w.buttons == [(1, 0.5, [0, 2, 3, 4])] and (w.radius, w.max_speed) == (0.1, 0.3)
+    assert w.events == [(2, "fail", 0.2), (3, "fail", 0.2), (4, "revive", [1, 5]), (1, "arrive", 1.0)]
+    assert (w.threads, w.budget, w.nbr_capacity) == (2, 5000, 9)
+    assert world(["--sync"]).sync is True
+
+
+def test_scenario_keys_are_the_worlds_fields():
+    import dataclasses
+
+    assert set(cli.scn.WORLD) == {f.name for f in dataclasses.fields(protoswarm.World)}
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--loss", "2"], "--loss must be a non-negative finite number at most 1, got 2"),
+    (["--loss", "lots"], "--loss must be a non-negative finite number at most 1, got 'lots'"),
+    (["--jitter", "1"], "--jitter must be a non-negative finite number below 1, got 1"),
+    (["--noise", "-0.1"], "--noise must be a non-negative finite number"),
+    (["--tick", "0"], "--tick must be a positive finite number"),
+    (["--phase", "soon"], "--phase must be random, zero or a non-negative number"),
+    (["--arena", "0,0,10"], "--arena must be four numbers x0, y0, x1, y1, got [0, 0, 10]"),
+    (["--arena", "0,0,-1,1"], "--arena must have x0 < x1 and y0 < y1"),
+    (["--obstacle", "square:1,2,3"], "--obstacle must be circle or rect followed by ':' and numbers"),
+    (["--obstacle", "circle:1,2"], "--obstacle circle: takes 3 numbers, got 'circle:1,2'"),
+    (["--obstacle", "circle:1,2,0"], "--obstacle circle:1,2,0: must have a positive radius"),
+    (["--obstacle", "rect:1,1,0,0"], "--obstacle rect:1,1,0,0: must have x0 < x1 and y0 < y1"),
+    (["--light", "disk:1,2,x"], "--light disk:1,2,x: must be"),
+    (["--light", "point:1,2,3,4,5"], "--light point: takes 3 or 4 numbers"),
+    (["--button", "1:2"], "--button must be TIME:DURATION:IDS"),
+    (["--button", "1:0:3"], "--button 1:0:3: must be a positive finite number, got 0"),
+    (["--fail", "5"], "--fail must be TIME:FRACTION or TIME:IDS"),
+    (["--fail", "5:1.5"], "--fail 5:1.5: must name its robots as a list of ids or a fraction"),
+    (["--fail", "5:x"], "--fail robot ids are whole numbers or ranges like 5-9, got 'x'"),
+    (["--revive", "5:4-2"], "--revive robot ids are whole numbers from 0 or ranges"),
+    (["--arrive=-1:0.5"], "--arrive -1:0.5: must be a non-negative finite number, got -1"),
+    (["--seconds", "0"], "--seconds must be a positive finite number"),
+    (["--seconds", "1", "--rounds", "3"], "give --rounds or --seconds, not both"),
+    (["--every", "0"], "--every must be at least 1"),
+    (["--threads", "0"], "--threads must be at least 1"),
+    (["--spacing", "-1"], "--spacing must be a positive finite number"),
+    (["--scenario", "nowhere.json"], "nowhere.json: cannot read"),
+])
+def test_bad_world_options_exit_1_with_a_message(capsys, distance, argv, message):
+    assert sim(argv, distance) == 1
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_seconds_in_lockstep_are_rounds_of_the_period(capsys, distance):
+    assert sim(["--robots", "3", "--sync", "--seconds", "2", "--period", "0.25", "--json", "-"], distance) == 0
+    assert json.loads(capsys.readouterr().out)["rounds"] == 8
+
+
+def test_every_writes_snapshots_into_the_json(capsys):
+    prog = protoswarm.compile("(rep t 0 (+ t 1))").to_bytes()
+    assert sim(["--robots", "2", "--sync", "--rounds", "9", "--every", "3", "--json", "-"], prog) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert {"robots", "rounds", "seed", "results"} <= set(doc) and doc["rounds"] == 9
+    assert [s["round"] for s in doc["snapshots"]] == [3, 6, 9]
+    assert [s["results"][0]["value"] for s in doc["snapshots"]] == [3, 6, 9]
+    assert sim(["--robots", "2", "--sync", "--rounds", "4", "--every", "2"], prog) == 0
+    out = capsys.readouterr().out
+    assert "round 2: finite outputs: 2; min 2" in out and "round 4:" in out
+
+
+class Tty(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bar_only_on_a_tty_and_not_with_quiet(monkeypatch, capsys, distance):
+    argv = ["--robots", "4", "--sync", "--rounds", "120"]
+    assert sim(argv, distance) == 0
+    assert capsys.readouterr().err == ""  # not a TTY: no bar
+    tty = Tty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    assert sim(argv, distance) == 0
+    drawn = tty.getvalue()
+    assert drawn.startswith("\r[") and "120/120 rounds 100%" in drawn and drawn.endswith("\n")
+    for extra in (["--quiet"], ["--json", "-"]):
+        tty.seek(0)
+        tty.truncate()
+        assert sim(argv + extra, distance) == 0
+        assert tty.getvalue() == ""
+    capsys.readouterr()
+
+
+def test_progress_line_and_short_runs():
+    tty = Tty()
+    bar = progress.Progress(200, stream=tty)
+    assert bar.enabled and bar.line(50, 2.0).startswith("[#######-") and "50/200 rounds  25%, 25/s" in bar.line(50, 2.0)
+    assert not progress.Progress(10, stream=tty).enabled  # too short to be worth a bar
+    assert not progress.Progress(200, stream=io.StringIO()).enabled
+    assert progress.every(10) == 1 and progress.every(10_000) == 50
