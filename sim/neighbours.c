@@ -81,10 +81,10 @@ static uint32_t insert_sorted(uint32_t *idx, float *d2, uint32_t count, uint32_t
     }
     for (k = count; k > 0 && idx[k - 1] > j; k--) {
         idx[k] = idx[k - 1];
-        d2[k] = d2[k - 1];
+        if (d2) d2[k] = d2[k - 1];
     }
     idx[k] = j;
-    d2[k] = dj;
+    if (d2) d2[k] = dj;
     return count + 1;
 }
 

@@ -28,7 +28,7 @@ void ps_grid_build(ps_grid *g, const float *pos, uint32_t n, float range);
 
 /* The robots j != i with squared distance <= range^2 (in float, as the VM will see it) that
  * `accept` lets through: the `cap` smallest indices, written in increasing order to idx with
- * their squared distances in d2. Returns how many were written. With idx NULL it only counts
+ * their squared distances in d2 (unless d2 is NULL). Returns how many were written. With idx NULL it only counts
  * them all (no cap). The grid must have been built with the same pos, n and range. */
 uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float range,
                        ps_nbr_filter accept, void *env, uint32_t cap, uint32_t *idx, float *d2);

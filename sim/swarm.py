@@ -1,21 +1,34 @@
-"""Swarm: N robots running one program in lockstep rounds, stepped by C over numpy arrays.
+"""Swarm: a World of robots running one program, stepped by C over numpy arrays.
 
-Python allocates every array once (sim/swarm.h says which); each round is one C call
-(ps_swarm_step) over all robots, with no per-robot Python. The arrays are exposed as numpy
-views, so a result is read without copying; positions and sensors may be written between rounds.
+Python allocates every array once (sim/world.h says which) and never loops over robots: a run
+is a few C calls (ps_world_run, many ticks each), broken only where an event, a callback, a
+breakpoint or a trace needs Python between ticks. The arrays are exposed as numpy views;
+results are read without copying, and positions, headings, sensors and `alive` may be written
+between ticks (they take effect in the next one).
+
+    Swarm(program, World(robots=1000, loss=0.2), seed=1)      # a world
+    Swarm(program, positions, comm_range=2.0, period=0.1)     # the older form: a sync world
 """
 
 from __future__ import annotations
 
 import math
+import os
+import weakref
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..native import ALIGN, DEFAULT_BUDGET, Program, ffi, lib, ptr, status_name
 from ..native import aligned_zeros as _aligned
+from .world import World
 
 U32_MAX = 0xFFFFFFFF
+MIN_ROBOTS_PER_THREAD = 32
+TRACE_DTYPE = np.dtype([("time_us", "<u8"), ("seq", "<u4"), ("sender", "<u4"), ("receiver", "<u4"),
+                        ("lost", "<u4")])
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -56,42 +69,247 @@ def shaped(row: np.ndarray, shape: Any, symbols: tuple[str, ...] = ()) -> Any:
     return values[0] if len(values) == 1 else values
 
 
-class Swarm:
-    """Robots at `positions` (N x 2, metres) running `program` (.psb bytes or a compiled program).
+@dataclass
+class Stopped:
+    """Where a breakpoint stopped a run: the nominal round, the time, the robots where it held."""
+    round: int
+    time: float
+    robots: np.ndarray
 
-    comm_range: radio range in metres; a robot hears the robots within it.
-    seed: the run seed (each robot's random generator mixes it with the robot's id).
-    nbr_capacity: the most neighbours a robot hears, the lowest ids first; None takes the
-        largest neighbour count of any robot at the start.
-    period: seconds per round (robot clocks and `(dt)` follow it).
-    budget: instructions per robot per round; timeout: seconds after which a neighbour's
-        export is too old to count (default one period: round k sees round k-1 only).
+
+class Trace:
+    """Messages sent and received by some robots (Swarm.trace). One row per record:
+    time (s), round (the message's sequence number: its sender's sends so far), sender,
+    receiver (-1 for a send, heard by whoever hears it), values (the export), lost (this receiver
+    lost it and used an older one, if any). A receive is recorded at each round of the receiver,
+    for each neighbour in range: the newest message that has arrived and, when that was lost,
+    each older one down to the one used."""
+
+    def __init__(self, swarm: Swarm, robots: np.ndarray) -> None:
+        self.robots = robots
+        self._swarm = weakref.ref(swarm)
+        self._recs: list[np.ndarray] = []
+        self._vals: list[np.ndarray] = []
+        self._nexport = max(swarm.program.nexport, 1)
+        self.dropped = 0
+        self.active = True
+
+    def _add(self, recs: np.ndarray, vals: np.ndarray) -> None:
+        self._recs.append(recs)
+        self._vals.append(vals)
+
+    def stop(self) -> None:
+        s = self._swarm()
+        if s is not None and s._trace is self:
+            s._stop_trace()
+        self.active = False
+
+    def _all(self) -> tuple[np.ndarray, np.ndarray]:
+        if not self._recs:
+            return np.zeros(0, TRACE_DTYPE), np.zeros((0, self._nexport), np.float32)
+        recs, vals = np.concatenate(self._recs), np.concatenate(self._vals)
+        order = np.lexsort((recs["lost"], recs["seq"], recs["receiver"], recs["sender"], recs["time_us"]))
+        self._recs, self._vals = [recs[order]], [vals[order]]
+        return self._recs[0], self._vals[0]
+
+    def __len__(self) -> int:
+        return int(sum(len(r) for r in self._recs))
+
+    @property
+    def time(self) -> np.ndarray:
+        return self._all()[0]["time_us"] * 1e-6
+
+    @property
+    def round(self) -> np.ndarray:
+        return self._all()[0]["seq"].astype(np.int64)
+
+    @property
+    def sender(self) -> np.ndarray:
+        return self._all()[0]["sender"].astype(np.int64)
+
+    @property
+    def receiver(self) -> np.ndarray:
+        r = self._all()[0]["receiver"].astype(np.int64)
+        r[r == U32_MAX] = -1
+        return r
+
+    @property
+    def lost(self) -> np.ndarray:
+        return self._all()[0]["lost"] != 0
+
+    @property
+    def values(self) -> np.ndarray:
+        return self._all()[1]
+
+    @property
+    def sends(self) -> np.ndarray:
+        """A mask of the send records."""
+        return self.receiver < 0
+
+
+def _micros(seconds: float, what: str, zero: bool = False) -> int:
+    us = float(seconds) * 1e6
+    lo = 0 if zero else 1
+    if not (math.isfinite(us) and lo <= round(us) <= U32_MAX):
+        raise ValueError(f"{what} must be between {lo} microsecond and {U32_MAX / 1e6:.0f} s, got {seconds}")
+    return int(round(us))
+
+
+def _per_robot(value: Any, n: int, what: str) -> np.ndarray:
+    a = np.asarray(value, dtype=np.float64)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,):
+        raise ValueError(f"{what} must be a number or one per robot ({n}), got shape {a.shape}")
+    if not np.isfinite(a).all():
+        raise ValueError(f"{what} must be finite")
+    return a
+
+
+def _fraction(x: Any) -> float:
+    x = float(x)
+    if not 0 <= x <= 1:
+        raise ValueError(f"a probability must be in [0, 1], got {x}")
+    return x
+
+
+def _robots(spec: Any, n: int, rng: np.random.Generator, what: str) -> np.ndarray:
+    """Robots of an event: an id, ids, "all", or a fraction (a float) chosen with the seed."""
+    if isinstance(spec, str):
+        if spec != "all":
+            raise ValueError(f"{what}: robots are an id, a list of ids, 'all' or a fraction, got {spec!r}")
+        return np.arange(n)
+    if isinstance(spec, float):
+        if not 0 <= spec <= 1:
+            raise ValueError(f"{what}: a fraction of robots must be in [0, 1], got {spec}")
+        return np.sort(rng.choice(n, size=int(round(spec * n)), replace=False))
+    ids = np.atleast_1d(np.asarray(spec, dtype=np.int64))
+    if ids.ndim != 1 or (len(ids) and (ids.min() < 0 or ids.max() >= n)):
+        raise ValueError(f"{what}: robot ids must be in 0..{n - 1}, got {spec!r}")
+    return ids
+
+
+class Swarm:
+    """Robots of `world` running `program` (.psb bytes or a compiled program).
+
+    Swarm(program, world=None, positions=None, seed=0, **overrides): overrides are World fields.
+    Swarm(program, positions, comm_range=..., period=..., ...): the older form, a sync world at
+    those positions whose robots do not move (max_speed 0) and face along x (heading 0).
+    seed: the run seed (layout, phases, drifts, headings, loss, noise, jitter, event fractions,
+    and each robot's random generator, mixed with its id).
     """
 
-    def __init__(self, program: Any, positions: Any, comm_range: float = 2.0, seed: int = 0,
-                 nbr_capacity: int | None = None, period: float = 0.1, budget: int | None = None,
-                 timeout: float | None = None) -> None:
+    def __init__(self, program: Any, world: Any = None, positions: Any = None, seed: int = 0,
+                 **overrides: Any) -> None:
         self.program = program if isinstance(program, Program) else Program(program)
+        if world is not None and not isinstance(world, World):
+            if positions is not None:
+                raise TypeError("give positions either as the second argument or as positions=, not both")
+            world, positions = None, world
+        if world is None:
+            world = World(sync=True, max_speed=0.0, heading="zero") if positions is not None else World()
+        world = world.replace(**overrides) if overrides else world
+        if positions is not None:
+            world = world.replace(layout=positions)
+        self.world = world
+        self.seed = int(seed) & U32_MAX
+        self._build(world)
+
+    # construction
+
+    def _rng(self, purpose: int) -> np.random.Generator:
+        return np.random.default_rng([self.seed, purpose])
+
+    def _build(self, world: World) -> None:
         prog = self.program
-        pos = np.array(positions, dtype=np.float32, order="C", copy=True)
-        if pos.ndim != 2 or pos.shape[1] != 2:
-            raise ValueError(f"positions must be an N x 2 array, got shape {pos.shape}")
+        pos = world.positions(self.seed)
         n = pos.shape[0]
         if not 1 <= n < U32_MAX:
             raise ValueError(f"a swarm needs between 1 and {U32_MAX - 1} robots, got {n}")
-        if not comm_range >= 0:
-            raise ValueError(f"comm_range must be >= 0, got {comm_range}")
-        period_us = _micros(period, "period")
-        timeout_us = period_us if timeout is None else _micros(timeout, "timeout")
-        budget = DEFAULT_BUDGET if budget is None else int(budget)
+        self.n = n
+        if not world.comm_range >= 0:
+            raise ValueError(f"comm_range must be >= 0, got {world.comm_range}")
+        sync = bool(world.sync)
+        period = _per_robot(world.period, n, "period")
+        if not (period > 0).all():
+            raise ValueError("period must be positive")
+        _micros(float(period.min()), "period")
+        _micros(float(period.max()), "period")
+        if sync and not (period == period[0]).all():
+            raise ValueError("a sync world has one period for every robot")
+        self._period_us = max(1, int(round(float(period.mean()) * 1e6)))
+        tick = (float(period[0]) if sync else
+                world.tick if world.tick is not None else float(period.min()) / 4)
+        tick_us = _micros(tick, "tick")
+        if sync:
+            phase = np.zeros(n)
+            jitter = np.zeros(n)
+            drift = np.zeros(n)
+            loss = growth = noise = 0.0
+            delay_us = 0
+        else:
+            if isinstance(world.phase, str):
+                if world.phase not in ("random", "zero"):
+                    raise ValueError(f"phase must be 'random', 'zero', seconds or one per robot, got {world.phase!r}")
+                phase = self._rng(1).uniform(0, 1, n) * period if world.phase == "random" else np.zeros(n)
+            else:
+                phase = _per_robot(world.phase, n, "phase")
+            jitter = _per_robot(world.jitter, n, "jitter")
+            if np.ndim(world.drift) == 0:
+                d = float(world.drift)
+                drift = self._rng(2).uniform(-d, d, n) if d else np.zeros(n)
+            else:
+                drift = _per_robot(world.drift, n, "drift")
+            loss, growth = _fraction(world.loss), float(world.loss_growth)
+            noise = float(world.noise)
+            delay_us = _micros(world.delay, "delay", zero=True)
+            if not (growth >= 0 and math.isfinite(growth)):
+                raise ValueError(f"loss_growth must be >= 0, got {growth}")
+            if not (noise >= 0 and math.isfinite(noise)):
+                raise ValueError(f"noise must be >= 0, got {noise}")
+        if not ((jitter >= 0) & (jitter < 1)).all():
+            raise ValueError("jitter must be in [0, 1)")
+        if not (np.abs(drift) < 0.5).all():
+            raise ValueError("drift must be in (-0.5, 0.5)")
+        if not (phase >= 0).all():
+            raise ValueError("phase must be >= 0")
+        timeout = world.timeout if world.timeout is not None else float(period.max()) * (1 if sync else 3)
+        timeout_us = _micros(timeout, "timeout", zero=True)
+        if world.history is not None:
+            history = int(world.history)
+        else:  # enough messages to cover the timeout and the delay at the fastest rate
+            shortest = float((period * (1 - jitter) / (1 + drift)).min()) * 1e6
+            history = 1 if sync else min(64, max(2, math.ceil((timeout_us + delay_us) / max(shortest, 1.0)) + 1))
+        if not 1 <= history <= 1 << 16:
+            raise ValueError(f"history must be between 1 and {1 << 16}, got {history}")
+        budget = DEFAULT_BUDGET if world.budget is None else int(world.budget)
         if not 1 <= budget <= U32_MAX:
             raise ValueError(f"budget must be between 1 and {U32_MAX}, got {budget}")
-        self.n = n
+        radius, max_speed = float(world.radius), float(world.max_speed)
+        if not (radius >= 0 and max_speed >= 0 and math.isfinite(radius) and math.isfinite(max_speed)):
+            raise ValueError("radius and max_speed must be finite and >= 0")
+        threads = world.threads if world.threads is not None else (os.cpu_count() or 1)
+        if int(threads) < 1:
+            raise ValueError(f"threads must be at least 1, got {threads}")
+        threads = max(1, min(int(threads), n // MIN_ROBOTS_PER_THREAD))
 
         a: dict[str, np.ndarray] = {}  # every array C sees, kept alive here
         a["pos"] = pos
-        for name in ("heading", "light", "button", "bump"):
+        a["grid_pos"] = np.zeros_like(pos)
+        if isinstance(world.heading, str):
+            if world.heading not in ("random", "zero"):
+                raise ValueError(f"heading must be 'random', 'zero', radians or one per robot, got {world.heading!r}")
+            a["heading"] = (self._rng(3).uniform(-np.pi, np.pi, n) if world.heading == "random"
+                            else np.zeros(n)).astype(np.float32)
+        else:
+            a["heading"] = _per_robot(world.heading, n, "heading").astype(np.float32)
+        for name in ("light", "button", "bump"):
             a[name] = np.zeros(n, np.float32)
+        a["alive"] = np.ones(n, np.uint8)
+        a["period"] = period.astype(np.float32)
+        a["jitter"] = jitter.astype(np.float32)
+        a["drift"] = drift.astype(np.float32)
+        a["next_us"] = np.round(phase * 1e6).astype(np.uint64)
         a["outputs"] = np.zeros((n, prog.out_width), np.float32)
         a["rgb"] = np.zeros((n, 3), np.float32)
         a["velocity"] = np.zeros((n, 2), np.float32)
@@ -103,101 +321,304 @@ class Swarm:
         a["probes"] = np.full((n, max(self._probe_stride, 1)), np.nan, np.float32)
         a["status"] = np.zeros(n, np.int32)
         a["pc"] = np.zeros(n, np.uint32)
-        for name in ("published", "outbox"):
-            a[name] = np.zeros((n, max(prog.nexport, 1)), np.float32)
-        for name in ("published_round", "outbox_round"):
-            a[name] = np.zeros(n, np.uint32)
+        msg_stride = int(lib.ps_world_msg_stride(history, prog.nexport))
+        a["msg"] = _aligned(n * msg_stride)
         cap_cells = min(max(2 * n, 16), U32_MAX - 1)
         a["cell_start"] = np.zeros(cap_cells + 1, np.uint32)
         a["order"] = np.zeros(n, np.uint32)
         a["cell_of"] = np.zeros(n, np.uint32)
+        a["csr_start"] = np.zeros(n + 1, np.uint32)
         self._vm_stride = -(-prog.vm_size() // ALIGN) * ALIGN
-        if n * self._vm_stride >= 1 << 62:
+        if n * (self._vm_stride + msg_stride) >= 1 << 62:
             raise MemoryError("too many robots")
         a["vm_mem"] = _aligned(n * self._vm_stride)
+        arena = world.arena_rect()
+        a["circles"] = np.array(world.circles() or [(0, 0, 0)], np.float32)
+        a["rects"] = np.array(world.rectangles() or [(0, 0, 0, 0)], np.float32)
+        a["lights"] = np.array(world.light_sources() or [(0, 0, 0, 1, 0)], np.float32)
         self._a = a
 
-        sw = ffi.new("ps_swarm *")
-        sw.prog = prog.c
-        sw.n = n
-        sw.vm_stride = self._vm_stride
-        sw.budget = budget
-        sw.seed = int(seed) & U32_MAX
-        sw.period_us = period_us
-        sw.timeout_us = timeout_us
-        sw.comm_range = comm_range
-        sw.vm_mem = ptr("uint8_t *", a["vm_mem"])
-        for name in ("pos", "heading", "light", "button", "bump", "outputs", "rgb", "velocity", "probes",
-                     "published", "outbox"):
-            setattr(sw, name, ptr("float *", a[name]))
-        for name in ("probe_offset", "probe_width", "pc", "published_round", "outbox_round"):
-            setattr(sw, name, ptr("uint32_t *", a[name]))
-        sw.status = ptr("int32_t *", a["status"])
-        sw.probe_stride = self._probe_stride
-        sw.grid.cap_cells = cap_cells
+        w = ffi.new("ps_world *")
+        w.prog = prog.c
+        w.n = n
+        w.vm_stride = self._vm_stride
+        w.budget = budget
+        w.seed = self.seed
+        w.tick_us = tick_us
+        w.comm_range = world.comm_range
+        w.loss, w.loss_growth, w.noise = loss, growth, noise
+        w.delay_us, w.timeout_us = delay_us, timeout_us
+        w.history, w.msg_stride = history, msg_stride
+        w.radius, w.max_speed = radius, max_speed
+        if arena is not None:
+            w.has_arena = 1
+            for k in range(4):
+                w.arena[k] = arena[k]
+        w.ncircles, w.nrects, w.nlights = len(world.circles()), len(world.rectangles()), len(world.light_sources())
+        for name in ("vm_mem", "msg", "alive"):
+            setattr(w, name, ptr("uint8_t *", a[name]))
+        for name in ("pos", "grid_pos", "heading", "light", "button", "bump", "outputs", "rgb", "velocity",
+                     "probes", "period", "jitter", "drift", "circles", "rects", "lights"):
+            setattr(w, name, ptr("float *", a[name]))
+        for name in ("probe_offset", "probe_width", "pc", "csr_start"):
+            setattr(w, name, ptr("uint32_t *", a[name]))
+        w.next_us = ptr("uint64_t *", a["next_us"])
+        w.status = ptr("int32_t *", a["status"])
+        w.probe_stride = self._probe_stride
+        w.grid.cap_cells = cap_cells
         for name in ("cell_start", "order", "cell_of"):
-            setattr(sw.grid, name, ptr("uint32_t *", a[name]))
-        self._sw = sw
+            setattr(w.grid, name, ptr("uint32_t *", a[name]))
+        self._w = w
 
+        most = int(lib.ps_world_max_degree(w, total := ffi.new("uint64_t *")))
+        self._grow_csr(int(total[0]))
+        nbr_capacity = world.nbr_capacity
         if nbr_capacity is None:
-            lib.ps_swarm_regrid(sw)
-            nbr_capacity = max(1, int(lib.ps_swarm_max_degree(sw)))
+            nbr_capacity = max(1, most)
         if not 0 <= nbr_capacity < 1 << 24:
             raise ValueError(f"nbr_capacity must be between 0 and {1 << 24}, got {nbr_capacity}")
-        sw.nbr_capacity = nbr_capacity
-        self._worker = self._make_worker(nbr_capacity)
-        st = lib.ps_swarm_init(sw)
+        w.nbr_capacity = nbr_capacity
+
+        pool = ffi.NULL
+        if threads > 1:
+            pool = lib.ps_pool_create(threads)
+            if pool == ffi.NULL:
+                threads = 1
+            else:
+                weakref.finalize(self, lib.ps_pool_destroy, pool)
+        w.pool = pool
+        self.threads = threads
+        self._workers = ffi.new("ps_worker[]", threads)
+        self._worker_arrays = [self._make_worker(self._workers[k], nbr_capacity) for k in range(threads)]
+        w.workers = self._workers
+        w.nworkers = threads
+        self._trace: Trace | None = None
+        self._traced: np.ndarray | None = None
+        self.stopped: Stopped | None = None
+        self._breakpoint: Callable[[Swarm], Any] | None = None
+        self._timeline = self._events(world)
+        st = lib.ps_world_init(w)
         if st != lib.PS_OK:
             raise MemoryError(f"the VM refused the swarm's memory: {status_name(st)}")
+        self._apply_due()  # events at time 0, and the absent arrivals
 
-    def _make_worker(self, cap: int) -> Any:
+    def _make_worker(self, wk: Any, cap: int) -> dict[str, np.ndarray]:
         size = self.program.scratch_size(cap)
         mem = _aligned(size)
-        w = ffi.new("ps_worker *")
-        w.scratch = lib.ps_scratch_init(ptr("void *", mem), size, self.program.c, cap)
-        if w.scratch == ffi.NULL:
+        wk.scratch = lib.ps_scratch_init(ptr("void *", mem), size, self.program.c, cap)
+        if wk.scratch == ffi.NULL:
             raise MemoryError("the VM refused the scratch memory")
         k = max(cap, 1)
         arrays = {"scratch": mem, "nbr_index": np.zeros(k, np.uint32), "nbr_exports": np.zeros(k, np.uintp)}
-        w.nbr_index = ptr("uint32_t *", arrays["nbr_index"])
-        w.nbr_exports = ptr("const float **", arrays["nbr_exports"])
-        for name in ("nbr_range", "nbr_vec_x", "nbr_vec_y", "nbr_lag"):
+        wk.nbr_index = ptr("uint32_t *", arrays["nbr_index"])
+        wk.nbr_exports = ptr("const float **", arrays["nbr_exports"])
+        for name in ("nbr_range", "nbr_vec_x", "nbr_vec_y", "nbr_lag", "nbr_d2"):
             arrays[name] = np.zeros(k, np.float32)
-            setattr(w, name, ptr("float *", arrays[name]))
-        self._worker_arrays = arrays
-        return w
+            setattr(wk, name, ptr("float *", arrays[name]))
+        return arrays
+
+    def _grow_csr(self, needed: int) -> None:
+        cap = min(needed + needed // 8 + 16, U32_MAX)
+        if needed > U32_MAX:
+            cap = 16  # lists that do not fit in 32-bit offsets: the grid path only
+        self._a["csr_list"] = np.zeros(cap, np.uint32)
+        self._w.csr_list = ptr("uint32_t *", self._a["csr_list"])
+        self._w.csr_cap = cap
+        self._w.csr_needed = 0 if needed <= U32_MAX else needed
+
+    def _events(self, world: World) -> list[tuple[int, int, str, np.ndarray]]:
+        """The schedule, sorted: (time_us, order, action, robots); arrivals start absent."""
+        out: list[tuple[int, int, str, np.ndarray]] = []
+        for k, ev in enumerate(world.events):
+            if len(ev) != 3:
+                raise ValueError(f"an event is (time, action, robots | fraction), got {ev!r}")
+            t, action, spec = ev
+            if action not in ("fail", "revive", "arrive"):
+                raise ValueError(f"an event's action is fail, revive or arrive, got {action!r}")
+            robots = _robots(spec, self.n, self._rng(100 + k), f"event {k}")
+            if action == "arrive":
+                self._a["alive"][robots] = 0
+            out.append((_micros(t, "event time", zero=True), len(out), action, robots))
+        for k, press in enumerate(world.buttons):
+            if len(press) != 3:
+                raise ValueError(f"a button press is (time, duration, robots), got {press!r}")
+            t, duration, spec = press
+            robots = _robots(spec, self.n, self._rng(200 + k), f"button press {k}")
+            start = _micros(t, "press time", zero=True)
+            out.append((start, len(out), "press", robots))
+            out.append((start + _micros(duration, "press duration", zero=True), len(out), "release", robots))
+        self._presses = np.zeros(self.n, np.int32) if world.buttons else None
+        return sorted(out, key=lambda e: (e[0], e[1]))
+
+    def _apply_due(self) -> None:
+        now = int(self._w.now_us)
+        while self._timeline and self._timeline[0][0] <= now:
+            _, _, action, robots = self._timeline.pop(0)
+            if action == "fail":
+                self._a["alive"][robots] = 0
+            elif action in ("revive", "arrive"):
+                self.revive(robots)
+            else:
+                assert self._presses is not None
+                np.add.at(self._presses, robots, 1 if action == "press" else -1)
+                self._a["button"][robots] = (self._presses[robots] > 0).astype(np.float32)
 
     # stepping
 
-    def run(self, rounds: int) -> int:
-        """Run `rounds` lockstep rounds. Returns how many robots' latest round failed."""
-        rounds = int(rounds)
-        if rounds < 0:
-            raise ValueError(f"rounds must be >= 0, got {rounds}")
-        failed = 0
-        for _ in range(rounds):
-            failed = int(lib.ps_swarm_step(self._sw, self._worker))
-        return failed if rounds else self.failed
+    def run(self, rounds: float | None = None, seconds: float | None = None, every: float | None = None,
+            callback: Callable[[Swarm], Any] | None = None,
+            until: Callable[[Swarm], Any] | None = None) -> int:
+        """Run `rounds` nominal rounds (the world's mean period each; in a sync world, rounds) or
+        `seconds` of simulated time. callback(swarm) is called every `every` rounds (or seconds,
+        with seconds=); until(swarm) -> bool or a boolean array over robots stops the run at the
+        first tick boundary where it holds (swarm.stopped says where). Returns how many robots'
+        latest round has failed."""
+        w = self._w
+        if (rounds is None) == (seconds is None):
+            raise ValueError("give either rounds or seconds")
+        tick = int(w.tick_us)
+        if rounds is not None:
+            if not (rounds >= 0 and math.isfinite(rounds)):
+                raise ValueError(f"rounds must be >= 0, got {rounds}")
+            unit = self._period_us
+            target = int(round((self.round + rounds) * unit))
+        else:
+            if not (seconds >= 0 and math.isfinite(seconds)):  # type: ignore[operator]
+                raise ValueError(f"seconds must be >= 0, got {seconds}")
+            unit = 1_000_000
+            target = int(w.now_us) + int(round(seconds * 1e6))  # type: ignore[operator]
+        end_tick = max(int(w.ticks), -(-target // tick))
+        every_us = None if every is None and callback is None else int(round((every or 1) * unit))
+        if every_us is not None and every_us < 1:
+            raise ValueError(f"every must be positive, got {every}")
+        next_call = int(w.now_us) + every_us if every_us is not None else None
+        until = until or self._breakpoint
+        self.stopped = None
+        while int(w.ticks) < end_tick:
+            self._apply_due()
+            now = int(w.now_us)
+            k = end_tick - int(w.ticks)
+            if self._timeline:
+                k = min(k, max(1, -(-(self._timeline[0][0] - now) // tick)))
+            if next_call is not None:
+                k = min(k, max(1, -(-(next_call - now) // tick)))
+            if until is not None or self._trace is not None:
+                k = 1
+            lib.ps_world_run(w, k)
+            if w.csr_needed > w.csr_cap:
+                self._grow_csr(int(w.csr_needed))
+            if self._trace is not None:
+                self._drain_trace()
+            if next_call is not None and int(w.now_us) >= next_call:
+                next_call += every_us  # type: ignore[operator]
+                callback(self) if callback is not None else None
+            if until is not None and self._check(until):
+                break
+        self._apply_due()
+        return int(w.failed)
+
+    def _check(self, until: Callable[[Swarm], Any]) -> bool:
+        held = until(self)
+        if isinstance(held, np.ndarray) and held.shape == (self.n,):
+            robots = np.flatnonzero(held)
+            if not len(robots):
+                return False
+        elif held:
+            robots = np.zeros(0, np.int64)
+        else:
+            return False
+        self.stopped = Stopped(self.round, self.time, robots)
+        return True
+
+    def breakpoint(self, condition: Callable[[Swarm], Any] | None) -> None:
+        """A condition every later run stops at (as until=); None removes it."""
+        self._breakpoint = condition
+
+    def fail(self, robots: Any) -> None:
+        """Fail robots now: no rounds, no sends, no moves (their neighbours time them out)."""
+        self._a["alive"][_robots(robots, self.n, self._rng(7), "fail")] = 0
+
+    def revive(self, robots: Any) -> None:
+        """Reboot robots now: a fresh VM, its first round within one period."""
+        for i in _robots(robots, self.n, self._rng(8), "revive"):
+            lib.ps_world_reset_robot(self._w, int(i))
+            self._a["alive"][i] = 1
 
     @property
     def round(self) -> int:
-        """Rounds completed."""
-        return int(self._sw.round)
+        """Nominal rounds elapsed: the time over the world's mean period (in sync, rounds run)."""
+        return int(self._w.now_us) // self._period_us
 
-    # results, as numpy views
+    @property
+    def time(self) -> float:
+        """Simulated seconds elapsed."""
+        return int(self._w.now_us) * 1e-6
+
+    @property
+    def ticks(self) -> int:
+        return int(self._w.ticks)
+
+    @property
+    def tick(self) -> float:
+        return int(self._w.tick_us) * 1e-6
+
+    # tracing
+
+    def trace(self, robots: Any) -> Trace:
+        """Record every message these robots send and receive from now on (Trace)."""
+        if self._trace is not None:
+            self._stop_trace()
+        ids = _robots(robots, self.n, self._rng(9), "trace")
+        flags = np.zeros(self.n, np.uint8)
+        flags[ids] = 1
+        self._traced = flags
+        cap = 2 * (self.nbr_capacity + 2) * (int(self._w.history) + 1) * max(len(ids), 1) + 64
+        cap = min(cap, 1 << 22)
+        nexport = max(self.program.nexport, 1)
+        for k, arrays in enumerate(self._worker_arrays):
+            arrays["trace"] = np.zeros(cap, TRACE_DTYPE)
+            arrays["trace_values"] = np.zeros((cap, nexport), np.float32)
+            wk = self._workers[k]
+            wk.trace = ptr("ps_trace_rec *", arrays["trace"])
+            wk.trace_values = ptr("float *", arrays["trace_values"])
+            wk.trace_cap, wk.trace_len, wk.trace_dropped = cap, 0, 0
+        self._w.traced = ptr("uint8_t *", flags)
+        self._trace = Trace(self, ids)
+        return self._trace
+
+    def _drain_trace(self) -> None:
+        assert self._trace is not None
+        for k, arrays in enumerate(self._worker_arrays):
+            wk = self._workers[k]
+            m = int(wk.trace_len)
+            if m:
+                self._trace._add(arrays["trace"][:m].copy(), arrays["trace_values"][:m].copy())
+            self._trace.dropped += int(wk.trace_dropped)
+            wk.trace_len, wk.trace_dropped = 0, 0
+
+    def _stop_trace(self) -> None:
+        self._drain_trace()
+        self._w.traced = ffi.NULL
+        for k in range(self.threads):
+            self._workers[k].trace = ffi.NULL
+        self._trace.active = False  # type: ignore[union-attr]
+        self._trace = None
+
+    # results and pokes, as numpy views
 
     @property
     def positions(self) -> np.ndarray:
-        """(N, 2) float32, writable: move robots between rounds."""
+        """(N, 2) float32, writable: move robots between ticks."""
         return self._a["pos"]
 
     @property
     def heading(self) -> np.ndarray:
-        """(N,) radians, writable: each robot's frame (nbr-vec, mov) is turned by it."""
+        """(N,) radians, writable: each robot's frame (nbr-vec, mov) is the world's turned by it."""
         return self._a["heading"]
 
     @property
     def light(self) -> np.ndarray:
+        """(N,) writable; recomputed every tick from the world's lights when it has any."""
         return self._a["light"]
 
     @property
@@ -207,6 +628,11 @@ class Swarm:
     @property
     def bump(self) -> np.ndarray:
         return self._a["bump"]
+
+    @property
+    def alive(self) -> np.ndarray:
+        """(N,) uint8, writable: 0 pauses a robot (no rounds, sends or moves), 1 resumes it."""
+        return self._a["alive"]
 
     @property
     def outputs(self) -> np.ndarray:
@@ -219,8 +645,8 @@ class Swarm:
 
     @property
     def velocity(self) -> np.ndarray:
-        """(N, 2): each robot's velocity goal (robot frame); the sync runner does not move robots."""
-        return _readonly(self._a["velocity"])
+        """(N, 2) writable: each robot's velocity goal (robot frame, m/s), as (mov) last set it."""
+        return self._a["velocity"]
 
     @property
     def status(self) -> np.ndarray:
@@ -230,6 +656,11 @@ class Swarm:
     @property
     def pc(self) -> np.ndarray:
         return _readonly(self._a["pc"])
+
+    @property
+    def probes(self) -> np.ndarray:
+        """(N, probe columns): every probe's values side by side (probe() picks one)."""
+        return _readonly(self._a["probes"])
 
     @property
     def failed(self) -> int:
@@ -242,7 +673,7 @@ class Swarm:
 
     @property
     def nbr_capacity(self) -> int:
-        return int(self._sw.nbr_capacity)
+        return int(self._w.nbr_capacity)
 
     @property
     def probe_names(self) -> list[str]:
@@ -273,24 +704,29 @@ class Swarm:
             raise IndexError(f"robot {i} out of range 0..{self.n - 1}")
         cap = max(self.nbr_capacity, 1)
         idx, rng = np.zeros(cap, np.uint32), np.zeros(cap, np.float32)
-        lib.ps_swarm_regrid(self._sw)
-        m = lib.ps_swarm_neighbours(self._sw, i, ptr("uint32_t *", idx), ptr("float *", rng),
-                                    self.nbr_capacity)
+        m = lib.ps_world_neighbours(self._w, i, ptr("uint32_t *", idx), ptr("float *", rng), self.nbr_capacity)
         return idx[:m].copy(), rng[:m].copy()
 
     def memory_per_robot(self) -> int:
         """Bytes of VM state per robot (its ps_vm, padded to the alignment)."""
         return self._vm_stride
 
+    def memory_breakdown(self) -> dict[str, float]:
+        """Host bytes per robot by part: vm, radio (history ring), neighbours (grid and lists),
+        world (every other per-robot array), threads (scratch and tables, shared), total."""
+        n = self.n
+        a = self._a
+        parts = {"vm": a["vm_mem"].nbytes, "radio": a["msg"].nbytes,
+                 "neighbours": sum(a[k].nbytes for k in ("cell_start", "order", "cell_of", "csr_start", "csr_list",
+                                                         "grid_pos")),
+                 "threads": sum(x.nbytes for arrays in self._worker_arrays for x in arrays.values())}
+        parts["world"] = sum(x.nbytes for x in a.values()) - sum(parts[k] for k in ("vm", "radio", "neighbours"))
+        out = {k: v / n for k, v in parts.items()}
+        out["total"] = self.nbytes / n
+        return out
+
     @property
     def nbytes(self) -> int:
-        """All the host memory of the swarm: VM states and every per-robot array."""
-        arrays = [*self._a.values(), *self._worker_arrays.values()]
+        """All the host memory of the swarm: VM states, rings, neighbour lists, every array."""
+        arrays = [*self._a.values(), *(x for arrays in self._worker_arrays for x in arrays.values())]
         return int(sum(a.nbytes for a in arrays))
-
-
-def _micros(seconds: float, what: str) -> int:
-    us = seconds * 1e6
-    if not (math.isfinite(us) and 0 < round(us) <= U32_MAX):
-        raise ValueError(f"{what} must be between 1 microsecond and {U32_MAX / 1e6:.0f} s, got {seconds}")
-    return int(round(us))

@@ -41,7 +41,7 @@ def test_cdef_comes_from_the_headers():
     finally:
         sys.path.pop(0)
     text = ffi_build.cdef(ROOT)
-    for name in ("PS_ERR_PACKET", "PS_SENSE_COMM_RANGE", "PS_ACT_BLUE", "ps_swarm_step", "PS_ALIGN"):
+    for name in ("PS_ERR_PACKET", "PS_SENSE_COMM_RANGE", "PS_ACT_BLUE", "ps_world_run", "PS_ALIGN"):
         assert name in text
     from protoswarm._native import lib
 

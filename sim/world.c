@@ -1,0 +1,177 @@
+/* world.c: the tick and its phases (see world.h), robots split into one chunk per thread. */
+#include <math.h>
+#include <string.h>
+#include "sim_internal.h"
+
+ps_status ps_world_init(ps_world *w) {
+    uint32_t i;
+    if (w->vm_stride < ps_vm_size(w->prog) || w->msg_stride < ps_world_msg_stride(w->history, w->prog->nexport) ||
+        w->history < 1 || w->msg_stride % 4u != 0 || w->nworkers < 1 || w->nworkers != ps_pool_threads(w->pool))
+        return PS_ERR_MEMORY;
+    for (i = 0; i < w->n; i++) {
+        uint8_t *mem = w->vm_mem + (size_t)i * w->vm_stride;
+        if ((uint8_t *)(void *)ps_vm_init(mem, w->vm_stride, w->prog, i, w->seed) != mem) return PS_ERR_MEMORY;
+        w->status[i] = PS_OK;
+        w->pc[i] = 0;
+        ps_radio_init(w, i);
+        if (w->nlights) ps_motion_light(w, i);
+    }
+    w->now_us = 0;
+    w->ticks = 0;
+    w->grid_valid = 0;
+    w->csr_valid = 0;
+    w->csr_needed = 0;
+    w->failed = 0;
+    return PS_OK;
+}
+
+void ps_world_reset_robot(ps_world *w, uint32_t i) {
+    uint8_t *mem = w->vm_mem + (size_t)i * w->vm_stride;
+    const uint32_t seed = ps_hash4(w->seed, i, (uint32_t)w->now_us, PS_SALT_REBOOT);
+    (void)ps_vm_init(mem, w->vm_stride, w->prog, i, seed);  /* fits: ps_world_init checked it */
+    if (w->status[i] != PS_OK) w->failed--;
+    w->status[i] = PS_OK;
+    w->pc[i] = 0;
+    w->next_us[i] = ps_clock_phase(w, i, w->now_us, PS_SALT_REBOOT);
+    w->velocity[2 * (size_t)i] = w->velocity[2 * (size_t)i + 1] = 0.0f;
+    w->rgb[3 * (size_t)i] = w->rgb[3 * (size_t)i + 1] = w->rgb[3 * (size_t)i + 2] = 0.0f;
+    memset(w->outputs + (size_t)i * w->prog->out_width, 0, w->prog->out_width * sizeof(float));
+}
+
+static void chunk(const ps_world *w, uint32_t part, uint32_t parts, uint32_t *lo, uint32_t *hi) {
+    *lo = (uint32_t)((uint64_t)w->n * part / parts);
+    *hi = (uint32_t)((uint64_t)w->n * (part + 1u) / parts);
+}
+
+static void phase_count(void *arg, uint32_t part, uint32_t parts) {
+    ps_world *w = arg;
+    uint32_t lo, hi;
+    chunk(w, part, parts, &lo, &hi);
+    ps_csr_count(w, lo, hi);
+}
+
+static void phase_fill(void *arg, uint32_t part, uint32_t parts) {
+    ps_world *w = arg;
+    uint32_t lo, hi;
+    chunk(w, part, parts, &lo, &hi);
+    ps_csr_fill(w, lo, hi);
+}
+
+/* The neighbour lists, once the positions have stayed put for a tick. */
+static void build_csr(ps_world *w) {
+    uint64_t total = 0;
+    uint32_t i;
+    ps_pool_run(w->pool, phase_count, w);
+    w->csr_start[0] = 0;
+    for (i = 0; i < w->n; i++) {
+        total += w->csr_start[i + 1];
+        if (total > w->csr_cap) {
+            for (; i + 1 < w->n; i++) total += w->csr_start[i + 2];
+            w->csr_needed = total;  /* the host grows csr_list and clears csr_needed */
+            return;
+        }
+        w->csr_start[i + 1] = (uint32_t)total;
+    }
+    ps_pool_run(w->pool, phase_fill, w);
+    w->csr_valid = 1;
+}
+
+/* Rebuild the grid if a position changed since it was built; 1 if it did. */
+static int regrid(ps_world *w) {
+    const size_t bytes = 2 * (size_t)w->n * sizeof(float);
+    if (w->grid_valid && memcmp(w->pos, w->grid_pos, bytes) == 0) return 0;
+    memcpy(w->grid_pos, w->pos, bytes);
+    ps_grid_build(&w->grid, w->grid_pos, w->n, w->comm_range);
+    w->grid_valid = 1;
+    w->csr_valid = 0;
+    return 1;
+}
+
+void ps_world_regrid(ps_world *w) {
+    (void)regrid(w);
+}
+
+static void run_round(ps_world *w, ps_worker *wk, uint32_t i, uint64_t tick_end) {
+    const uint32_t ow = w->prog->out_width;
+    ps_sim_ctx ctx;
+    ps_vm *vm;
+    ps_status st;
+    uint64_t t = w->next_us[i];
+    if (!w->alive[i] || t >= tick_end) return;
+    if (t < w->now_us) t = w->now_us;  /* a robot that fell behind runs at the tick's start */
+    ctx.w = w;
+    ctx.wk = wk;
+    ctx.id = i;
+    ctx.t_us = t;
+    vm = ps_vm_of(w, i);
+    st = ps_vm_round(vm, wk->scratch, &ps_sim_hal, &ctx, w->budget);
+    if ((w->status[i] != PS_OK) != (st != PS_OK)) wk->failed_delta += st != PS_OK ? 1 : -1;
+    w->status[i] = (int32_t)st;
+    (void)ps_vm_status(vm, &w->pc[i]);
+    memcpy(w->outputs + (size_t)i * ow, ps_vm_output(vm), ow * sizeof(float));
+    w->bump[i] = 0.0f;  /* the round has read it */
+    w->next_us[i] = ps_clock_next(w, i, t);
+    wk->rounds++;
+}
+
+static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
+    ps_world *w = arg;
+    ps_worker *wk = &w->workers[part];
+    const uint64_t tick_end = w->now_us + w->tick_us;
+    uint32_t lo, hi, i;
+    chunk(w, part, parts, &lo, &hi);
+    wk->rounds = 0;
+    wk->failed_delta = 0;
+    for (i = lo; i < hi; i++) run_round(w, wk, i, tick_end);
+}
+
+static void phase_commit(void *arg, uint32_t part, uint32_t parts) {
+    ps_world *w = arg;
+    uint32_t lo, hi, i;
+    chunk(w, part, parts, &lo, &hi);
+    for (i = lo; i < hi; i++) {
+        ps_radio_commit(w, i);
+        if (w->alive[i]) ps_motion_move(w, i);
+        if (w->nlights) ps_motion_light(w, i);
+    }
+}
+
+uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
+    uint32_t t, k;
+    for (t = 0; t < ticks; t++) {
+        /* moving robots query the fresh grid; still ones get lists, built once */
+        if (!regrid(w) && !w->csr_valid && w->csr_needed <= w->csr_cap) build_csr(w);
+        ps_pool_run(w->pool, phase_rounds, w);
+        for (k = 0; k < w->nworkers; k++) w->failed = (uint32_t)((int64_t)w->failed + w->workers[k].failed_delta);
+        ps_pool_run(w->pool, phase_commit, w);
+        w->now_us += w->tick_us;
+        w->ticks++;
+    }
+    return w->failed;
+}
+
+uint32_t ps_world_neighbours(ps_world *w, uint32_t i, uint32_t *idx, float *range, uint32_t cap) {
+    uint32_t m, k;
+    ps_world_regrid(w);
+    m = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, NULL, NULL, cap, idx, range);
+    if (idx)
+        for (k = 0; k < m; k++) range[k] = sqrtf(range[k]);
+    return m;
+}
+
+uint32_t ps_world_max_degree(ps_world *w, uint64_t *total) {
+    uint32_t i, most = 0;
+    uint64_t sum = 0;
+    ps_world_regrid(w);
+    for (i = 0; i < w->n; i++) {
+        const uint32_t d = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, NULL, NULL, 0, NULL, NULL);
+        if (d > most) most = d;
+        sum += d;
+    }
+    if (total) *total = sum;
+    return most;
+}
+
+const ps_vm *ps_world_vm(const ps_world *w, uint32_t i) {
+    return ps_vm_of(w, i);
+}

@@ -1,0 +1,167 @@
+/* world.h: the simulated world, stepped one tick at a time over arrays the host owns.
+ *
+ * The host (protoswarm.sim, over numpy) allocates every array and fills a ps_world; the C here
+ * allocates nothing but the thread pool (pool.h). ps_world_tick advances the world by one tick
+ * [now_us, now_us + tick_us) in four phases (docs/simulator.md has the model):
+ *   1. neighbours: if any position changed since the grid was built, rebuild the grid (the
+ *      robots that run this tick query it); if none changed since, build the neighbour lists
+ *      once (CSR) and use them until a position changes;
+ *   2. rounds: every alive robot whose next round time falls in the tick runs one VM round
+ *      (sim_hal.c): it reads committed messages only, and writes its own rows and the pending
+ *      slot of its own history ring;
+ *   3. commit and move: each robot's pending message becomes visible; alive robots move by
+ *      their velocity goal for one tick, stopped by walls and obstacles; lights are measured;
+ *   4. now_us += tick_us.
+ * Within a phase a robot writes only its own rows, so robots are split into contiguous chunks,
+ * one per thread, and a run is bit-for-bit the same whatever the number of threads.
+ *
+ * A robot's history ring (msg + i * msg_stride) is laid out as
+ *   u32 head, u32 count, u32 seq, u32 pending,  then history + 1 slots of
+ *   { u32 sent_us (low 32 bits of the world time), u32 seq, f32 values[nexport] },
+ * head the newest committed slot, count the committed ones (<= history), and the slot after
+ * head the pending one written this tick. msg_stride >= 16 + (history + 1) * (8 + 4 * nexport).
+ *
+ * bindings/ffi_build.py reads this header for the Python bindings: keep it plain declarations.
+ */
+#ifndef PS_WORLD_H
+#define PS_WORLD_H
+
+#include <stdint.h>
+#include "ps_vm.h"
+#include "neighbours.h"
+#include "pool.h"
+
+/* One traced send or receive. receiver PS_TRACE_SEND for a send (to whoever hears it). */
+typedef struct ps_trace_rec {
+    uint64_t time_us;           /* world time of the sender's round (send) or receiver's round */
+    uint32_t seq;               /* the message's sequence number: the sender's sends so far */
+    uint32_t sender;
+    uint32_t receiver;
+    uint32_t lost;              /* 1: this receiver lost it (and used an older one, if any) */
+} ps_trace_rec;
+
+#define PS_TRACE_SEND 0xFFFFFFFFu
+
+/* What one thread needs: VM scratch, one neighbour table, its trace ring and its counters. */
+typedef struct ps_worker {
+    ps_scratch *scratch;        /* from ps_scratch_init for the world's program and nbr_capacity */
+    uint32_t *nbr_index;        /* nbr_capacity entries each */
+    float *nbr_range;
+    float *nbr_vec_x;
+    float *nbr_vec_y;
+    float *nbr_lag;
+    const float **nbr_exports;
+    float *nbr_d2;              /* nbr_capacity: squared distances while gathering */
+    ps_trace_rec *trace;        /* trace_cap records, or NULL */
+    float *trace_values;        /* trace_cap x nexport */
+    uint32_t trace_cap;
+    uint32_t trace_len;         /* records written (the host empties the ring) */
+    uint32_t trace_dropped;     /* records that did not fit */
+    int32_t failed_delta;       /* the change in failed robots of this chunk in the latest tick */
+    uint32_t rounds;            /* rounds this worker ran in the latest tick */
+} ps_worker;
+
+typedef struct ps_world {
+    const ps_program *prog;     /* loaded by the host; the bytes it points into outlive the world */
+    uint32_t n;                 /* robots, ids 0 .. n-1 */
+    uint32_t nbr_capacity;      /* the most neighbours a robot hears (the lowest ids win) */
+    uint32_t vm_stride;         /* bytes from one robot's VM to the next, a multiple of PS_ALIGN */
+    uint32_t budget;            /* instructions per robot per round */
+    uint32_t seed;              /* the run seed: robots' generators, loss, noise, jitter */
+
+    /* time */
+    uint64_t now_us;            /* world time at the start of the next tick, microseconds */
+    uint64_t ticks;             /* ticks completed */
+    uint32_t tick_us;
+    float *period;              /* n: seconds per round, counted on the robot's own clock */
+    float *jitter;              /* n: each interval is period * (1 + jitter * u), u in [-1, 1) */
+    float *drift;               /* n: the robot's clock runs at rate 1 + drift */
+    uint64_t *next_us;          /* n: world time of each robot's next round (the host sets phases) */
+
+    /* radio */
+    float comm_range;           /* metres */
+    float loss;                 /* lost with probability loss + loss_growth * (d / comm_range)^2 */
+    float loss_growth;
+    float noise;                /* metres, std of each axis of a measured relative position */
+    uint32_t delay_us;          /* from sending to arrival */
+    uint32_t timeout_us;        /* a neighbour whose newest arrived message is older is not heard */
+    uint32_t history;           /* messages each ring keeps (it has history + 1 slots) */
+    uint32_t msg_stride;        /* bytes per robot's ring, a multiple of 4 */
+    uint8_t *msg;               /* n * msg_stride */
+    const uint8_t *traced;      /* n flags (1: trace this robot's messages), or NULL: no tracing */
+
+    /* robots */
+    uint8_t *vm_mem;            /* n * vm_stride bytes, PS_ALIGN-aligned: each robot's ps_vm */
+    uint8_t *alive;             /* n: 0 failed (no rounds, no sends, no moves), 1 alive */
+    float *pos;                 /* n x 2: x, y in metres */
+    float *heading;             /* n: radians; the robot's frame is the world's turned by it */
+    float *light;               /* n sensor readings */
+    float *button;
+    float *bump;                /* set by a refused move, cleared after the robot's next round */
+    float *outputs;             /* n x prog->out_width: each robot's latest output */
+    float *rgb;                 /* n x 3 */
+    float *velocity;            /* n x 2: the velocity goal, robot frame, m/s */
+    float *probes;              /* n x probe_stride */
+    uint32_t probe_stride;
+    const uint32_t *probe_offset;  /* prog->nprobe: the column of probe p's first value */
+    const uint32_t *probe_width;   /* prog->nprobe: how many values probe p keeps */
+    int32_t *status;            /* n: the ps_status of each robot's latest round */
+    uint32_t *pc;               /* n: the pc where that round stopped, on an error */
+
+    /* the world */
+    float radius;               /* metres */
+    float max_speed;            /* metres per second */
+    uint32_t has_arena;
+    float arena[4];             /* x0, y0, x1, y1 */
+    const float *circles;       /* ncircles x 3: x, y, r */
+    uint32_t ncircles;
+    const float *rects;         /* nrects x 4: x0, y0, x1, y1 */
+    uint32_t nrects;
+    const float *lights;        /* nlights x 5: kind (0 disk, 1 point), x, y, r, level */
+    uint32_t nlights;           /* 0: light is whatever the host writes */
+
+    /* neighbours */
+    ps_grid grid;               /* the host gives its arrays (n, n and cap_cells + 1 entries) */
+    float *grid_pos;            /* n x 2: the positions the grid was built from */
+    uint32_t grid_valid;
+    uint32_t *csr_start;        /* n + 1: robot i's neighbours are csr_list[csr_start[i] ..] */
+    uint32_t *csr_list;         /* csr_cap entries */
+    uint32_t csr_cap;
+    uint32_t csr_valid;
+    uint64_t csr_needed;        /* entries the lists needed when they did not fit (host: grow) */
+
+    /* threads */
+    ps_worker *workers;         /* nworkers, one per thread */
+    uint32_t nworkers;
+    ps_pool *pool;              /* nworkers threads, or NULL: the caller runs every chunk */
+    uint32_t failed;            /* robots whose latest round failed */
+} ps_world;
+
+/* Lay out every robot's VM and ring, clear the run state, measure lights. PS_ERR_MEMORY when
+ * vm_stride or msg_stride is too small or vm_mem misaligned. */
+ps_status ps_world_init(ps_world *w);
+
+/* Advance `ticks` ticks (see above). Returns how many robots' latest round has failed. */
+uint32_t ps_world_run(ps_world *w, uint32_t ticks);
+
+/* Reboot robot i: a fresh VM (generator seeded from the seed and the time), its next round
+ * within one period, its actuators cleared. Its ring stays: messages already sent stay sent. */
+void ps_world_reset_robot(ps_world *w, uint32_t i);
+
+/* Rebuild the neighbour grid if a position changed since it was built. */
+void ps_world_regrid(ps_world *w);
+
+/* Robot i's neighbours by position alone (no radio), up to cap, increasing index, with their
+ * distances. With idx NULL: how many there are, uncapped. Calls ps_world_regrid. */
+uint32_t ps_world_neighbours(ps_world *w, uint32_t i, uint32_t *idx, float *range, uint32_t cap);
+
+/* The largest and the total neighbour count (by position, uncapped). Calls ps_world_regrid. */
+uint32_t ps_world_max_degree(ps_world *w, uint64_t *total);
+
+/* Robot i's VM, for the host's accessors (ps_vm_output, ps_vm_rounds, ...). */
+const ps_vm *ps_world_vm(const ps_world *w, uint32_t i);
+
+/* The ring layout: bytes of one robot's ring for a history and an export width. */
+uint32_t ps_world_msg_stride(uint32_t history, uint32_t nexport);
+
+#endif
