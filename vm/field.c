@@ -4,6 +4,8 @@
  * through the field stack of pointers (see struct ps_scratch). The gathers are short loops in
  * vm.c; here are the domain selection, FMUX and the folds.
  */
+#include <stddef.h>
+
 #include "ps_internal.h"
 #include "ps_math.h"
 #include "opcodes.h"
@@ -54,43 +56,49 @@ static uint32_t lex_best(const float *const *f, uint32_t w, uint32_t m, float id
     return best;
 }
 
-/* min-hood (max 0) or max-hood (max 1) of one field: the first value that is least (greatest);
- * a NaN never wins; +inf (-inf) if there is none. Four partial folds break the chain of
- * dependent compares; they give the same value except that, among equal values, the
- * sequential fold keeps the first, which matters only for the sign of a zero: it is fixed up. */
-static float fold_minmax(const float *x, uint32_t m, int max)
+/* The four partial folds of fold_minmax over the values V(j), compared with CMP (< or >). */
+#define MINMAX4(V, CMP)                                                                     \
+    do {                                                                                    \
+        for (; j + 4u <= m; j += 4u) {                                                      \
+            float v0 = V(j), v1 = V(j + 1u), v2 = V(j + 2u), v3 = V(j + 3u);                \
+            a0 = v0 CMP a0 ? v0 : a0;                                                       \
+            a1 = v1 CMP a1 ? v1 : a1;                                                       \
+            a2 = v2 CMP a2 ? v2 : a2;                                                       \
+            a3 = v3 CMP a3 ? v3 : a3;                                                       \
+        }                                                                                   \
+        for (; j < m; j++) { float v = V(j); a0 = v CMP a0 ? v : a0; }                      \
+        a0 = a1 CMP a0 ? a1 : a0;                                                           \
+        a2 = a3 CMP a2 ? a3 : a2;                                                           \
+        a0 = a2 CMP a0 ? a2 : a0;                                                           \
+    } while (0)
+#define PLAIN(j) x[j]
+#define SUM(j) (x[j] + y[j])
+
+/* min-hood (max 0) or max-hood (max 1) of the field x, or (y not NULL) of the field x + y:
+ * the first value that is least (greatest); a NaN never wins; +inf (-inf) if there is none.
+ * Four partial folds break the chain of dependent compares. They find the same value as one
+ * sequential fold, which keeps the first of equal values; that matters only for the sign of
+ * a zero, which is fixed up. */
+float ps_fold_minmax(const float *x, const float *y, uint32_t m, int max)
 {
     float a0, a1, a2, a3;
     uint32_t j = 0;
     a0 = a1 = a2 = a3 = max ? -INFINITY : INFINITY;
-    if (max) {
-        for (; j + 4u <= m; j += 4u) {
-            a0 = x[j] > a0 ? x[j] : a0;
-            a1 = x[j + 1u] > a1 ? x[j + 1u] : a1;
-            a2 = x[j + 2u] > a2 ? x[j + 2u] : a2;
-            a3 = x[j + 3u] > a3 ? x[j + 3u] : a3;
-        }
-        for (; j < m; j++) a0 = x[j] > a0 ? x[j] : a0;
-        a0 = a1 > a0 ? a1 : a0;
-        a2 = a3 > a2 ? a3 : a2;
-        a0 = a2 > a0 ? a2 : a0;
+    if (y) {
+        if (max) MINMAX4(SUM, >);
+        else MINMAX4(SUM, <);
     } else {
-        for (; j + 4u <= m; j += 4u) {
-            a0 = x[j] < a0 ? x[j] : a0;
-            a1 = x[j + 1u] < a1 ? x[j + 1u] : a1;
-            a2 = x[j + 2u] < a2 ? x[j + 2u] : a2;
-            a3 = x[j + 3u] < a3 ? x[j + 3u] : a3;
-        }
-        for (; j < m; j++) a0 = x[j] < a0 ? x[j] : a0;
-        a0 = a1 < a0 ? a1 : a0;
-        a2 = a3 < a2 ? a3 : a2;
-        a0 = a2 < a0 ? a2 : a0;
+        if (max) MINMAX4(PLAIN, >);
+        else MINMAX4(PLAIN, <);
     }
     if (a0 == 0.0f)   /* +0 or -0: the first zero's */
         for (j = 0; j < m; j++)
-            if (x[j] == 0.0f) return x[j];
+            if ((y ? SUM(j) : PLAIN(j)) == 0.0f) return y ? SUM(j) : PLAIN(j);
     return a0;
 }
+#undef MINMAX4
+#undef PLAIN
+#undef SUM
 
 void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, float range,
              float *out)
@@ -101,7 +109,7 @@ void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, f
         int max = kind == PS_HOOD_MAX;
         float id = max ? -INFINITY : INFINITY;
         if (width == 1) {
-            out[0] = fold_minmax(f[0], m, max);
+            out[0] = ps_fold_minmax(f[0], NULL, m, max);
         } else {
             /* lexicographic: the first neighbour that beats the best so far */
             uint32_t best = lex_best(f, width, m, id, max);

@@ -443,6 +443,19 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             fl[fdepth - 1] = OWN(fdepth - 1);
             break;
         case PS_OP_FBIN:
+#ifndef PS_TRACE
+            /* FBIN + then FOLD min-hood/max-hood, the neighbourhood step of distance-to and
+             * gradcast, fused: one pass, the sum is never stored. The verifier has proved the
+             * FOLD ends the section (so fdepth is 2); it counts as the instruction it is. */
+            if (ip[0] == PS_FN_ADD && ip[1] == PS_OP_FOLD && left > 0 &&
+                (ip[2] == PS_HOOD_MIN || ip[2] == PS_HOOD_MAX)) {
+                *sp++ = ps_fold_minmax(fl[0], fl[1], m, ip[2] == PS_HOOD_MAX);
+                ip += 3;
+                left--;
+                fdepth = 0;
+                break;
+            }
+#endif
             ps_apply2(*ip++, OWN(fdepth - 2), fl[fdepth - 2], fl[fdepth - 1], m);
             fl[fdepth - 2] = OWN(fdepth - 2);
             fdepth--;
