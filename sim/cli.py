@@ -11,7 +11,6 @@ scenario file (--scenario), the options given; a repeatable option replaces its 
 from __future__ import annotations
 
 import argparse
-import inspect
 import json
 import math
 import sys
@@ -93,6 +92,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
          "for DURATION seconds (repeatable)", append=True)
     _add(world, "--radius", "M", "robot radius in metres")
     _add(world, "--max-speed", "V", "top speed in m/s")
+    _add(world, "--heading", "random|zero|RADIANS", "which way robots face at the start")
     for action, what in (("fail", "fail"), ("revive", "reboot"), ("arrive", "arrive (absent until then)")):
         _add(world, f"--{action}", "TIME:FRACTION|IDS", f"robots that {what} at TIME seconds: a "
              "fraction of the swarm (0.2 or 20%%, chosen by the seed) or ids (3 or 0,4,10-19) "
@@ -204,7 +204,7 @@ OPTIONS: dict[str, tuple[str, Any]] = {
     "delay": ("delay", _plain), "noise": ("noise", _plain), "timeout": ("timeout", _plain),
     "history": ("history", _plain), "arena": ("arena", lambda t, f: _nums(t)),
     "obstacle": ("obstacles", _obstacle), "light": ("lights", _light), "button": ("buttons", _button),
-    "radius": ("radius", _plain), "max_speed": ("max_speed", _plain),
+    "radius": ("radius", _plain), "max_speed": ("max_speed", _plain), "heading": ("heading", _plain),
     "fail": ("events", _event("fail")), "revive": ("events", _event("revive")),
     "arrive": ("events", _event("arrive")),
 }
@@ -269,12 +269,6 @@ def fields_of(args: argparse.Namespace) -> tuple[dict[str, Any], scn.Scenario | 
 
 # the world ----------------------------------------------------------------------------------
 
-def worlds_run() -> bool:
-    """Whether this build's Swarm runs a World (Swarm(program, world, seed=...), run(seconds=...)),
-    rather than only lockstep rounds at fixed positions."""
-    return "seconds" in inspect.signature(Swarm.run).parameters
-
-
 def world_of(fields: dict[str, Any]) -> World:
     """The World the fields describe (a positions file read into an array)."""
     kw = {k: v for k, v in fields.items() if k in scn.WORLD}
@@ -282,23 +276,9 @@ def world_of(fields: dict[str, Any]) -> World:
     return World(**kw)
 
 
-# what the lockstep-only Swarm can take: the rest of a world needs worlds_run()
-LOCKSTEP = {"comm_range", "period", "nbr_capacity", "budget", "timeout", "robots", "layout", "spacing", "sync"}
-
-
-def make_swarm(program: bytes, world: World, fields: dict[str, Any], seed: int) -> tuple[Any, str]:
+def make_swarm(program: bytes, world: World, seed: int) -> tuple[Swarm, str]:
     """The swarm running `program` in `world`, and its mode ("sync" or "async")."""
-    if worlds_run():
-        return Swarm(program, world, seed=seed), "sync" if world.sync else "async"
-    extra = sorted(k for k in fields if k in scn.WORLD and k not in LOCKSTEP)
-    if extra or fields.get("sync") is False:
-        what = field_flag(extra[0]) if extra else "--async"
-        raise CliError(f"{what} needs the asynchronous simulator core, which this build does not "
-                       "have yet: only lockstep rounds at fixed positions")
-    kw = {k: fields[k] for k in ("nbr_capacity", "budget", "timeout") if k in fields}
-    swarm = Swarm(program, world.positions(seed), comm_range=world.comm_range, seed=seed,
-                  period=world.period, **kw)
-    return swarm, "sync"
+    return Swarm(program, world, seed=seed), "sync" if world.sync else "async"
 
 
 # output -------------------------------------------------------------------------------------
@@ -352,8 +332,8 @@ def _finite_line(swarm: Any) -> str:
 def _summary(swarm: Any, mode: str, out: Any) -> None:
     o = swarm.outputs
     t = getattr(swarm, "time", None)
-    when = f", {t:.4g} s" if isinstance(t, (int, float)) else ""
-    print(f"{swarm.n} robots, {swarm.round} rounds ({mode}{when}), output width {o.shape[1]}", file=out)
+    when = f", {t:.4g} s simulated" if isinstance(t, (int, float)) else ""
+    print(f"{swarm.n} robots, {swarm.round} rounds ({mode}){when}, output width {o.shape[1]}", file=out)
     alive = getattr(swarm, "alive", None)
     if alive is not None and not np.all(alive):
         print(f"failed robots: {swarm.n - int(np.count_nonzero(alive))}", file=out)
@@ -389,19 +369,10 @@ def _run(swarm: Any, fields: dict[str, Any], period: float, bar: progress.Progre
             last_snap[0] = s.round - s.round % every
             on_snapshot(s)
 
-    if not worlds_run():  # the lockstep Swarm: run(rounds) only; seconds are rounds of the period
-        rounds = round(seconds / period) if seconds is not None else fields.get("rounds", DEFAULT_ROUNDS)
-        done = 0
-        while done < rounds:
-            k = min(step or rounds, rounds - done)
-            swarm.run(k)
-            done += k
-            callback(swarm)
-        return
     kw: dict[str, Any] = {"seconds": seconds} if seconds is not None else {
         "rounds": fields.get("rounds", DEFAULT_ROUNDS)}
-    if step is not None:
-        kw.update(every=step, callback=callback)
+    if step is not None:  # every counts rounds with rounds=, seconds with seconds=
+        kw.update(every=step if seconds is None else step * period, callback=callback)
     swarm.run(**kw)
 
 
@@ -420,7 +391,7 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
             world = world_of(fields)
         except scn.FieldError as e:
             raise CliError(str(e)) from None
-        swarm, mode = make_swarm(program_bytes, world, fields, seed)
+        swarm, mode = make_swarm(program_bytes, world, seed)
         period = world.period if isinstance(world.period, (int, float)) else float(np.mean(world.period))
         total = (round(fields["seconds"] / period) if "seconds" in fields
                  else fields.get("rounds", DEFAULT_ROUNDS))

@@ -9,6 +9,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 import protoswarm
@@ -235,3 +236,93 @@ def test_progress_line_and_short_runs():
     assert not progress.Progress(10, stream=tty).enabled  # too short to be worth a bar
     assert not progress.Progress(200, stream=io.StringIO()).enabled
     assert progress.every(10) == 1 and progress.every(10_000) == 50
+
+
+def values(capsys, argv: list[str], src: str) -> tuple[dict, list]:
+    assert sim([*argv, "--quiet", "--json", "-"], protoswarm.compile(src).to_bytes()) == 0
+    doc = json.loads(capsys.readouterr().out)
+    return doc, [r["value"] for r in doc["results"]]
+
+
+def test_asynchronous_is_the_default_and_sync_is_lockstep(capsys):
+    doc, lag = values(capsys, ["--robots", "30", "--rounds", "10"], "(max-hood (nbr-lag))")
+    assert doc["mode"] == "async" and len(set(lag)) > 1  # messages of all ages
+    doc, lag = values(capsys, ["--robots", "30", "--rounds", "10", "--sync"], "(max-hood (nbr-lag))")
+    assert doc["mode"] == "sync" and set(lag) == {0.1}  # lockstep: exactly one period
+
+
+def test_loss_1_leaves_every_robot_without_neighbours(capsys):
+    _, n = values(capsys, ["--robots", "30", "--rounds", "10"], "(sum-hood 1)")
+    assert min(n) >= 0 and sum(n) > 0
+    _, n = values(capsys, ["--robots", "30", "--rounds", "10", "--loss", "1.0"], "(sum-hood 1)")
+    assert set(n) == {0}
+    # loss growth alone: certain loss at the edge of the range, none near
+    _, n = values(capsys, ["--robots", "30", "--rounds", "10", "--loss-growth", "100"], "(sum-hood 1)")
+    _, m = values(capsys, ["--robots", "30", "--rounds", "10"], "(sum-hood 1)")
+    assert sum(n) < sum(m)
+
+
+def test_seconds_run_the_right_number_of_rounds_for_the_period(capsys):
+    doc, count = values(capsys, ["--robots", "20", "--seconds", "2", "--period", "0.25", "--phase", "zero"],
+                        "(rep t 0 (+ t 1))")
+    assert doc["rounds"] == 8 and doc["seconds"] == 2
+    assert all(7 <= c <= 9 for c in count)  # each robot's own rounds, give or take the last
+    doc, dt = values(capsys, ["--robots", "5", "--seconds", "1", "--period", "0.2"], "(dt)")
+    assert doc["rounds"] == 5 and set(dt) == {0.2}
+
+
+def test_arena_and_obstacles_stop_robots(capsys):
+    argv = ["--robots", "40", "--arena", "0,0,5,4", "--radius", "0.1", "--max-speed", "0.5"]
+    doc, _ = values(capsys, argv + ["--rounds", "0"], "(id)")
+    start = np.array([r["position"] for r in doc["results"]])
+    assert start[:, 0].min() >= 0.1 and start[:, 0].max() <= 4.9 and start[:, 1].max() <= 3.9
+    doc, bump = values(capsys, argv + ["--seconds", "20"], "(tup (mov (tup 1 0)) (bump))")
+    pos = np.array([r["position"] for r in doc["results"]])
+    assert pos.min() >= 0.1 - 1e-4 and pos[:, 0].max() <= 4.9 + 1e-4 and pos[:, 1].max() <= 3.9 + 1e-4
+    assert np.abs(pos - start).max() > 1  # they did move, until the walls stopped them
+    assert sum(b[1] for b in bump) > 20  # most are pressed against a wall
+    doc, _ = values(capsys, ["--layout", str(_csv_one_robot()), "--obstacle", "circle:3,0,1", "--seconds", "20",
+                             "--radius", "0.1", "--heading", "zero"], "(mov (tup 1 0))")
+    # one robot heading for a post it may not enter
+    (x, y), = [r["position"] for r in doc["results"]]
+    assert math.hypot(x - 3, y) >= 1.1 - 1e-4 and x > 1.5  # it got there, and stopped
+
+
+def _csv_one_robot():
+    import tempfile
+    from pathlib import Path
+
+    f = Path(tempfile.mkdtemp()) / "one.csv"
+    f.write_text("0,0\n")
+    return f
+
+
+def test_lights_buttons_failures_noise_and_delay_reach_the_robots(capsys):
+    base = ["--robots", "40", "--seconds", "3", "--seed", "2"]
+    doc, light = values(capsys, base + ["--light", "disk:3,3,2,0.7", "--light", "point:0,0,1,0.5"], "(light)")
+    pos = np.array([r["position"] for r in doc["results"]])
+    inside = np.hypot(pos[:, 0] - 3, pos[:, 1] - 3) < 2
+    point = 0.5 / (1 + np.hypot(pos[:, 0], pos[:, 1]) ** 2)
+    np.testing.assert_allclose(light, np.where(inside, np.maximum(0.7, point), point), rtol=1e-5, atol=1e-6)
+    _, button = values(capsys, base + ["--button", "2:5:0,3-5"], "(button)")
+    assert [i for i, b in enumerate(button) if b] == [0, 3, 4, 5]
+    doc, _ = values(capsys, base + ["--fail", "1:0.25", "--fail", "1:39"], "(id)")
+    dead = [r["id"] for r in doc["results"] if not r["alive"]]
+    assert 39 in dead and 10 <= len(dead) <= 11
+    doc, _ = values(capsys, base + ["--fail", "1:0-9", "--revive", "2:0-4"], "(id)")
+    assert [r["id"] for r in doc["results"] if not r["alive"]] == [5, 6, 7, 8, 9]
+    doc, _ = values(capsys, base + ["--arrive", "5:0,1"], "(id)")
+    assert [r["id"] for r in doc["results"] if not r["alive"]] == [0, 1]
+    _, clean = values(capsys, base, "(min-hood (nbr-range))")
+    _, noisy = values(capsys, base + ["--noise", "0.05"], "(min-hood (nbr-range))")
+    assert clean != noisy and np.allclose(clean, noisy, atol=0.3)
+    # nothing has arrived 0.25 s into a run whose messages take 0.3 s
+    early = ["--robots", "40", "--seconds", "0.25", "--timeout", "1"]
+    assert sum(values(capsys, early, "(sum-hood 1)")[1]) > 0
+    assert set(values(capsys, early + ["--delay", "0.3"], "(sum-hood 1)")[1]) == {0}
+
+
+def test_threads_do_not_change_the_results(capsys):
+    argv = ["--robots", "300", "--seconds", "3", "--loss", "0.2", "--noise", "0.02", "--jitter", "0.2"]
+    runs = [values(capsys, argv + ["--threads", t], "(distance-to (= (id) 0))")[1] for t in ("1", "4")]
+    assert runs[0] == runs[1]

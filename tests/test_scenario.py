@@ -153,3 +153,12 @@ def test_example_scenarios_load(path):
     sc = scn.load(path)
     assert sc.description and sc.program is not None and sc.program.is_file()
     assert sc.program_bytes()
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_example_scenarios_run(path, capsys):
+    assert sim(["--scenario", str(path), "--seconds", "0.5", "--json", "-"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    sc = scn.load(path)
+    assert doc["robots"] == sc.fields["robots"] and doc["mode"] == ("sync" if sc.fields.get("sync") else "async")
+    assert doc["rounds"] == 5 and len(doc["results"]) == doc["robots"]
