@@ -83,7 +83,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _add(radio, "--history", "K", "messages kept per robot (for delay)")
 
     world = parser.add_argument_group("the world")
-    _add(world, "--arena", "X0,Y0,X1,Y1", "walls around a rectangle")
+    _add(world, "--arena", "X0,Y0,X1,Y1", "walls around a rectangle (write --arena=-1,... when X0 is negative)")
     _add(world, "--obstacle", "circle:X,Y,R|rect:X0,Y0,X1,Y1", "an obstacle (repeatable)", append=True)
     _add(world, "--light", "disk:X,Y,R[,LEVEL]|point:X,Y,R[,LEVEL]",
          "a lit disk, or a point source falling off as LEVEL / (1 + (d/R)²) (repeatable; LEVEL 1)",
