@@ -120,6 +120,18 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return sim_cli.run(args, data)
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from ..sim import view
+
+    try:
+        return view.run(args)
+    except view.UsageError as e:
+        print(f"psc view: error: {e}", file=sys.stderr)
+        return 2
+    except view.ViewError as e:
+        raise UserError(str(e)) from None
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="psc", description="The Protoswarm compiler and simulator.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
@@ -145,6 +157,12 @@ def parser() -> argparse.ArgumentParser:
 
     sim_cli.add_arguments(s)
     s.set_defaults(run=cmd_sim)
+
+    v = sub.add_parser("view", help="open a rerun recording of a run (psc sim --rerun) in the viewer")
+    from ..sim import view
+
+    view.add_arguments(v)
+    v.set_defaults(run=cmd_view)
     return p
 
 

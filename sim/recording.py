@@ -1,0 +1,466 @@
+"""Recording a swarm to rerun (rerun-sdk), to watch a run live or later (docs/recording.md).
+
+A Recorder logs one Swarm: the world once (static), then at each recorded round whole columns
+(one send_columns call per entity, never a Python loop over robots) on two timelines, `round`
+(sequence) and `time` (simulated seconds):
+
+    world                 Transform3D: y up (rerun's 2D views draw y down)
+    world/arena           Boxes2D: the walls          world/obstacles/{circles,rects}: Points2D, Boxes2D
+    world/lights          Points2D (filled, alpha = level) and Ellipses2D (outline)
+    world/robots          Points2D: positions, LED colours, radius, id labels (shown on demand)
+    world/robots/velocity Arrows2D: velocity goals in the world frame, metres per second
+    world/robots/failed   Points2D: a red ring around every failed robot (VM error or failure event)
+    world/links           LineStrips2D: pairs within comm_range (links=True only)
+    world/output          Points2D coloured by output column 0, with the raw `value` columns
+    world/probes/NAME     Points2D coloured by the probe, with the raw `value` columns
+    plots/output, plots/probes/NAME   Scalars: mean, min, max (over finite values) per column
+    plots/failed, plots/metrics/NAME  Scalars: failed robots; each metric fn(swarm) -> float
+
+    rec = Recorder(swarm, path="run.rrd", every=10)     # or spawn=True for a live viewer
+    for _ in range(100):
+        swarm.run(1)
+        rec.record(swarm)          # records only every 10th round; force=True records now
+    rec.close()                    # records the last round too, flushes the file
+
+or in one call: record(swarm, "run.rrd", rounds=100, every=10). `python -m protoswarm.sim.recording
+PROGRAM -o run.rrd` runs a program on a random layout and records it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+APPLICATION_ID = "protoswarm"
+LED_OFF = (96, 96, 96)          # a robot with every LED off (black would vanish on the dark background)
+FAILED = (230, 40, 40)          # the ring around a failed robot
+NAN_COLOUR = (60, 60, 60)       # a probe never set on that robot
+INF_COLOUR = (235, 235, 235)    # an infinite value (e.g. distance-to an unreachable source)
+OBSTACLE = (120, 120, 130)
+LIGHT = (255, 220, 80)
+LINK = (80, 120, 170, 140)
+# viridis at 9 evenly spaced stops; values in between are interpolated
+_VIRIDIS = np.array([[68, 1, 84], [71, 44, 122], [59, 81, 139], [44, 113, 142], [33, 144, 141],
+                     [39, 173, 129], [92, 200, 99], [170, 220, 50], [253, 231, 37]], np.float64)
+
+
+class RecordingError(ValueError):
+    """A recording option or destination is unusable (the message names the option)."""
+
+
+def _rr() -> Any:
+    try:
+        import rerun as rr
+    except ImportError:
+        raise RecordingError("recording needs rerun-sdk: pip install 'rerun-sdk==0.41.*'") from None
+    return rr
+
+
+# colours, packed as 0xRRGGBBAA uint32 so rerun takes them without converting ----------------
+
+def _pack(rgb: np.ndarray, alpha: int = 255) -> np.ndarray:
+    c = rgb.astype(np.uint32)
+    return (c[:, 0] << 24) | (c[:, 1] << 16) | (c[:, 2] << 8) | np.uint32(alpha)
+
+
+def _pack1(rgb: tuple[int, ...]) -> int:
+    a = rgb[3] if len(rgb) == 4 else 255
+    return (rgb[0] << 24) | (rgb[1] << 16) | (rgb[2] << 8) | a
+
+
+def led_colours(rgb: np.ndarray) -> np.ndarray:
+    """(N,) 0xRRGGBBAA of LEDs (N, 3) in [0, 1]: round(255 x clip(rgb)); all off is LED_OFF."""
+    c = np.rint(np.clip(np.nan_to_num(np.asarray(rgb, np.float32), nan=0.0), 0.0, 1.0) * 255.0)
+    c[~c.any(axis=1)] = LED_OFF
+    return _pack(c)
+
+
+def colour_map(values: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """(N,) 0xRRGGBBAA of viridis over the finite values' [lo, hi]; NaN and infinities get
+    NAN_COLOUR and INF_COLOUR. Returns the colours and lo, hi (NaN when nothing is finite)."""
+    v = np.asarray(values, np.float64)
+    finite = np.isfinite(v)
+    out = np.empty((v.shape[0], 3), np.float64)
+    out[np.isnan(v)] = NAN_COLOUR
+    out[np.isinf(v)] = INF_COLOUR
+    if not finite.any():
+        return _pack(out), math.nan, math.nan
+    lo, hi = float(v[finite].min()), float(v[finite].max())
+    t = (v[finite] - lo) / (hi - lo) if hi > lo else np.full(int(finite.sum()), 0.5)
+    x = t * (len(_VIRIDIS) - 1)
+    i = np.minimum(x.astype(np.int64), len(_VIRIDIS) - 2)
+    f = (x - i)[:, None]
+    out[finite] = _VIRIDIS[i] * (1 - f) + _VIRIDIS[i + 1] * f
+    return _pack(np.rint(out)), lo, hi
+
+
+def summary(values: np.ndarray) -> list[float]:
+    """[mean, min, max] of each column's finite values (NaN when a column has none)."""
+    v = np.asarray(values, np.float64).reshape(values.shape[0], -1)
+    out: list[float] = []
+    for k in range(v.shape[1]):
+        f = v[:, k][np.isfinite(v[:, k])]
+        out += [float(f.mean()), float(f.min()), float(f.max())] if f.size else [math.nan] * 3
+    return out
+
+
+def links(positions: np.ndarray, comm_range: float, alive: np.ndarray | None = None) -> np.ndarray:
+    """(M, 2) index pairs i < j of robots within comm_range of each other (both alive), found with
+    a grid of comm_range cells in numpy, O(N + M)."""
+    idx = np.arange(len(positions)) if alive is None else np.flatnonzero(alive)
+    if len(idx) < 2 or not comm_range > 0:
+        return np.zeros((0, 2), np.int64)
+    p = np.asarray(positions, np.float64)[idx]
+    cell = np.floor((p - p.min(axis=0)) / comm_range).astype(np.int64)
+    width = int(cell[:, 1].max()) + 3
+    key = (cell[:, 0] + 1) * width + cell[:, 1] + 1
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    pairs = []
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            target = key + dx * width + dy
+            lo = np.searchsorted(sorted_key, target, "left")
+            count = np.searchsorted(sorted_key, target, "right") - lo
+            total = int(count.sum())
+            if not total:
+                continue
+            a = np.repeat(np.arange(len(p)), count)
+            start = np.repeat(lo - (np.cumsum(count) - count), count)
+            b = order[start + np.arange(total)]
+            keep = a < b
+            a, b = a[keep], b[keep]
+            d = p[a] - p[b]
+            near = (d * d).sum(axis=1) <= comm_range * comm_range
+            pairs.append(np.stack([idx[a[near]], idx[b[near]]], axis=1))
+    return np.concatenate(pairs) if pairs else np.zeros((0, 2), np.int64)
+
+
+# what a swarm says about its world, old API (positions) and new (swarm.world) alike ----------
+
+def _world_of(swarm: Any, world: Any) -> Any:
+    return world if world is not None else getattr(swarm, "world", None)
+
+
+def _period(swarm: Any, world: Any) -> float:
+    period = getattr(world, "period", None)
+    if isinstance(period, (int, float)):
+        return float(period)
+    sw = getattr(swarm, "_sw", None)  # the synchronous Swarm keeps it in microseconds
+    return float(sw.period_us) / 1e6 if sw is not None and hasattr(sw, "period_us") else 0.1
+
+
+def _comm_range(swarm: Any, world: Any) -> float:
+    if world is not None and hasattr(world, "comm_range"):
+        return float(world.comm_range)
+    sw = getattr(swarm, "_sw", None)
+    return float(sw.comm_range) if sw is not None and hasattr(sw, "comm_range") else 2.0
+
+
+def _alive(swarm: Any) -> np.ndarray:
+    alive = getattr(swarm, "alive", None)
+    ok = np.asarray(swarm.status) == 0
+    return ok if alive is None else ok & np.asarray(alive, bool)
+
+
+class Recorder:
+    """Log `swarm` to a rerun recording: a file at `path`, a viewer it spawns (`spawn=True`), or both.
+
+    every: record a round only when at least `every` rounds have passed since the last recorded one.
+    links: also log the pairs of robots within comm_range (costs O(links) per recorded round).
+    labels: show each robot's id next to it (the ids are logged either way, to switch on in the viewer).
+    metrics: {name: fn(swarm) -> float}, each plotted at plots/metrics/NAME.
+    probes: log the per-robot colour map of every probe and of the output (False: only the plots).
+    world: the World the swarm runs in, if the swarm does not say (swarm.world).
+    """
+
+    def __init__(self, swarm: Any, path: str | Path | None = None, spawn: bool = False, every: int = 1,
+                 links: bool = False, labels: bool = False, metrics: dict[str, Callable[[Any], float]] | None = None,
+                 probes: bool = True, world: Any = None, recording_id: str | None = None) -> None:
+        rr = _rr()
+        if path is None and not spawn:
+            raise RecordingError("a Recorder needs a path to write, spawn=True, or both")
+        if int(every) < 1:
+            raise RecordingError(f"every must be at least 1, got {every}")
+        self.every, self.links, self.labels, self.probes = int(every), bool(links), bool(labels), bool(probes)
+        self.metrics = dict(metrics or {})
+        self.world = _world_of(swarm, world)
+        self.n = int(swarm.n)
+        self.period = _period(swarm, self.world)
+        self.comm_range = _comm_range(swarm, self.world)
+        self.radius = float(getattr(self.world, "radius", 0.05) or 0.05)
+        self.probe_names = list(swarm.probe_names)
+        self.path = None if path is None else Path(path)
+        self.rounds: list[int] = []       # the rounds recorded so far
+        self._moving = False              # whether the last velocity arrows logged were non-zero
+        self._closed = False
+        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+        blueprint = self.blueprint()
+        if self.path is not None:
+            _check_writable(self.path)
+        if spawn:
+            self.rec.spawn(connect=False, hide_welcome_screen=True)
+            sinks = [rr.GrpcSink()] + ([rr.FileSink(str(self.path))] if self.path is not None else [])
+            self.rec.set_sinks(*sinks, default_blueprint=blueprint)
+        else:
+            self.rec.save(str(self.path), default_blueprint=blueprint)
+        self._log_static(swarm)
+
+    # the layout of views the viewer opens with
+
+    def blueprint(self) -> Any:
+        import rerun.blueprint as rrb
+
+        scenery = ["+ /world/arena", "+ /world/obstacles/**", "+ /world/lights/**", "+ /world/robots/failed"]
+        views = [rrb.Spatial2DView(name="robots (LEDs)", origin="/",
+                                   contents=["+ /world/**", "- /world/output", "- /world/probes/**"])]
+        if self.probes:
+            views.append(rrb.Spatial2DView(name="output", origin="/", contents=[*scenery, "+ /world/output"]))
+            views += [rrb.Spatial2DView(name=f"probe {p}", origin="/", contents=[*scenery, f"+ /world/probes/{p}"])
+                      for p in self.probe_names]
+        plots = [rrb.TimeSeriesView(name="output", origin="/plots/output")]
+        plots += [rrb.TimeSeriesView(name=f"probe {p}", origin=f"/plots/probes/{p}") for p in self.probe_names]
+        plots += [rrb.TimeSeriesView(name=m, origin=f"/plots/metrics/{m}") for m in self.metrics]
+        plots.append(rrb.TimeSeriesView(name="failed robots", origin="/plots/failed"))
+        return rrb.Blueprint(rrb.Horizontal(rrb.Tabs(*views), rrb.Vertical(*plots), column_shares=[3, 2]),
+                             rrb.TimePanel(timeline="round"), collapse_panels=False)
+
+    def _log_static(self, swarm: Any) -> None:
+        rr, log = _rr(), self.rec.log
+        log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)  # metres, y up
+        ids = [str(i) for i in range(self.n)]
+        log("world/robots", rr.Points2D.from_fields(radii=[self.radius], labels=ids, show_labels=self.labels,
+                                                   draw_order=30.0), static=True)
+        log("world/robots/failed", rr.Points2D.from_fields(radii=[1.6 * self.radius], colors=[_pack1(FAILED)],
+                                                          draw_order=29.0), static=True)
+        log("world/robots/velocity", rr.Arrows2D.from_fields(colors=[_pack1((255, 255, 255))],
+                                                                  radii=[0.2 * self.radius], draw_order=31.0),
+            static=True)
+        for target in ("world/output", *(f"world/probes/{p}" for p in self.probe_names)):
+            log(target, rr.Points2D.from_fields(radii=[self.radius], labels=ids, show_labels=self.labels),
+                static=True)
+        columns = len(summary(np.asarray(swarm.outputs))) // 3
+        log("plots/output", rr.SeriesLines(names=_series_names(columns)), static=True)
+        for p in self.probe_names:
+            log(f"plots/probes/{p}", rr.SeriesLines(names=_series_names(swarm.probe(p).shape[1])), static=True)
+        log("plots/failed", rr.SeriesLines(names=["failed"], colors=[_pack1(FAILED)]), static=True)
+        for m in self.metrics:
+            log(f"plots/metrics/{m}", rr.SeriesLines(names=[m]), static=True)
+        if self.links:
+            log("world/links", rr.LineStrips2D.from_fields(radii=[0.1 * self.radius], colors=[_pack1(LINK)],
+                                                          draw_order=20.0), static=True)
+        self._log_world()
+
+    def _log_world(self) -> None:
+        w = self.world
+        if w is None:
+            return
+        rr, log = _rr(), self.rec.log
+        arena = w.arena_rect() if hasattr(w, "arena_rect") else None
+        if arena is not None:
+            x0, y0, x1, y1 = arena
+            log("world/arena", rr.Boxes2D(mins=[(x0, y0)], sizes=[(x1 - x0, y1 - y0)], colors=[_pack1(OBSTACLE)],
+                                          radii=[2 * self.radius], draw_order=5.0), static=True)
+        circles = list(w.circles()) if hasattr(w, "circles") else []
+        if circles:
+            c = np.array(circles, np.float32)
+            log("world/obstacles/circles", rr.Points2D(c[:, :2], radii=c[:, 2], colors=[_pack1(OBSTACLE)],
+                                                       draw_order=10.0), static=True)
+        rects = list(w.rectangles()) if hasattr(w, "rectangles") else []
+        if rects:
+            r = np.array(rects, np.float32)
+            log("world/obstacles/rects", rr.Boxes2D(mins=r[:, :2], sizes=r[:, 2:] - r[:, :2],
+                                                    colors=[_pack1(OBSTACLE)], draw_order=10.0), static=True)
+        lights = list(w.light_sources()) if hasattr(w, "light_sources") else []
+        if lights:
+            s = np.array(lights, np.float32)  # kind, x, y, r, level
+            alpha = np.rint(np.clip(s[:, 4], 0, 1) * 90 + 20).astype(np.uint32)
+            fill = np.array([_pack1(LIGHT)], np.uint32) & np.uint32(0xFFFFFF00) | alpha
+            kinds = ["disk" if k == 0 else "point" for k in s[:, 0]]
+            log("world/lights", rr.Points2D(s[:, 1:3], radii=s[:, 3], colors=fill, draw_order=1.0), static=True)
+            log("world/lights/outline", rr.Ellipses2D(centers=s[:, 1:3], half_sizes=np.repeat(s[:, 3:4], 2, axis=1),
+                                                      colors=[_pack1(LIGHT)], labels=[f"{k} {v:g}" for k, v in
+                                                                                      zip(kinds, s[:, 4])],
+                                                      draw_order=2.0), static=True)
+
+    # each round
+
+    def due(self, swarm: Any) -> bool:
+        """Whether record(swarm) would record now."""
+        return not self.rounds or int(swarm.round) - self.rounds[-1] >= self.every
+
+    def record(self, swarm: Any, force: bool = False) -> bool:
+        """Log the swarm's current state if it is due (or force). Returns whether it logged."""
+        if self._closed:
+            raise RecordingError("this recording is closed")
+        rnd = int(swarm.round)
+        if not (force or self.due(swarm)) or (self.rounds and self.rounds[-1] == rnd):
+            return False
+        rr, n, rec = _rr(), self.n, self.rec
+        t = getattr(swarm, "time", None)
+        seconds = float(t) if isinstance(t, (int, float)) else rnd * self.period
+        index = [rr.TimeColumn("round", sequence=[rnd]), rr.TimeColumn("time", duration=[seconds])]
+
+        def send(entity: str, columns: Any, rows: int) -> None:
+            rr.send_columns(entity, indexes=index, columns=columns.partition([rows]), recording=rec)
+
+        # copies: rerun keeps the arrays it is given and serialises them later, while the swarm's
+        # are views that the next round overwrites
+        pos = np.array(swarm.positions, np.float32)
+        send("world/robots", rr.Points2D.columns(positions=pos, colors=led_colours(swarm.rgb)), n)
+        vel = np.asarray(swarm.velocity, np.float32)
+        moving = bool(vel.any())
+        if moving or self._moving:
+            h = np.asarray(getattr(swarm, "heading", np.zeros(n)), np.float32)
+            c, s = np.cos(h), np.sin(h)
+            world_vel = np.stack([vel[:, 0] * c - vel[:, 1] * s, vel[:, 0] * s + vel[:, 1] * c], axis=1)
+            send("world/robots/velocity", rr.Arrows2D.columns(origins=pos, vectors=world_vel), n)
+        self._moving = moving
+        alive = _alive(swarm)
+        failed = np.flatnonzero(~alive)
+        send("world/robots/failed", rr.Points2D.columns(positions=pos[failed]), len(failed))
+        rr.send_columns("plots/failed", indexes=index, columns=rr.Scalars.columns(scalars=[float(len(failed))]),
+                        recording=rec)
+        if self.links:
+            pairs = links(pos, self.comm_range, alive)
+            send("world/links", rr.LineStrips2D.columns(strips=pos[pairs]), len(pairs))
+        self._field("output", np.asarray(swarm.outputs), pos, index)
+        for p in self.probe_names:
+            self._field(f"probes/{p}", np.asarray(swarm.probe(p)), pos, index)
+        for name, fn in self.metrics.items():
+            rr.send_columns(f"plots/metrics/{name}", indexes=index,
+                            columns=rr.Scalars.columns(scalars=[float(fn(swarm))]), recording=rec)
+        self.rounds.append(rnd)
+        return True
+
+    __call__ = record  # a callback for swarm.run(..., every=k, callback=recorder)
+
+    def _field(self, name: str, values: np.ndarray, pos: np.ndarray, index: list[Any]) -> None:
+        """A per-robot value: coloured points with the raw values at world/NAME, the summary at plots/NAME."""
+        rr = _rr()
+        v = values.reshape(self.n, -1)
+        stats = summary(v) if v.shape[1] else []
+        if stats:
+            rr.send_columns(f"plots/{name}", indexes=index, columns=rr.Scalars.columns(scalars=[stats]),
+                            recording=self.rec)
+        if not self.probes or not v.shape[1]:
+            return
+        raw = {"value": v[:, 0].copy()} if v.shape[1] == 1 else {f"value{k}": v[:, k].copy() for k in range(v.shape[1])}
+        columns = [*rr.Points2D.columns(positions=pos, colors=colour_map(v[:, 0])[0]),
+                   *rr.AnyValues.columns(**raw)]
+        rr.send_columns(f"world/{name}", indexes=index, columns=rr.ComponentColumnList(columns).partition([self.n]),
+                        recording=self.rec)
+
+    def close(self, swarm: Any = None) -> None:
+        """Record swarm's latest round if it was not yet, then flush and close the recording."""
+        if self._closed:
+            return
+        if swarm is not None and (not self.rounds or self.rounds[-1] != int(swarm.round)):
+            self.record(swarm, force=True)
+        self.rec.flush()
+        self.rec.disconnect()
+        self._closed = True
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def _series_names(columns: int) -> list[str]:
+    stats = ("mean", "min", "max")
+    return list(stats) if columns == 1 else [f"{s}[{k}]" for k in range(columns) for s in stats]
+
+
+def _check_writable(path: Path) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "wb"):
+            pass
+    except OSError as e:
+        raise RecordingError(f"cannot write {path}: {e.strerror}") from None
+
+
+def record(swarm: Any, path: str | Path, rounds: int, every: int = 1, **options: Any) -> Recorder:
+    """Run `rounds` rounds of `swarm`, recording its state before the first and every `every`
+    rounds after (and the last), to the rerun file `path`. Options as Recorder's."""
+    rec = Recorder(swarm, path=path, every=every, **options)
+    rec.record(swarm)
+    done = 0
+    while done < rounds:
+        k = min(rec.every, rounds - done)
+        swarm.run(k)
+        done += k
+        rec.record(swarm)
+    rec.close(swarm)
+    return rec
+
+
+# the command line: psc sim's options (sim/cli.py adds them) ----------------------------------
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("recording (rerun; docs/recording.md)")
+    g.add_argument("--rerun", metavar="PATH.rrd", default=None, help="record the run to a rerun file")
+    g.add_argument("--rerun-spawn", action="store_true", help="show the run live in a rerun viewer it opens")
+    g.add_argument("--rerun-every", metavar="K", default=None, help="record every K-th round (default 1)")
+    g.add_argument("--rerun-links", action="store_true", help="also record the radio links (robots in range)")
+
+
+def attach(swarm: Any, args: argparse.Namespace, **options: Any) -> Recorder | None:
+    """The Recorder the options ask for (or None). Call it after every round (it records only the
+    due ones), then close(swarm). Bad options raise RecordingError with a one-line message."""
+    path, spawn = getattr(args, "rerun", None), bool(getattr(args, "rerun_spawn", False))
+    every_text = getattr(args, "rerun_every", None)
+    if path is None and not spawn:
+        for flag, given in (("--rerun-every", every_text is not None),
+                            ("--rerun-links", bool(getattr(args, "rerun_links", False)))):
+            if given:
+                raise RecordingError(f"{flag} needs --rerun PATH or --rerun-spawn")
+        return None
+    every = 1
+    if every_text is not None:
+        try:
+            every = int(str(every_text), 10)
+        except ValueError:
+            raise RecordingError(f"--rerun-every must be a whole number, got {every_text!r}") from None
+        if every < 1:
+            raise RecordingError(f"--rerun-every must be at least 1, got {every}")
+    return Recorder(swarm, path=path, spawn=spawn, every=every, links=bool(getattr(args, "rerun_links", False)),
+                    **options)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """python -m protoswarm.sim.recording PROGRAM -o RUN.rrd: a program on a random layout, recorded."""
+    from .. import compile_file, layouts
+    from .swarm import Swarm
+
+    p = argparse.ArgumentParser(prog="python -m protoswarm.sim.recording", description=main.__doc__)
+    p.add_argument("program", metavar="SRC.proto")
+    p.add_argument("-o", dest="output", metavar="RUN.rrd", required=True)
+    p.add_argument("--robots", type=int, default=40)
+    p.add_argument("--rounds", type=int, default=60)
+    p.add_argument("--comm-range", type=float, default=2.0)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--every", type=int, default=1)
+    p.add_argument("--links", action="store_true")
+    args = p.parse_args(argv)
+    swarm = Swarm(compile_file(args.program), layouts.random(args.robots, seed=args.seed),
+                  comm_range=args.comm_range, seed=args.seed)
+    try:
+        rec = record(swarm, args.output, rounds=args.rounds, every=args.every, links=args.links)
+    except RecordingError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    print(f"wrote {args.output}: {len(rec.rounds)} rounds of {swarm.n} robots", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
