@@ -40,6 +40,7 @@ void ps_radio_init(ps_world *w, uint32_t i) {
     r[H_COUNT] = 0;
     r[H_SEQ] = 0;
     r[H_PENDING] = 0;
+    w->pub_sent[i] = PS_NEVER;
 }
 
 static void trace_put(ps_world *w, ps_worker *wk, uint64_t t, uint32_t seq, uint32_t sender, uint32_t receiver,
@@ -70,12 +71,18 @@ void ps_radio_send(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const 
     if (w->traced && w->traced[i]) trace_put(w, wk, t_us, e[1], i, PS_TRACE_SEND, 0, (const float *)(void *)(e + 2));
 }
 
-void ps_radio_commit(ps_world *w, uint32_t i) {
-    uint32_t *r = ring_of(w, i);
+void ps_radio_commit(ps_world *w, uint32_t i, uint64_t t_us) {
+    const uint32_t nexport = w->prog->nexport;
+    uint32_t *r = ring_of(w, i), *e;
     if (!r[H_PENDING]) return;
     r[H_HEAD] = (r[H_HEAD] + 1u) % (w->history + 1u);
     if (r[H_COUNT] < w->history) r[H_COUNT]++;
     r[H_PENDING] = 0;
+    /* the newest message again, where the fast path reads it: its full send time is within
+     * the tick that just ended */
+    e = entry_of(w, r, r[H_HEAD]);
+    w->pub_sent[i] = (int64_t)(t_us - (uint32_t)(t_us - e[0]));
+    memcpy(w->pub + (size_t)i * nexport, e + 2, nexport * sizeof(float));
 }
 
 /* The message receiver i hears from sender j at time t (low 32 bits), or NULL; *lag_us its
@@ -161,36 +168,50 @@ static uint32_t gather_grid(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_u
 static uint32_t gather_csr(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us) {
     const float *pos = w->pos, px = pos[2 * (size_t)i], py = pos[2 * (size_t)i + 1];
     const uint32_t *l = w->csr_list + w->csr_start[i], *end = w->csr_list + w->csr_start[i + 1];
-    const uint32_t cap = w->nbr_capacity, t = (uint32_t)t_us, timeout = w->timeout_us;
+    const uint32_t cap = w->nbr_capacity, t = (uint32_t)t_us;
     uint32_t m = 0;
-    if (w->loss > 0.0f || w->loss_growth > 0.0f || w->delay_us || w->traced) {
-        for (; l < end && m < cap; l++) {
-            const uint32_t j = *l;
-            const float dx = pos[2 * (size_t)j] - px, dy = pos[2 * (size_t)j + 1] - py;
-            uint32_t lag = 0;
-            const uint32_t *e = visible(w, wk, i, j, t, dx * dx + dy * dy, &lag, t_us);
-            if (!e) continue;
-            wk->nbr_index[m] = j;
-            wk->nbr_vec_x[m] = dx;
-            wk->nbr_vec_y[m] = dy;
-            wk->nbr_lag[m] = (float)lag;
-            wk->nbr_exports[m] = (const float *)(const void *)(e + 2);
-            m++;
-        }
-        return m;
-    }
-    /* a perfect radio without delay: the newest committed message, if it is fresh */
     for (; l < end && m < cap; l++) {
         const uint32_t j = *l;
-        uint32_t *r = ring_of(w, j);
-        const uint32_t *e = entry_of(w, r, r[H_HEAD]);
-        const uint32_t age = t - e[0];
-        if (!r[H_COUNT] || age > timeout) continue;
+        const float dx = pos[2 * (size_t)j] - px, dy = pos[2 * (size_t)j + 1] - py;
+        uint32_t lag = 0;
+        const uint32_t *e = visible(w, wk, i, j, t, dx * dx + dy * dy, &lag, t_us);
+        if (!e) continue;
         wk->nbr_index[m] = j;
-        wk->nbr_vec_x[m] = pos[2 * (size_t)j] - px;
-        wk->nbr_vec_y[m] = pos[2 * (size_t)j + 1] - py;
-        wk->nbr_lag[m] = (float)age;
+        wk->nbr_vec_x[m] = dx;
+        wk->nbr_vec_y[m] = dy;
+        wk->nbr_lag[m] = (float)lag;
         wk->nbr_exports[m] = (const float *)(const void *)(e + 2);
+        m++;
+    }
+    return m;
+}
+
+/* A perfect radio without delay, noise or tracing, over the lists: the newest committed
+ * message (pub), if it is fresh, and the table finished in the same pass. */
+static uint32_t gather_fast(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us) {
+    const float *pos = w->pos, px = pos[2 * (size_t)i], py = pos[2 * (size_t)i + 1];
+    const uint32_t *l = w->csr_list + w->csr_start[i], *end = w->csr_list + w->csr_start[i + 1];
+    const float *range = w->csr_range + w->csr_start[i];
+    const uint32_t cap = w->nbr_capacity, nexport = w->prog->nexport, uses = w->uses;
+    const int64_t t = (int64_t)t_us, timeout = w->timeout_us;
+    const int64_t *sent = w->pub_sent;
+    const float h = w->heading[i];
+    const float cs = h == 0.0f ? 1.0f : cosf(h), sn = h == 0.0f ? 0.0f : sinf(h);
+    const double lag_scale = (1.0 + (double)w->drift[i]) * 1e-6;
+    uint32_t m = 0;
+    for (; l < end && m < cap; l++, range++) {
+        const uint32_t j = *l;
+        const int64_t age = t - sent[j];
+        if (age > timeout) continue;
+        wk->nbr_index[m] = j;
+        wk->nbr_range[m] = *range;  /* sqrtf of the same float d2 as the other paths */
+        if (uses & PS_USES_VEC) {
+            const float dx = pos[2 * (size_t)j] - px, dy = pos[2 * (size_t)j + 1] - py;
+            wk->nbr_vec_x[m] = cs * dx + sn * dy;
+            wk->nbr_vec_y[m] = cs * dy - sn * dx;
+        }
+        if (uses & PS_USES_LAG) wk->nbr_lag[m] = (float)((double)age * lag_scale);
+        wk->nbr_exports[m] = w->pub + (size_t)j * nexport;
         m++;
     }
     return m;
@@ -204,12 +225,27 @@ static void gauss2(uint32_t h1, uint32_t h2, float *gx, float *gy) {
     *gy = rad * sinf(a);
 }
 
+static void finish(ps_nbr_table *table, ps_worker *wk, uint32_t m) {
+    table->count = m;
+    table->range = wk->nbr_range;
+    table->vec_x = wk->nbr_vec_x;
+    table->vec_y = wk->nbr_vec_y;
+    table->lag = wk->nbr_lag;
+    table->exports = wk->nbr_exports;
+}
+
 void ps_radio_gather(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
+    const int lossy = w->loss > 0.0f || w->loss_growth > 0.0f || w->delay_us || w->traced;
     const float h = w->heading[i];
     const float cs = h == 0.0f ? 1.0f : cosf(h), sn = h == 0.0f ? 0.0f : sinf(h);
     const double lag_scale = (1.0 + (double)w->drift[i]) * 1e-6;
     const float noise = w->noise;
-    uint32_t m = w->csr_valid ? gather_csr(w, wk, i, t_us) : gather_grid(w, wk, i, t_us), k;
+    uint32_t m, k;
+    if (w->csr_valid && !lossy && noise == 0.0f) {
+        finish(table, wk, gather_fast(w, wk, i, t_us));
+        return;
+    }
+    m = w->csr_valid ? gather_csr(w, wk, i, t_us) : gather_grid(w, wk, i, t_us);
     for (k = 0; k < m; k++) {
         float dx = wk->nbr_vec_x[k], dy = wk->nbr_vec_y[k];
         if (noise > 0.0f) {
@@ -226,12 +262,7 @@ void ps_radio_gather(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_n
         wk->nbr_vec_y[k] = cs * dy - sn * dx;
         wk->nbr_lag[k] = (float)((double)wk->nbr_lag[k] * lag_scale);
     }
-    table->count = m;
-    table->range = wk->nbr_range;
-    table->vec_x = wk->nbr_vec_x;
-    table->vec_y = wk->nbr_vec_y;
-    table->lag = wk->nbr_lag;
-    table->exports = wk->nbr_exports;
+    finish(table, wk, m);
 }
 
 void ps_csr_count(ps_world *w, uint32_t lo, uint32_t hi) {
@@ -244,6 +275,9 @@ void ps_csr_fill(ps_world *w, uint32_t lo, uint32_t hi) {
     uint32_t i;
     for (i = lo; i < hi; i++) {
         const uint32_t start = w->csr_start[i], count = w->csr_start[i + 1] - start;
-        (void)ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, NULL, NULL, count, w->csr_list + start, NULL);
+        float *range = w->csr_range + start;
+        uint32_t k;
+        (void)ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, NULL, NULL, count, w->csr_list + start, range);
+        for (k = 0; k < count; k++) range[k] = sqrtf(range[k]);
     }
 }

@@ -63,7 +63,7 @@ uint64_t ps_clock_phase(const ps_world *w, uint32_t i, uint64_t t_us, uint32_t s
 /* radio.c */
 void ps_radio_init(ps_world *w, uint32_t i);
 void ps_radio_send(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const float *exports, uint32_t n);
-void ps_radio_commit(ps_world *w, uint32_t i);
+void ps_radio_commit(ps_world *w, uint32_t i, uint64_t t_us);  /* t_us: the end of the tick */
 void ps_radio_gather(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table);
 void ps_csr_count(ps_world *w, uint32_t lo, uint32_t hi);   /* csr_start[i + 1] = degree of i */
 void ps_csr_fill(ps_world *w, uint32_t lo, uint32_t hi);

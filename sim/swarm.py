@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..compiler.opcodes import table
 from ..native import ALIGN, DEFAULT_BUDGET, Program, ffi, lib, ptr, status_name
 from ..native import aligned_zeros as _aligned
 from .world import World
@@ -153,6 +154,18 @@ def _micros(seconds: float, what: str, zero: bool = False) -> int:
     if not (math.isfinite(us) and lo <= round(us) <= U32_MAX):
         raise ValueError(f"{what} must be between {lo} microsecond and {U32_MAX / 1e6:.0f} s, got {seconds}")
     return int(round(us))
+
+
+def _uses(prog: Program) -> int:
+    """Which neighbour columns (PS_USES_*) the program's code reads."""
+    ops = table().opcodes
+    code, pc, uses = prog.code, 0, 0
+    flags = {"FRANGE": lib.PS_USES_RANGE, "FVEC": lib.PS_USES_VEC, "FLAG": lib.PS_USES_LAG}
+    while pc < len(code):  # verified code is a run of whole instructions
+        op = ops[code[pc]]
+        uses |= flags.get(op.name, 0)
+        pc += op.size
+    return uses
 
 
 def _per_robot(value: Any, n: int, what: str) -> np.ndarray:
@@ -323,6 +336,8 @@ class Swarm:
         a["pc"] = np.zeros(n, np.uint32)
         msg_stride = int(lib.ps_world_msg_stride(history, prog.nexport))
         a["msg"] = _aligned(n * msg_stride)
+        a["pub"] = np.zeros((n, max(prog.nexport, 1)), np.float32)
+        a["pub_sent"] = np.zeros(n, np.int64)
         cap_cells = min(max(2 * n, 16), U32_MAX - 1)
         a["cell_start"] = np.zeros(cap_cells + 1, np.uint32)
         a["order"] = np.zeros(n, np.uint32)
@@ -363,6 +378,9 @@ class Swarm:
         for name in ("probe_offset", "probe_width", "pc", "csr_start"):
             setattr(w, name, ptr("uint32_t *", a[name]))
         w.next_us = ptr("uint64_t *", a["next_us"])
+        w.pub = ptr("float *", a["pub"])
+        w.pub_sent = ptr("int64_t *", a["pub_sent"])
+        w.uses = _uses(prog)
         w.status = ptr("int32_t *", a["status"])
         w.probe_stride = self._probe_stride
         w.grid.cap_cells = cap_cells
@@ -422,7 +440,9 @@ class Swarm:
         if needed > U32_MAX:
             cap = 16  # lists that do not fit in 32-bit offsets: the grid path only
         self._a["csr_list"] = np.zeros(cap, np.uint32)
+        self._a["csr_range"] = np.zeros(cap, np.float32)
         self._w.csr_list = ptr("uint32_t *", self._a["csr_list"])
+        self._w.csr_range = ptr("float *", self._a["csr_range"])
         self._w.csr_cap = cap
         self._w.csr_needed = 0 if needed <= U32_MAX else needed
 
@@ -716,9 +736,9 @@ class Swarm:
         world (every other per-robot array), threads (scratch and tables, shared), total."""
         n = self.n
         a = self._a
-        parts = {"vm": a["vm_mem"].nbytes, "radio": a["msg"].nbytes,
+        parts = {"vm": a["vm_mem"].nbytes, "radio": a["msg"].nbytes + a["pub"].nbytes + a["pub_sent"].nbytes,
                  "neighbours": sum(a[k].nbytes for k in ("cell_start", "order", "cell_of", "csr_start", "csr_list",
-                                                         "grid_pos")),
+                                                         "csr_range", "grid_pos")),
                  "threads": sum(x.nbytes for arrays in self._worker_arrays for x in arrays.values())}
         parts["world"] = sum(x.nbytes for x in a.values()) - sum(parts[k] for k in ("vm", "radio", "neighbours"))
         out = {k: v / n for k, v in parts.items()}

@@ -127,10 +127,11 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
 
 static void phase_commit(void *arg, uint32_t part, uint32_t parts) {
     ps_world *w = arg;
+    const uint64_t tick_end = w->now_us + w->tick_us;
     uint32_t lo, hi, i;
     chunk(w, part, parts, &lo, &hi);
     for (i = lo; i < hi; i++) {
-        ps_radio_commit(w, i);
+        ps_radio_commit(w, i, tick_end);
         if (w->alive[i]) ps_motion_move(w, i);
         if (w->nlights) ps_motion_light(w, i);
     }

@@ -41,6 +41,12 @@ typedef struct ps_trace_rec {
 } ps_trace_rec;
 
 #define PS_TRACE_SEND 0xFFFFFFFFu
+#define PS_NEVER (-4611686018427387904LL)  /* a send time older than any timeout */
+/* Neighbour columns the program reads (the host scans its code for FRANGE, FVEC, FLAG); the
+ * others are left stale, since the VM never looks at them. */
+#define PS_USES_RANGE 1u
+#define PS_USES_VEC 2u
+#define PS_USES_LAG 4u
 
 /* What one thread needs: VM scratch, one neighbour table, its trace ring and its counters. */
 typedef struct ps_worker {
@@ -88,6 +94,9 @@ typedef struct ps_world {
     uint32_t history;           /* messages each ring keeps (it has history + 1 slots) */
     uint32_t msg_stride;        /* bytes per robot's ring, a multiple of 4 */
     uint8_t *msg;               /* n * msg_stride */
+    float *pub;                 /* n x nexport: each ring's newest committed values (the fast path) */
+    int64_t *pub_sent;          /* n: their send time, or PS_NEVER */
+    uint32_t uses;              /* PS_USES_*: which neighbour columns the program reads */
     const uint8_t *traced;      /* n flags (1: trace this robot's messages), or NULL: no tracing */
 
     /* robots */
@@ -126,6 +135,7 @@ typedef struct ps_world {
     uint32_t grid_valid;
     uint32_t *csr_start;        /* n + 1: robot i's neighbours are csr_list[csr_start[i] ..] */
     uint32_t *csr_list;         /* csr_cap entries */
+    float *csr_range;           /* csr_cap entries: the distance to each listed neighbour */
     uint32_t csr_cap;
     uint32_t csr_valid;
     uint64_t csr_needed;        /* entries the lists needed when they did not fit (host: grow) */
