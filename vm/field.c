@@ -152,6 +152,20 @@ void ps_fold_key(uint32_t kind, const float *const *values, uint32_t nvalues,
 {
     int max = kind == PS_HOOD_MAX;
     float id = max ? -INFINITY : INFINITY;
-    uint32_t i, best = lex_best(keys, nkeys, m, id, max);
+    uint32_t i, best;
+    if (nkeys == 1) {
+        /* lex_best of one field: the first of the least (greatest) keys that are not NaN */
+        const float *k = keys[0];
+        float bk = id;
+        for (i = 0, best = m; i < m; i++) {
+            float v = k[i];
+            if (v == v && (best == m || (max ? v > bk : v < bk))) {
+                best = i;
+                bk = v;
+            }
+        }
+    } else {
+        best = lex_best(keys, nkeys, m, id, max);
+    }
     for (i = 0; i < nvalues; i++) out[i] = best < m ? values[i][best] : id;
 }

@@ -213,7 +213,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
 {
     const ps_program *p = vm->prog;
     const uint8_t *const code = p->code;
-    const uint8_t *ip = code, *at = code;
+    const uint8_t *ip = code;
     float *const S = sc->S;
     float *sp = S, *fp = S;
     float *const state = PS_VM_STATE(vm);
@@ -229,13 +229,16 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
 
     for (;;) {
         uint32_t A, B, off, i;
-        at = ip;
         PS_ASSERT(sp >= S && sp <= S + sc->s_size && fp >= S && fp <= sp);
         PS_ASSERT(fdepth <= p->max_fstack && ip < code + p->code_len);
 #ifdef PS_TRACE
         PS_TRACE(ctx, p, (uint32_t)(ip - code), S, (uint32_t)(sp - S));
 #endif
-        if (left == 0) { res.status = PS_ERR_BUDGET; break; }
+        if (left == 0) {
+            res.status = PS_ERR_BUDGET;
+            res.pc = (uint32_t)(ip - code);
+            goto stop;
+        }
         left--;
         switch (*ip++) {
         /* control */
@@ -244,7 +247,8 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
                 float *out = PS_VM_OUTPUT(vm);
                 for (i = 0; i < nret; i++) out[i] = sp[(int32_t)i - (int32_t)nret];
                 res.status = PS_OK;
-                goto done;
+                res.pc = (uint32_t)(ip - 1 - code);
+                goto stop;
             } else {
                 ps_frame *f = &sc->frames[--depth];
                 for (i = 0; i < nret; i++) fp[i] = sp[(int32_t)i - (int32_t)nret];
@@ -263,7 +267,11 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         case PS_OP_CALL: {
             ps_frame *f;
             A = *ip++;
-            if (depth >= p->max_depth) { res.status = PS_ERR_DEPTH; goto fail; }
+            if (depth >= p->max_depth) {
+                res.status = PS_ERR_DEPTH;
+                res.pc = (uint32_t)(ip - 2 - code);
+                goto stop;
+            }
             f = &sc->frames[depth++];
             f->ret_pc = (uint32_t)(ip - code);
             f->fp = (uint32_t)(fp - S);
@@ -467,10 +475,16 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             break;
 #undef OWN
         case PS_OP_FOLD:
+            A = *ip++;
+            if (A == PS_HOOD_MIN || A == PS_HOOD_MAX)
+                *sp = ps_fold_minmax(fl[0], NULL, m, A == PS_HOOD_MAX);
+            else
+                ps_fold(A, fl, 1, m, A == PS_HOOD_INT ? sense1(hal, ctx, PS_SENSE_COMM_RANGE) : 0.0f, sp);
+            sp++;
+            fdepth = 0;
+            break;
         case PS_OP_FOLDN:
-            A = ip[0];
-            B = at[0] == PS_OP_FOLD ? 1u : ip[1];
-            ip += at[0] == PS_OP_FOLD ? 1 : 2;
+            A = ip[0]; B = ip[1]; ip += 2;
             ps_fold(A, fl, B, m, A == PS_HOOD_INT ? sense1(hal, ctx, PS_SENSE_COMM_RANGE) : 0.0f, sp);
             sp += B;
             fdepth = 0;
@@ -500,12 +514,11 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
 
         default:   /* unreachable: the verifier admits only known opcodes */
             res.status = PS_ERR_OPCODE;
-            goto fail;
+            res.pc = (uint32_t)(ip - 1 - code);
+            goto stop;
         }
     }
-fail:
-done:
-    res.pc = (uint32_t)(at - code);
+stop:
     res.used = budget - left;
     return res;
 }
