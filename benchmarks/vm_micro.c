@@ -1,6 +1,6 @@
 /* vm_micro.c: the VM's hot path against a hand-written C loop, over the same neighbour lists.
  *
- *   vm_micro [--seconds S] [--reps R] [--seed X] DIST.psb GRAD.psb DISP.psb N K [N K ...]
+ *   vm_micro [--seconds S] [--reps R] [--seed X] [--rounds F] [--no-check] DIST.psb GRAD.psb DISP.psb N K [N K ...]
  *
  * For each (N, K): N robots on a random 2-D layout (a torus of side sqrt(N), one robot per
  * unit area, radio range sqrt(K / pi), so about K neighbours each), the neighbour lists built
@@ -13,6 +13,10 @@
  * The baseline is distance-to written by hand over the same CSR lists:
  *     d_new[i] = source_i ? 0 : min_k(d_old[nbr_k] + range_k)
  * Before timing, both run the same rounds from the same start and must agree bit for bit.
+ *
+ * --rounds F times F rounds per run instead of calibrating to S seconds (for instruction counts
+ * under valgrind --tool=callgrind, say); --no-check skips the comparison with the hand loop (so
+ * any program can stand in for DIST).
  *
  * Prints one line per (N, K), key=value pairs (benchmarks/bench_vm.py makes the table):
  *   n k deg cap dist_vm dist_c grad_vm disp_vm (robot-rounds per second; the best of R runs,
@@ -353,11 +357,14 @@ typedef void (*step_fn)(void *obj, uint32_t rounds);
 static void step_swarm(void *o, uint32_t r) { swarm_rounds(o, r); }
 static void step_hand(void *o, uint32_t r) { hand_rounds(o, r); }
 
+static uint32_t fixed_rounds;   /* --rounds: 0 to calibrate */
+
 /* rounds that take at least `seconds` (from one timed round) */
 static uint32_t calibrate(step_fn step, void *obj, double seconds)
 {
     double t0 = now_s(), t1;
     uint32_t rounds;
+    if (fixed_rounds) return fixed_rounds;
     step(obj, 1);
     t1 = now_s();
     rounds = (uint32_t)(seconds / (t1 - t0 > 1e-9 ? t1 - t0 : 1e-9)) + 1u;
@@ -394,7 +401,7 @@ static void measure(step_fn step[2], void *obj[2], int nsub, uint32_t n, double 
 int main(int argc, char **argv)
 {
     double seconds = 0.3;
-    int reps = 3, a = 1, which;
+    int reps = 3, a = 1, which, check = 1;
     uint64_t seed = 1;
     const char *paths[3];
     uint8_t *bytes[3];
@@ -406,6 +413,8 @@ int main(int argc, char **argv)
         if (!strcmp(argv[a], "--seconds") && a + 1 < argc) seconds = atof(argv[++a]);
         else if (!strcmp(argv[a], "--reps") && a + 1 < argc) reps = atoi(argv[++a]);
         else if (!strcmp(argv[a], "--seed") && a + 1 < argc) seed = (uint64_t)atoll(argv[++a]);
+        else if (!strcmp(argv[a], "--rounds") && a + 1 < argc) fixed_rounds = (uint32_t)atol(argv[++a]);
+        else if (!strcmp(argv[a], "--no-check")) check = 0;
         else die("usage: vm_micro [--seconds S] [--reps R] [--seed X] DIST GRAD DISP N K [N K ...]");
         a++;
     }
@@ -434,7 +443,7 @@ int main(int argc, char **argv)
         hand_init(&h, &g);
         swarm_rounds(&s, 6);
         hand_rounds(&h, 6);
-        for (i = 0; i < n; i++) {
+        for (i = 0; check && i < n; i++) {
             const float *out = ps_vm_output((ps_vm *)(void *)(s.robots + (size_t)i * s.stride));
             if (memcmp(out, &h.d[h.parity][i], sizeof(float)) != 0) {
                 fprintf(stderr, "robot %u: VM %g, hand-written %g\n", i, out[0], h.d[h.parity][i]);
