@@ -43,6 +43,15 @@ demo: setup
 bench: setup
 	$(PY) benchmarks/bench_runner.py
 
+# Firmware images (ELF, raw binary, Intel HEX) of a program for both targets, with flash and RAM
+# use printed (firmware_port/README.md). FIRMWARE_SRC picks the program.
+FIRMWARE_SRC ?= examples/dilate-leader.proto
+.PHONY: firmware
+firmware: setup
+	for t in swarmbot cortex-m0; do \
+		.venv/bin/psc firmware build $(FIRMWARE_SRC) --target $$t -o out/firmware/$$t || exit 1; \
+	done
+
 clean:
 	rm -rf .venv build out *.egg-info bindings/*.egg-info bindings/_native*.so .pytest_cache .ruff_cache
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

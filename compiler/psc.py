@@ -132,6 +132,26 @@ def cmd_view(args: argparse.Namespace) -> int:
         raise UserError(str(e)) from None
 
 
+def cmd_firmware(args: argparse.Namespace) -> int:
+    """psc firmware build: the program linked into flash images for a target (firmware_port/)."""
+    from ..firmware import BuildError, build_firmware
+
+    path = Path(args.program)
+    if path.suffix == ".psb":
+        _read_psb(path)
+        data = path.read_bytes()
+        _verified(path, data)
+    else:
+        data = compile_source(_read_source(path), str(path)).to_bytes(strip=True)
+    try:
+        img = build_firmware(data, args.target, args.output or ".", name=path.stem,
+                             nbr_capacity=args.neighbours)
+    except BuildError as e:
+        raise UserError(f"{path}: {e}") from None
+    print(img.report())
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="psc", description="The Protoswarm compiler and simulator.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
@@ -163,6 +183,17 @@ def parser() -> argparse.ArgumentParser:
 
     view.add_arguments(v)
     v.set_defaults(run=cmd_view)
+
+    f = sub.add_parser("firmware", help="build robot firmware with a program linked in")
+    fsub = f.add_subparsers(dest="action", metavar="ACTION")
+    fsub.required = True
+    fb = fsub.add_parser("build", help="ELF, raw binary and Intel HEX images for a target; prints flash and RAM use")
+    fb.add_argument("program", metavar="SRC.proto|OUT.psb")
+    fb.add_argument("--target", required=True, choices=["swarmbot", "cortex-m0"])
+    fb.add_argument("-o", dest="output", metavar="DIR", help="output directory (default: .)")
+    fb.add_argument("--neighbours", type=int, default=NBR_CAPACITY_REPORTED, metavar="N",
+                    help=f"neighbour table size (default {NBR_CAPACITY_REPORTED})")
+    fb.set_defaults(run=cmd_firmware)
     return p
 
 
