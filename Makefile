@@ -13,13 +13,15 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 setup: system $(STAMP)
 
-# System packages: Python with venv and headers, a C compiler, the ARM cross compiler.
+# System packages: Python with venv and headers, a C compiler, the ARM cross compiler, and
+# Chromium for the test that opens the rerun web viewer (tests/test_viewer_e2e.py).
 system:
 	@pkgs=""; \
 	python3 -c 'import ensurepip, os, sysconfig, sys; sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))' 2>/dev/null \
 		|| pkgs="$$pkgs python3 python3-venv python3-dev"; \
 	command -v cc >/dev/null || pkgs="$$pkgs build-essential"; \
 	command -v arm-none-eabi-gcc >/dev/null || pkgs="$$pkgs gcc-arm-none-eabi libnewlib-arm-none-eabi"; \
+	command -v chromium >/dev/null || pkgs="$$pkgs chromium"; \
 	if [ -n "$$pkgs" ]; then \
 		echo "installing:$$pkgs"; \
 		$(SUDO) apt-get update && $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y $$pkgs; \
@@ -38,7 +40,9 @@ demo: setup
 	mkdir -p out
 	.venv/bin/psc sim examples/dilate-leader.proto --robots 40 --layout random --comm-range 2 \
 		--rounds 60 --seed 1 --json out/demo.json
-	@echo "wrote out/demo.json"
+	$(PY) -m protoswarm.sim.recording examples/dilate-leader.proto --robots 40 --comm-range 2 \
+		--rounds 60 --seed 1 -o out/demo.rrd
+	@echo "wrote out/demo.json and out/demo.rrd; see the run with: .venv/bin/psc view out/demo.rrd (add --web for a browser)"
 
 bench: setup
 	$(PY) benchmarks/bench_runner.py

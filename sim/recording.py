@@ -437,9 +437,11 @@ def attach(swarm: Any, args: argparse.Namespace, **options: Any) -> Recorder | N
 
 
 def main(argv: list[str] | None = None) -> int:
-    """python -m protoswarm.sim.recording PROGRAM -o RUN.rrd: a program on a random layout, recorded."""
-    from .. import compile_file, layouts
+    """python -m protoswarm.sim.recording SRC.proto -o RUN.rrd: run a program on a random layout
+    (the world `psc sim --robots N --comm-range R --seed S` builds) and record it."""
+    from .. import compile_file
     from .swarm import Swarm
+    from .world import World
 
     p = argparse.ArgumentParser(prog="python -m protoswarm.sim.recording", description=main.__doc__)
     p.add_argument("program", metavar="SRC.proto")
@@ -448,11 +450,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rounds", type=int, default=60)
     p.add_argument("--comm-range", type=float, default=2.0)
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--sync", action="store_true", help="lockstep rounds and a perfect radio")
     p.add_argument("--every", type=int, default=1)
     p.add_argument("--links", action="store_true")
     args = p.parse_args(argv)
-    swarm = Swarm(compile_file(args.program), layouts.random(args.robots, seed=args.seed),
-                  comm_range=args.comm_range, seed=args.seed)
+    world = World(layout="random", robots=args.robots, comm_range=args.comm_range, sync=args.sync)
+    swarm = Swarm(compile_file(args.program), world, seed=args.seed)
     try:
         rec = record(swarm, args.output, rounds=args.rounds, every=args.every, links=args.links)
     except RecordingError as e:
