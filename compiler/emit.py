@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .asm import assemble, stack_depths
+from .asm import Ins, assemble, stack_depths
 from .bytecode import Bytecode, Debug, FunctionEntry
 from .errors import CompileError
 from .lower import Lowered
@@ -11,7 +11,22 @@ from .shapes import to_json
 MAX_DEPTH_DEFAULT = 16
 
 
+def _merge_slides(items: list) -> list:
+    """SLIDE k a; SLIDE k b is SLIDE k (a+b) (and the same for FSLIDE): one dispatch, not two."""
+    out: list = []
+    for it in items:
+        prev = out[-1] if out else None
+        if (isinstance(it, Ins) and isinstance(prev, Ins) and it.op == prev.op and it.op in ("SLIDE", "FSLIDE")
+                and it.args[0] == prev.args[0] and prev.args[1] + it.args[1] <= 0xFF):
+            out[-1] = Ins(it.op, (it.args[0], prev.args[1] + it.args[1]), prev.pos)
+        else:
+            out.append(it)
+    return out
+
+
 def emit_program(low: Lowered, file: str, max_depth: int = MAX_DEPTH_DEFAULT) -> Bytecode:
+    low.main = _merge_slides(low.main)
+    low.functions = [(_merge_slides(items), nargs, nret) for items, nargs, nret in low.functions]
     calls = {i: (nargs, nret) for i, (_, nargs, nret) in enumerate(low.functions)}
     code, lines = assemble(low.main)
     main_stack, max_f = stack_depths(low.main, 0, calls)

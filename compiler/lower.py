@@ -773,6 +773,11 @@ class FnGen:
             t = n.args[0]
             ts: TupShape = t.shape  # type: ignore[assignment]
             off, w = ts.offset(int(n.args[1].value)), n.shape.width  # type: ignore[union-attr]
+            loc = self.env.get(t.binding) if isinstance(t, A.Var) else None
+            if loc is not None and loc.kind == "F" and loc.hood == h.uid:
+                for i in range(w):
+                    self.femit("FLOCAL", loc.pos + off + i)
+                return
             self.fgen(t)
             if ts.width - off - w:
                 self.femit("FSLIDE", 0, ts.width - off - w)

@@ -11,7 +11,6 @@ period of simulated time.
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from test_library import components, dijkstra, geometry, hops
 
 import protoswarm
@@ -21,10 +20,16 @@ SOURCES = (0, 30)  # two sources for distance-to and gradcast, so gradcast has a
 DISTANCE = f"(distance-to (or (= (id) {SOURCES[0]}) (= (id) {SOURCES[1]})))"
 GRADCAST = f"(gradcast (or (= (id) {SOURCES[0]}) (= (id) {SOURCES[1]})) (id))"
 # elect-leader's flag, and the least id each robot has heard of: the body of elect-leader in
-# compiler/library.proto, (= (rep minid id (min id (min-hood (nbr minid)))) id), whose minid the
-# flag alone does not show (the flag is right as soon as any smaller id is heard, the minimum
-# only once the least id has reached everyone). leader_ok checks that the two agree.
-LEADER = "(tup (elect-leader (id)) (rep minid (id) (min (id) (min-hood (nbr minid)))))"
+# compiler/library.proto, whose least id the flag alone does not show (the flag is right as soon
+# as any smaller id is heard, the minimum only once the least id has reached everyone).
+# leader_ok checks that the two agree. News of an id older than LEADER_TIMEOUT seconds is dropped:
+# steady-state news is at most HOPS messages old (well under a second here).
+LEADER_TIMEOUT = 1.5
+LEADER = f"""(tup (elect-leader (id) {LEADER_TIMEOUT})
+     (1st (rep best (tup (id) 0)
+            (let ((heard (min-hood (let* ((b (nbr best)) (age (+ (2nd b) (nbr-lag))))
+                                     (tup (mux (< age {LEADER_TIMEOUT}) (1st b) (inf)) age)))))
+              (mux (< (1st heard) (id)) heard (tup (id) 0))))))"""
 
 POS = protoswarm.layouts.random(N, seed=SEED)
 NBRS, D = geometry(POS, R)
@@ -327,13 +332,7 @@ def test_elect_leader_after_failures_of_followers():
     alive = ~np.isin(np.arange(N), ids)
     truth = truth_leader(alive)
     # The survivors' main component keeps its leader, and elect-leader must not be disturbed by
-    # the failures. A survivor cut off alone leads itself: its fold over no neighbours is inf, so
-    # it forgets the old minimum. (A cut-off group of several would keep passing the old leader's
-    # id around: see the xfail below; this geometry cuts off only lone robots.)
-    comp = components(survivors_graph(alive)[0])
-    groups = [int(np.sum(alive & (comp == c))) for c in set(comp[alive])]
-    assert sorted(groups)[-2:-1] in ([], [1])
-
+    # the failures; survivors cut off from it elect their own once the old news is too old.
     def ok(s):
         return s.round > FAIL_ROUND and leader_ok(s.outputs, truth, alive)
 
@@ -341,9 +340,6 @@ def test_elect_leader_after_failures_of_followers():
     report("elect-leader, 20% fail (followers)", settled(hist, FAIL_ROUND), FAIL_BOUND, FAIL_ROUND)
 
 
-@pytest.mark.xfail(strict=True, reason="the library's elect-leader, (rep minid (min id (min-hood (nbr "
-                   "minid)))), has the survivors pass a failed leader's id to each other for ever: it "
-                   "never dies out, so they never elect a new leader")
 def test_elect_leader_replaces_a_failed_leader():
     ids = _failing(())
     ids = sorted(set(ids) | {0})  # the leader among them
@@ -351,7 +347,9 @@ def test_elect_leader_replaces_a_failed_leader():
     truth = truth_leader(alive)
 
     def ok(s):
-        return s.round > FAIL_ROUND and np.array_equal(s.outputs[alive, 1], truth[alive])
+        return s.round > FAIL_ROUND and leader_ok(s.outputs, truth, alive)
 
-    _, hist = watch(LEADER, _fail_world(ids), FAIL_AT + 3 * FAIL_BOUND * PERIOD, ok)
-    assert settled(hist, FAIL_ROUND) is not None
+    # the old leader's news must age past the timeout before the survivors elect another
+    bound = FAIL_BOUND + round(LEADER_TIMEOUT / PERIOD)
+    _, hist = watch(LEADER, _fail_world(ids), FAIL_AT + 3 * bound * PERIOD, ok)
+    report("elect-leader, 20% fail (the leader among them)", settled(hist, FAIL_ROUND), bound, FAIL_ROUND)
