@@ -63,7 +63,7 @@ def test_wheel_contains_the_data_files(tmp_path):
     (wheel,) = (tmp_path / "dist").glob("protoswarm-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     expected = {"protoswarm/vm/opcodes.def", "protoswarm/vm/ps_vm.h", "protoswarm/hal/hal.h",
-                "protoswarm/sim/swarm.h", "protoswarm/compiler/protoswarm.lark", "protoswarm/__init__.py"}
+                "protoswarm/sim/world.h", "protoswarm/compiler/protoswarm.lark", "protoswarm/__init__.py"}
     expected |= {f"protoswarm/vm/{p.name}" for p in (ROOT / "vm").glob("*.c")}
     expected |= {f"protoswarm/sim/{p.name}" for p in (ROOT / "sim").glob("*.c")}
     assert expected <= names, expected - names
