@@ -1,0 +1,133 @@
+"""The physical world: movement against speed x time, max_speed, headings, walls, obstacles and
+bump, lights against their formulas, button presses against their schedule."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import protoswarm
+from protoswarm import World
+
+PERIOD, TICK = 0.1, 0.025
+
+
+def swarm(src: str, pos, **kw) -> protoswarm.Swarm:
+    base = {"layout": np.asarray(pos, float), "period": PERIOD, "tick": TICK, "phase": "zero",
+            "heading": "zero", "max_speed": 1.0, "radius": 0.1}
+    return protoswarm.Swarm(protoswarm.compile(src), World(**{**base, **kw}), seed=1)
+
+
+def test_straight_line_distance_is_speed_times_time():
+    s = swarm("(mov (tup 0.3 0))", [[0.0, 0.0], [0.0, 5.0]])
+    s.run(seconds=TICK)  # the first round (t = 0) sets the velocity; the move follows in that tick
+    start = s.positions.copy()
+    s.run(seconds=2.0)
+    moved = s.positions - start
+    np.testing.assert_allclose(moved[:, 0], 0.3 * 2.0, rtol=1e-4)
+    np.testing.assert_allclose(moved[:, 1], 0.0, atol=1e-6)
+    assert (s.bump == 0).all()
+
+
+def test_speed_is_clamped_to_max_speed_along_the_same_direction():
+    s = swarm("(mov (tup 3 4))", [[0.0, 0.0]], max_speed=0.5)
+    s.run(seconds=TICK)
+    start = s.positions.copy()
+    s.run(seconds=1.0)
+    d = s.positions[0] - start[0]
+    assert math.isclose(float(np.hypot(*d)), 0.5, rel_tol=1e-4)
+    np.testing.assert_allclose(d / np.hypot(*d), [0.6, 0.8], rtol=1e-4)
+
+
+def test_heading_turns_mov_and_nbr_vec():
+    s = swarm("(tup (mov (tup 0.2 0)) (sum-hood (nbr-vec)))", [[0.0, 0.0], [0.0, 1.0]], max_speed=0.0,
+              heading=[math.pi / 2, 0.0])
+    s.run(seconds=0.5)
+    # robot 0 faces +y: robot 1, straight ahead of it, is at (1, 0) in its frame
+    np.testing.assert_allclose(s.outputs[0, 2:], [1.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(s.outputs[1, 2:], [0.0, -1.0], atol=1e-6)
+    m = swarm("(mov (tup 0.2 0))", [[0.0, 0.0]], heading=[math.pi / 2])
+    m.run(seconds=1.0)  # 40 ticks, moving from the first (its round at t = 0 set the goal)
+    np.testing.assert_allclose(m.positions[0], [0.0, 0.2], atol=1e-4)  # moved along +y
+
+
+def test_max_speed_zero_never_moves():
+    s = swarm("(mov (tup 1 1))", [[0.0, 0.0]], max_speed=0.0, arena=(-0.2, -0.2, 0.2, 0.2))
+    s.run(seconds=1.0)
+    assert s.positions.tolist() == [[0.0, 0.0]] and s.bump[0] == 0
+
+
+def test_walls_stop_robots_and_raise_bump():
+    s = swarm("(tup (mov (tup 0.5 0)) (bump))", [[1.0, 1.0]], arena=(0.0, 0.0, 2.0, 2.0))
+    s.run(seconds=4.0)
+    x = float(s.positions[0, 0])
+    assert 2.0 - 0.1 - 0.5 * TICK <= x <= 2.0 - 0.1  # stopped at the wall, no further
+    assert s.bump[0] == 1 and s.outputs[0, 2] == 1  # the program read it in its round
+
+
+def test_bump_clears_after_the_robots_round_when_free():
+    # moves towards the wall until bumped, then backs off
+    s = swarm("(let ((b (rep b 0 (max b (bump))))) (mov (tup (if b -0.5 0.5) 0)) b)", [[1.0, 1.0]],
+              arena=(0.0, 0.0, 2.0, 2.0))
+    s.run(seconds=3.0)
+    assert s.outputs[0, 0] == 1 and s.bump[0] == 0 and s.positions[0, 0] < 1.8
+
+
+def test_circle_and_rectangle_obstacles_stop_robots():
+    s = swarm("(tup (mov (tup 0.5 0)) (bump))", [[0.0, 0.0], [0.0, 3.0]],
+              obstacles=[(2.0, 0.0, 0.5), (1.5, 2.0, 2.5, 4.0)])
+    s.run(seconds=6.0)
+    p = s.positions
+    gap0 = math.hypot(p[0, 0] - 2.0, p[0, 1]) - 0.5 - 0.1  # robot 0 against the circle
+    gap1 = 1.5 - (p[1, 0] + 0.1)  # robot 1 against the rectangle's left side
+    assert 0 <= gap0 <= 0.5 * TICK + 1e-5 and 0 <= gap1 <= 0.5 * TICK + 1e-5
+    assert (s.bump == 1).all() and (s.outputs[:, 2] == 1).all()
+
+
+def test_lights_disk_and_point_with_falloff():
+    pos = np.array([[0.0, 0.0], [0.5, 0.0], [2.0, 0.0], [6.0, 0.0], [8.0, 0.0], [100.0, 0.0]])
+    lights = [("disk", 0.0, 0.0, 1.0, 0.7), ("point", 8.0, 0.0, 1.0, 0.5), (6.0, 0.0, 0.3)]
+    s = swarm("(light)", pos, lights=lights, max_speed=0.0)
+    s.run(1)
+
+    def expect(x: float, y: float) -> float:
+        best = 0.0
+        for kind, lx, ly, r, level in [("disk", 0, 0, 1, 0.7), ("point", 8, 0, 1, 0.5), ("disk", 6, 0, 0.3, 1)]:
+            d2 = (x - lx) ** 2 + (y - ly) ** 2
+            v = (level if d2 <= r * r else 0.0) if kind == "disk" else level / (1 + d2 / r ** 2)
+            best = max(best, v)
+        return min(best, 1.0)
+
+    want = [expect(x, y) for x, y in pos]
+    np.testing.assert_allclose(s.light, want, rtol=1e-6)
+    np.testing.assert_allclose(s.outputs[:, 0], want, rtol=1e-6)
+    assert s.light[0] == np.float32(0.7) and s.light[4] == 0.5 and 0 < s.light[5] < 1e-4
+
+
+def test_lights_follow_a_moving_robot():
+    s = swarm("(tup (mov (tup 0.5 0)) (light))", [[0.0, 0.0]], lights=[(2.0, 0.0, 0.5)])
+    seen = []
+    s.run(seconds=6.0, every=PERIOD, callback=lambda sw: seen.append((float(sw.positions[0, 0]), float(sw.light[0]))))
+    for x, lit in seen:
+        assert lit == (1.0 if abs(x - 2.0) <= 0.5 else 0.0)
+    assert any(lit for _, lit in seen) and not seen[-1][1]
+
+
+def test_light_can_be_poked_without_light_sources():
+    s = swarm("(light)", [[0.0, 0.0], [1.0, 0.0]])
+    s.light[:] = [0.25, 0.5]
+    s.run(1)
+    assert s.outputs[:, 0].tolist() == [0.25, 0.5]
+
+
+def test_button_presses_follow_their_schedule():
+    s = swarm("(button)", [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]],
+              buttons=[(0.5, 0.3, [1]), (1.0, 0.2, "all")])
+    seen = []
+    s.run(seconds=2.0, every=PERIOD, callback=lambda sw: seen.append((round(sw.time, 6), sw.outputs[:, 0].copy())))
+    for t, out in seen:
+        # a robot's round at time r (a multiple of the period) reads 1 during a press
+        r = round(t - PERIOD, 6)
+        assert out[1] == (1 if 0.5 <= r < 0.8 or 1.0 <= r < 1.2 else 0), (t, out)
+        assert out[0] == out[2] == (1 if 1.0 <= r < 1.2 else 0), (t, out)
