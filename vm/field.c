@@ -73,6 +73,7 @@ static uint32_t lex_best(const float *const *f, uint32_t w, uint32_t m, float id
     } while (0)
 #define PLAIN(j) x[j]
 #define SUM(j) (x[j] + y[j])
+#define NBR_SUM(j) (nx[j][slot] + y[j])
 
 /* min-hood (max 0) or max-hood (max 1) of the field x, or (y not NULL) of the field x + y:
  * the first value that is least (greatest); a NaN never wins; +inf (-inf) if there is none.
@@ -96,9 +97,23 @@ float ps_fold_minmax(const float *x, const float *y, uint32_t m, int max)
             if ((y ? SUM(j) : PLAIN(j)) == 0.0f) return y ? SUM(j) : PLAIN(j);
     return a0;
 }
+/* The same of the field (nbr export[slot]) + y over every neighbour, without gathering it. */
+float ps_fold_minmax_nbr(const float *const *nx, uint32_t slot, const float *y, uint32_t m, int max)
+{
+    float a0, a1, a2, a3;
+    uint32_t j = 0;
+    a0 = a1 = a2 = a3 = max ? -INFINITY : INFINITY;
+    if (max) MINMAX4(NBR_SUM, >);
+    else MINMAX4(NBR_SUM, <);
+    if (a0 == 0.0f)
+        for (j = 0; j < m; j++)
+            if (NBR_SUM(j) == 0.0f) return NBR_SUM(j);
+    return a0;
+}
 #undef MINMAX4
 #undef PLAIN
 #undef SUM
+#undef NBR_SUM
 
 void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, float range,
              float *out)

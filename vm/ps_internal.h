@@ -88,6 +88,7 @@ void ps_apply2(uint32_t fn, float *out, const float *x, const float *y, uint32_t
 uint32_t ps_field_select(const ps_nbr_table *nbr, uint32_t slot, uint32_t *idx);
 void ps_field_mux(float *out, const float *c, const float *a, const float *b, uint32_t m);
 float ps_fold_minmax(const float *x, const float *y, uint32_t m, int max);
+float ps_fold_minmax_nbr(const float *const *nx, uint32_t slot, const float *y, uint32_t m, int max);
 /* Fold fields f[0 .. width) into out[0 .. width) (range: the comm range, for INT). */
 void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, float range,
              float *out);

@@ -209,7 +209,7 @@ typedef struct run_result {
 } run_result;
 
 static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, uint32_t budget,
-                      float dt)
+                      uint32_t elapsed_us)
 {
     const ps_program *p = vm->prog;
     const uint8_t *const code = p->code;
@@ -375,7 +375,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
 
         /* the robot */
         case PS_OP_ID: *sp++ = (float)vm->id; break;
-        case PS_OP_DT: *sp++ = dt; break;
+        case PS_OP_DT: *sp++ = round == 1u ? 0.0f : (float)elapsed_us * 1e-6f; break;
         case PS_OP_COMMRANGE: *sp++ = sense1(hal, ctx, PS_SENSE_COMM_RANGE); break;
         case PS_OP_LIGHT: *sp++ = sense1(hal, ctx, PS_SENSE_LIGHT); break;
         case PS_OP_BUTTON: *sp++ = sense1(hal, ctx, PS_SENSE_BUTTON); break;
@@ -409,6 +409,21 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         case PS_OP_FNBR: {
             const float *const *nx = sc->nbr.exports;
             float *d = OWN(fdepth);
+#ifndef PS_TRACE
+            /* FNBR a; FRANGE; FBIN +; FOLD min-hood/max-hood over every neighbour, that is
+             * (min-hood (+ (nbr x) (nbr-range))), the step of every gradient: one pass over the
+             * neighbours' exports, nothing gathered or stored. The verifier has proved the FOLD
+             * ends the section; the four count as the instructions they are. */
+            if (ip[1] == PS_OP_FRANGE && ip[2] == PS_OP_FBIN && ip[3] == PS_FN_ADD &&
+                ip[4] == PS_OP_FOLD && (ip[5] == PS_HOOD_MIN || ip[5] == PS_HOOD_MAX) &&
+                !sel && left >= 3) {
+                *sp++ = ps_fold_minmax_nbr(nx, ip[0], sc->nbr.range, m, ip[5] == PS_HOOD_MAX);
+                ip += 6;
+                left -= 3;
+                fdepth = 0;
+                break;
+            }
+#endif
             A = *ip++;
             if (sel) for (i = 0; i < m; i++) d[i] = nx[sel[i]][A];
             else for (i = 0; i < m; i++) d[i] = nx[i][A];
@@ -526,8 +541,7 @@ stop:
 ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, uint32_t budget)
 {
     const ps_program *p;
-    uint32_t now, i;
-    float dt;
+    uint32_t now, elapsed, i;
     run_result r;
 
     if (!vm) return PS_ERR_MEMORY;
@@ -546,16 +560,16 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
     }
 
     now = hal->clock_us ? hal->clock_us(ctx) : 0u;
-    dt = vm->round == 1u ? 0.0f : (float)(uint32_t)(now - vm->last_clock) * 1e-6f;
+    elapsed = now - vm->last_clock;   /* DT: seconds since the previous round (may wrap) */
     vm->last_clock = now;
 
-    memset(&sc->nbr, 0, sizeof sc->nbr);
+    sc->nbr.count = 0;   /* a HAL without neighbours, or one that finds none */
     if (sc->has_fields && hal->neighbours) {
         hal->neighbours(ctx, &sc->nbr);
         if (sc->nbr.count > sc->capacity) sc->nbr.count = sc->capacity;
     }
 
-    r = run(vm, sc, hal, ctx, budget, dt);
+    r = run(vm, sc, hal, ctx, budget, elapsed);
     vm->status = r.status;
     vm->pc = r.pc;
     vm->used = r.used;
