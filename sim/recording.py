@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -120,26 +121,42 @@ def links(positions: np.ndarray, comm_range: float, alive: np.ndarray | None = N
     cell = np.floor((p - p.min(axis=0)) / comm_range).astype(np.int64)
     width = int(cell[:, 1].max()) + 3
     key = (cell[:, 0] + 1) * width + cell[:, 1] + 1
-    order = np.argsort(key, kind="stable")
-    sorted_key = key[order]
+    order = np.argsort(key, kind="stable")  # work in cell order: every search below is sorted too
+    key, p, idx = key[order], p[order], idx[order]
+    r2 = comm_range * comm_range
     pairs = []
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            target = key + dx * width + dy
-            lo = np.searchsorted(sorted_key, target, "left")
-            count = np.searchsorted(sorted_key, target, "right") - lo
-            total = int(count.sum())
-            if not total:
-                continue
-            a = np.repeat(np.arange(len(p)), count)
-            start = np.repeat(lo - (np.cumsum(count) - count), count)
-            b = order[start + np.arange(total)]
-            keep = a < b
-            a, b = a[keep], b[keep]
-            d = p[a] - p[b]
-            near = (d * d).sum(axis=1) <= comm_range * comm_range
-            pairs.append(np.stack([idx[a[near]], idx[b[near]]], axis=1))
+    for dx, dy in ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1)):  # each neighbouring cell pair once
+        target = key + dx * width + dy
+        lo = np.searchsorted(key, target, "left")
+        count = np.searchsorted(key, target, "right") - lo
+        if (dx, dy) == (0, 0):  # within a cell: only the robots after this one
+            count = count - (np.arange(len(key)) - lo + 1)
+            lo = np.arange(len(key)) + 1
+        total = int(count.sum())
+        if not total:
+            continue
+        a = np.repeat(np.arange(len(key)), count)
+        b = np.repeat(lo - (np.cumsum(count) - count), count) + np.arange(total)
+        d = p[a] - p[b]
+        near = (d * d).sum(axis=1) <= r2
+        i, j = idx[a[near]], idx[b[near]]
+        pairs.append(np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1))
     return np.concatenate(pairs) if pairs else np.zeros((0, 2), np.int64)
+
+
+def _strips(segments: np.ndarray) -> Any:
+    """One row of M line strips (M, 2, 2) as a LineStrips2D:strips column, built in arrow directly
+    (rerun's own converter loops over the strips in Python)."""
+    import pyarrow as pa
+
+    rr = _rr()
+    point = pa.list_(pa.field("item", pa.float32(), nullable=False), 2)
+    strip = pa.list_(pa.field("item", point, nullable=False))
+    m = len(segments)
+    points = pa.FixedSizeListArray.from_arrays(pa.array(segments.reshape(-1).astype(np.float32)), type=point)
+    strips = pa.ListArray.from_arrays(pa.array(np.arange(0, 2 * m + 1, 2, dtype=np.int32)), points, type=strip)
+    row = pa.ListArray.from_arrays(pa.array(np.array([0, m], np.int32)), strips)
+    return rr.AnyBatchValue.column(rr.LineStrips2D.descriptor_strips(), row)
 
 
 # what a swarm says about its world, old API (positions) and new (swarm.world) alike ----------
@@ -198,6 +215,7 @@ class Recorder:
         self.probe_names = list(swarm.probe_names)
         self.path = None if path is None else Path(path)
         self.rounds: list[int] = []       # the rounds recorded so far
+        self.seconds = 0.0                # wall time spent in record() and close()
         self._moving = False              # whether the last velocity arrows logged were non-zero
         self._closed = False
         self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
@@ -218,17 +236,17 @@ class Recorder:
         import rerun.blueprint as rrb
 
         scenery = ["+ /world/arena", "+ /world/obstacles/**", "+ /world/lights/**", "+ /world/robots/failed"]
-        views = [rrb.Spatial2DView(name="robots (LEDs)", origin="/",
-                                   contents=["+ /world/**", "- /world/output", "- /world/probes/**"])]
-        if self.probes:
-            views.append(rrb.Spatial2DView(name="output", origin="/", contents=[*scenery, "+ /world/output"]))
-            views += [rrb.Spatial2DView(name=f"probe {p}", origin="/", contents=[*scenery, f"+ /world/probes/{p}"])
-                      for p in self.probe_names]
+        leds = rrb.Spatial2DView(name="robots (LEDs)", origin="/",
+                                 contents=["+ /world/**", "- /world/output", "- /world/probes/**"])
+        fields = [rrb.Spatial2DView(name="output", origin="/", contents=[*scenery, "+ /world/output"])]
+        fields += [rrb.Spatial2DView(name=f"probe {p}", origin="/", contents=[*scenery, f"+ /world/probes/{p}"])
+                   for p in self.probe_names]
         plots = [rrb.TimeSeriesView(name="output", origin="/plots/output")]
         plots += [rrb.TimeSeriesView(name=f"probe {p}", origin=f"/plots/probes/{p}") for p in self.probe_names]
         plots += [rrb.TimeSeriesView(name=m, origin=f"/plots/metrics/{m}") for m in self.metrics]
         plots.append(rrb.TimeSeriesView(name="failed robots", origin="/plots/failed"))
-        return rrb.Blueprint(rrb.Horizontal(rrb.Tabs(*views), rrb.Vertical(*plots), column_shares=[3, 2]),
+        columns = [leds, rrb.Tabs(*fields)] if self.probes else [leds]
+        return rrb.Blueprint(rrb.Horizontal(*columns, rrb.Vertical(*plots), column_shares=[2] * len(columns) + [1.5]),
                              rrb.TimePanel(timeline="round"), collapse_panels=False)
 
     def _log_static(self, swarm: Any) -> None:
@@ -243,8 +261,7 @@ class Recorder:
                                                                   radii=[0.2 * self.radius], draw_order=31.0),
             static=True)
         for target in ("world/output", *(f"world/probes/{p}" for p in self.probe_names)):
-            log(target, rr.Points2D.from_fields(radii=[self.radius], labels=ids, show_labels=self.labels),
-                static=True)
+            log(target, rr.Points2D.from_fields(radii=[self.radius]), static=True)
         columns = len(summary(np.asarray(swarm.outputs))) // 3
         log("plots/output", rr.SeriesLines(names=_series_names(columns)), static=True)
         for p in self.probe_names:
@@ -302,6 +319,7 @@ class Recorder:
         rnd = int(swarm.round)
         if not (force or self.due(swarm)) or (self.rounds and self.rounds[-1] == rnd):
             return False
+        start = time.perf_counter()
         rr, n, rec = _rr(), self.n, self.rec
         t = getattr(swarm, "time", None)
         seconds = float(t) if isinstance(t, (int, float)) else rnd * self.period
@@ -328,8 +346,8 @@ class Recorder:
         rr.send_columns("plots/failed", indexes=index, columns=rr.Scalars.columns(scalars=[float(len(failed))]),
                         recording=rec)
         if self.links:
-            pairs = links(pos, self.comm_range, alive)
-            send("world/links", rr.LineStrips2D.columns(strips=pos[pairs]), len(pairs))
+            strips = _strips(pos[links(pos, self.comm_range, alive)])
+            rr.send_columns("world/links", indexes=index, columns=[strips], recording=rec)
         self._field("output", np.asarray(swarm.outputs), pos, index)
         for p in self.probe_names:
             self._field(f"probes/{p}", np.asarray(swarm.probe(p)), pos, index)
@@ -337,6 +355,7 @@ class Recorder:
             rr.send_columns(f"plots/metrics/{name}", indexes=index,
                             columns=rr.Scalars.columns(scalars=[float(fn(swarm))]), recording=rec)
         self.rounds.append(rnd)
+        self.seconds += time.perf_counter() - start
         return True
 
     __call__ = record  # a callback for swarm.run(..., every=k, callback=recorder)
@@ -351,9 +370,11 @@ class Recorder:
                             recording=self.rec)
         if not self.probes or not v.shape[1]:
             return
-        raw = {"value": v[:, 0].copy()} if v.shape[1] == 1 else {f"value{k}": v[:, k].copy() for k in range(v.shape[1])}
+        import pyarrow as pa  # rerun's own dependency; an arrow array spares AnyValues a per-value loop
+
+        names = ["value"] if v.shape[1] == 1 else [f"value{k}" for k in range(v.shape[1])]
         columns = [*rr.Points2D.columns(positions=pos, colors=colour_map(v[:, 0])[0]),
-                   *rr.AnyValues.columns(**raw)]
+                   *(rr.AnyBatchValue.column(name, pa.array(v[:, k].copy())) for k, name in enumerate(names))]
         rr.send_columns(f"world/{name}", indexes=index, columns=rr.ComponentColumnList(columns).partition([self.n]),
                         recording=self.rec)
 
@@ -363,8 +384,10 @@ class Recorder:
             return
         if swarm is not None and (not self.rounds or self.rounds[-1] != int(swarm.round)):
             self.record(swarm, force=True)
+        start = time.perf_counter()
         self.rec.flush()
         self.rec.disconnect()
+        self.seconds += time.perf_counter() - start
         self._closed = True
 
     def __enter__(self) -> Recorder:
@@ -438,13 +461,16 @@ def attach(swarm: Any, args: argparse.Namespace, **options: Any) -> Recorder | N
 
 def main(argv: list[str] | None = None) -> int:
     """python -m protoswarm.sim.recording SRC.proto -o RUN.rrd: run a program on a random layout
-    (the world `psc sim --robots N --comm-range R --seed S` builds) and record it."""
+    (the world `psc sim --robots N --comm-range R --seed S` builds) and record it; prints what
+    recording cost per recorded round."""
+    from .. import compile as compile_source
     from .. import compile_file
     from .swarm import Swarm
     from .world import World
 
     p = argparse.ArgumentParser(prog="python -m protoswarm.sim.recording", description=main.__doc__)
-    p.add_argument("program", metavar="SRC.proto")
+    p.add_argument("program", nargs="?", metavar="SRC.proto")
+    p.add_argument("-e", dest="expr", metavar="EXPR", help="the program as an expression")
     p.add_argument("-o", dest="output", metavar="RUN.rrd", required=True)
     p.add_argument("--robots", type=int, default=40)
     p.add_argument("--rounds", type=int, default=60)
@@ -454,14 +480,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--every", type=int, default=1)
     p.add_argument("--links", action="store_true")
     args = p.parse_args(argv)
+    if (args.program is None) == (args.expr is None):
+        p.error("give a program file or -e EXPR")
+    program = compile_file(args.program) if args.expr is None else compile_source(args.expr)
     world = World(layout="random", robots=args.robots, comm_range=args.comm_range, sync=args.sync)
-    swarm = Swarm(compile_file(args.program), world, seed=args.seed)
+    swarm = Swarm(program, world, seed=args.seed)
+    start = time.perf_counter()
     try:
         rec = record(swarm, args.output, rounds=args.rounds, every=args.every, links=args.links)
     except RecordingError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
-    print(f"wrote {args.output}: {len(rec.rounds)} rounds of {swarm.n} robots", file=sys.stderr)
+    total = time.perf_counter() - start
+    k = len(rec.rounds)
+    size = Path(args.output).stat().st_size
+    print(f"wrote {args.output}: {k} rounds of {swarm.n} robots, {size} bytes; per recorded round "
+          f"{size / k:,.0f} bytes and {rec.seconds / k * 1e3:.1f} ms recording "
+          f"(the run took {total - rec.seconds:.2f} s)", file=sys.stderr)
     return 0
 
 
