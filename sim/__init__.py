@@ -1,7 +1,7 @@
 """protoswarm.sim: swarms of robots running one program, stepped in C over numpy arrays.
 
-Swarm (swarm.py) is the synchronous runner: every robot one round per step, round k seeing
-round k-1's exports. layouts.py places robots; cli.py is `psc sim`.
+World (world.py) describes a simulated world; Swarm (swarm.py) runs a program in one, stepped
+in C (world.c and its files, docs/simulator.md). layouts.py places robots; cli.py is `psc sim`.
 """
 
 from . import layouts
