@@ -159,6 +159,51 @@ def _strips(segments: np.ndarray) -> Any:
     return rr.AnyBatchValue.column(rr.LineStrips2D.descriptor_strips(), row)
 
 
+# metrics: a scenario's (or a caller's) numbers to plot, fn(swarm) -> float ------------------
+
+def _column(swarm: Any, name: str) -> np.ndarray:
+    return np.asarray(swarm.outputs if name == "output" else swarm.probe(name), np.float64)[:, 0]
+
+
+def metric(spec: dict[str, Any]) -> Callable[[Any], float]:
+    """A metric from plain data (a scenario file's), over live robots:
+    {"count": PROBE, "equals": V}: how many robots' PROBE (or "output") is V (default 1);
+    {"mean": PROBE}: the mean of its finite values;
+    {"error": PROBE, "distance_to": [ids]}: the mean |PROBE - d| over robots where PROBE is finite,
+    d the straight-line distance to the nearest live robot of ids (what distance-to estimates)."""
+    keys = set(spec)
+    if keys <= {"count", "equals"} and "count" in keys:
+        name, value = str(spec["count"]), float(spec.get("equals", 1.0))
+        return lambda s: float(np.count_nonzero((_column(s, name) == value) & _alive(s)))
+    if keys == {"mean"}:
+        name = str(spec["mean"])
+
+        def mean(s: Any) -> float:
+            v = _column(s, name)[_alive(s)]
+            v = v[np.isfinite(v)]
+            return float(v.mean()) if v.size else math.nan
+        return mean
+    if keys == {"error", "distance_to"}:
+        name, sources = str(spec["error"]), np.asarray(spec["distance_to"], np.int64).reshape(-1)
+
+        def error(s: Any) -> float:
+            alive = _alive(s)
+            src = sources[(sources >= 0) & (sources < s.n)]
+            src = src[alive[src]]
+            v = _column(s, name)
+            ok = alive & np.isfinite(v)
+            if not src.size or not ok.any():
+                return math.nan
+            p = np.asarray(s.positions, np.float64)
+            d = np.full(s.n, np.inf)
+            for i in src:  # few sources: O(N) each
+                d = np.minimum(d, np.hypot(*(p - p[i]).T))
+            return float(np.abs(v[ok] - d[ok]).mean())
+        return error
+    raise RecordingError(f"a metric is {{'count': PROBE, 'equals': V}}, {{'mean': PROBE}} or "
+                         f"{{'error': PROBE, 'distance_to': [ids]}}, got {spec!r}")
+
+
 # what a swarm says about its world, old API (positions) and new (swarm.world) alike ----------
 
 def _world_of(swarm: Any, world: Any) -> Any:
@@ -223,8 +268,7 @@ class Recorder:
         if self.path is not None:
             _check_writable(self.path)
         if spawn:
-            self.rec.spawn(connect=False, hide_welcome_screen=True)
-            sinks = [rr.GrpcSink()] + ([rr.FileSink(str(self.path))] if self.path is not None else [])
+            sinks = [rr.GrpcSink(_spawn_viewer())] + ([rr.FileSink(str(self.path))] if self.path is not None else [])
             self.rec.set_sinks(*sinks, default_blueprint=blueprint)
         else:
             self.rec.save(str(self.path), default_blueprint=blueprint)
@@ -400,6 +444,34 @@ class Recorder:
 def _series_names(columns: int) -> list[str]:
     stats = ("mean", "min", "max")
     return list(stats) if columns == 1 else [f"{s}[{k}]" for k in range(columns) for s in stats]
+
+
+def _spawn_viewer() -> str:
+    """Start the installed rerun viewer (on 127.0.0.1, a free port; it outlives the run) and
+    return the address to stream to."""
+    import os
+    import subprocess
+
+    from . import view
+
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RecordingError("no display for a live viewer: record with --rerun PATH and open it with psc view --web")
+    try:
+        port = view.free_port(0)
+        viewer = subprocess.Popen([view.rerun_program(), "--bind", view.HOST, "--port", str(port),
+                                   "--hide-welcome-screen", "--expect-data-soon"], stdin=subprocess.DEVNULL,
+                                  start_new_session=True)
+    except view.ViewError as e:
+        raise RecordingError(str(e)) from None
+    deadline = time.monotonic() + 20
+    while not view.listening(port):
+        if viewer.poll() is not None:
+            raise RecordingError(f"the rerun viewer stopped at once (exit status {viewer.returncode})")
+        if time.monotonic() > deadline:
+            viewer.terminate()
+            raise RecordingError("the rerun viewer did not start within 20 s")
+        time.sleep(0.1)
+    return f"rerun+http://{view.HOST}:{port}/proxy"
 
 
 def _check_writable(path: Path) -> None:

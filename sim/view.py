@@ -87,7 +87,7 @@ def free_port(port: int = 0) -> int:
         return int(s.getsockname()[1])
 
 
-def _listening(port: int) -> bool:
+def listening(port: int) -> bool:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.settimeout(0.5)
         return s.connect_ex((HOST, port)) == 0
@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     grpc_port = free_port(0)
     proc = subprocess.Popen(web_command(rerun, path, web_port, grpc_port), env=env)
     deadline = time.monotonic() + 30
-    while not (_listening(web_port) and _listening(grpc_port)):
+    while not (listening(web_port) and listening(grpc_port)):
         if proc.poll() is not None:
             raise ViewError(f"the rerun web viewer stopped at once (exit status {proc.returncode})")
         if time.monotonic() > deadline:

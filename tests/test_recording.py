@@ -251,6 +251,13 @@ def test_an_unwritable_path_is_a_clear_error(tmp_path, program):
         recording.Recorder(swarm_of(program))
 
 
+def test_a_live_viewer_needs_a_display(program, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(recording.RecordingError, match="no display for a live viewer: record with --rerun PATH"):
+        recording.attach(swarm_of(program), options(["--rerun-spawn"]))
+
+
 def test_the_module_script_writes_a_recording(tmp_path):
     out = tmp_path / "demo.rrd"
     done = subprocess.run([sys.executable, "-m", "protoswarm.sim.recording", "examples/dilate-leader.proto",
@@ -297,3 +304,18 @@ def test_the_web_command_binds_to_localhost_only():
     cmd = view.web_command("rerun", Path("r.rrd"), 9090, 9877)
     assert cmd[cmd.index("--bind") + 1] == "127.0.0.1"
     assert view.viewer_url(9090, 9877) == "http://127.0.0.1:9090/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A9877%2Fproxy"
+
+
+def test_metrics_from_plain_data(program):
+    swarm = swarm_of(program)
+    swarm.run(40)
+    d = swarm.probe("d")[:, 0].astype(np.float64)
+    assert recording.metric({"count": "output", "equals": 0})(swarm) == 1  # the source
+    assert recording.metric({"mean": "d"})(swarm) == pytest.approx(d[np.isfinite(d)].mean())
+    p = swarm.positions.astype(np.float64)
+    true = np.hypot(*(p - p[0]).T)
+    ok = np.isfinite(d)
+    err = recording.metric({"error": "d", "distance_to": [0]})(swarm)
+    assert err == pytest.approx(np.abs(d[ok] - true[ok]).mean()) and 0 <= err < 1
+    with pytest.raises(recording.RecordingError, match="a metric is"):
+        recording.metric({"median": "d"})
