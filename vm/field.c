@@ -20,6 +20,52 @@ uint32_t ps_field_select(const ps_nbr_table *nbr, uint32_t slot, uint32_t *idx)
     return m;
 }
 
+/* FNBR: d := the section's neighbours' export[slot]. */
+void ps_field_nbr(float *d, const float *const *nx, const uint32_t *sel, uint32_t m, uint32_t slot)
+{
+    uint32_t j;
+    if (sel) for (j = 0; j < m; j++) d[j] = nx[sel[j]][slot];
+    else for (j = 0; j < m; j++) d[j] = nx[j][slot];
+}
+
+/* FRANGE, FVEC, FLAG: an array of the HAL's table, itself when the section is every
+ * neighbour (sel NULL), else its section's neighbours gathered into d. */
+const float *ps_field_hal(float *d, const float *src, const uint32_t *sel, uint32_t m)
+{
+    uint32_t j;
+    if (!sel) return src;
+    for (j = 0; j < m; j++) d[j] = src[sel[j]];
+    return d;
+}
+
+/* FSCALAR */
+void ps_field_fill(float *d, float v, uint32_t m)
+{
+    uint32_t j;
+    for (j = 0; j < m; j++) d[j] = v;
+}
+
+/* FSLIDE a b over the field stack fl of depth n (slot k's own buffer F + k * cap): slot t of
+ * the a kept takes the pointer of slot s above it, or a copy in its own buffer if that pointer
+ * is the buffer of a slot above t (a slot only ever points at a HAL array or at the buffer of
+ * a slot at or below it; see struct ps_scratch). */
+void ps_field_slide(const float **fl, float *F, uint32_t cap, uint32_t n, uint32_t a, uint32_t b,
+                    uint32_t m)
+{
+    uint32_t i, j, k;
+    for (i = 0; i < a; i++) {
+        uint32_t t = n - a - b + i, s = n - a + i;
+        const float *src = fl[s];
+        for (k = t + 1u; k <= s && src != F + k * cap; k++) continue;
+        if (k <= s) {
+            float *d = F + t * cap;
+            for (j = 0; j < m; j++) d[j] = src[j];
+            src = d;
+        }
+        fl[t] = src;
+    }
+}
+
 /* out := (c != 0 ? a : b), per neighbour. */
 void ps_field_mux(float *out, const float *c, const float *a, const float *b, uint32_t m)
 {
@@ -56,9 +102,13 @@ static uint32_t lex_best(const float *const *f, uint32_t w, uint32_t m, float id
     return best;
 }
 
-/* The four partial folds of fold_minmax over the values V(j), compared with CMP (< or >). */
-#define MINMAX4(V, CMP)                                                                     \
+#if PS_UNROLL
+/* Four partial folds over the values V(j), compared with CMP (< or >), into a0. They find the
+ * same value as one sequential fold, which keeps the first of equal values; that matters only
+ * for the sign of a zero, which FIRST_ZERO fixes up. */
+#define MINMAX(V, CMP)                                                                      \
     do {                                                                                    \
+        float a1 = a0, a2 = a0, a3 = a0;                                                    \
         for (; j + 4u <= m; j += 4u) {                                                      \
             float v0 = V(j), v1 = V(j + 1u), v2 = V(j + 2u), v3 = V(j + 3u);                \
             a0 = v0 CMP a0 ? v0 : a0;                                                       \
@@ -71,46 +121,53 @@ static uint32_t lex_best(const float *const *f, uint32_t w, uint32_t m, float id
         a2 = a3 CMP a2 ? a3 : a2;                                                           \
         a0 = a2 CMP a0 ? a2 : a0;                                                           \
     } while (0)
+#define FIRST_ZERO(V)                                                                       \
+    do {                                                                                    \
+        if (a0 == 0.0f)                                                                     \
+            for (j = 0; j < m; j++)                                                         \
+                if (V(j) == 0.0f) return V(j);                                              \
+    } while (0)
+#else
+/* One sequential fold: the first of equal values stays. */
+#define MINMAX(V, CMP) \
+    do { for (; j < m; j++) { float v = V(j); a0 = v CMP a0 ? v : a0; } } while (0)
+#define FIRST_ZERO(V) ((void)0)
+#endif
 #define PLAIN(j) x[j]
 #define SUM(j) (x[j] + y[j])
 #define NBR_SUM(j) (nx[j][slot] + y[j])
 
 /* min-hood (max 0) or max-hood (max 1) of the field x, or (y not NULL) of the field x + y:
  * the first value that is least (greatest); a NaN never wins; +inf (-inf) if there is none.
- * Four partial folds break the chain of dependent compares. They find the same value as one
- * sequential fold, which keeps the first of equal values; that matters only for the sign of
- * a zero, which is fixed up. */
+ * With PS_UNROLL, four partial folds break the chain of dependent compares. */
 float ps_fold_minmax(const float *x, const float *y, uint32_t m, int max)
 {
-    float a0, a1, a2, a3;
+    float a0 = max ? -INFINITY : INFINITY;
     uint32_t j = 0;
-    a0 = a1 = a2 = a3 = max ? -INFINITY : INFINITY;
     if (y) {
-        if (max) MINMAX4(SUM, >);
-        else MINMAX4(SUM, <);
+        if (max) MINMAX(SUM, >);
+        else MINMAX(SUM, <);
+        FIRST_ZERO(SUM);
     } else {
-        if (max) MINMAX4(PLAIN, >);
-        else MINMAX4(PLAIN, <);
+        if (max) MINMAX(PLAIN, >);
+        else MINMAX(PLAIN, <);
+        FIRST_ZERO(PLAIN);
     }
-    if (a0 == 0.0f)   /* +0 or -0: the first zero's */
-        for (j = 0; j < m; j++)
-            if ((y ? SUM(j) : PLAIN(j)) == 0.0f) return y ? SUM(j) : PLAIN(j);
     return a0;
 }
+
 /* The same of the field (nbr export[slot]) + y over every neighbour, without gathering it. */
 float ps_fold_minmax_nbr(const float *const *nx, uint32_t slot, const float *y, uint32_t m, int max)
 {
-    float a0, a1, a2, a3;
+    float a0 = max ? -INFINITY : INFINITY;
     uint32_t j = 0;
-    a0 = a1 = a2 = a3 = max ? -INFINITY : INFINITY;
-    if (max) MINMAX4(NBR_SUM, >);
-    else MINMAX4(NBR_SUM, <);
-    if (a0 == 0.0f)
-        for (j = 0; j < m; j++)
-            if (NBR_SUM(j) == 0.0f) return NBR_SUM(j);
+    if (max) MINMAX(NBR_SUM, >);
+    else MINMAX(NBR_SUM, <);
+    FIRST_ZERO(NBR_SUM);
     return a0;
 }
-#undef MINMAX4
+#undef MINMAX
+#undef FIRST_ZERO
 #undef PLAIN
 #undef SUM
 #undef NBR_SUM

@@ -25,6 +25,18 @@
 #define PS_VERIFY_MAX_PENDING 64
 #endif
 
+/* PS_UNROLL: 1 unrolls the hot field folds (min-hood, max-hood) into four partial folds that
+ * a superscalar CPU runs side by side; 0 keeps one short loop each. The results are the same
+ * bit for bit. The default is 1, except when the compiler optimises for size (-Os, as on the
+ * SwarmBot), where the smaller loops are worth more than the speed. */
+#ifndef PS_UNROLL
+#ifdef __OPTIMIZE_SIZE__
+#define PS_UNROLL 0
+#else
+#define PS_UNROLL 1
+#endif
+#endif
+
 /* PS_TRACE: off by default. Define it to the name of a function with this signature and the VM
  * calls it before each instruction (e.g. -DPS_TRACE=my_trace, printing with ps_disasm):
  *     void my_trace(void *ctx, const ps_program *prog, uint32_t pc,

@@ -192,16 +192,6 @@ static float rnd01(ps_vm *vm)
     return (float)(hash32(vm->rng) >> 8) * (1.0f / 16777216.0f);
 }
 
-/* A field of the HAL's table over the section's neighbours: the array itself when the section
- * is all of them, else gathered into dst. */
-static const float *hal_field(float *dst, const float *src, const uint32_t *sel, uint32_t m)
-{
-    uint32_t j;
-    if (!sel) return src;
-    for (j = 0; j < m; j++) dst[j] = src[sel[j]];
-    return dst;
-}
-
 typedef struct run_result {
     ps_status status;
     uint32_t pc;
@@ -424,41 +414,32 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
                 break;
             }
 #endif
-            A = *ip++;
-            if (sel) for (i = 0; i < m; i++) d[i] = nx[sel[i]][A];
-            else for (i = 0; i < m; i++) d[i] = nx[i][A];
+            ps_field_nbr(d, nx, sel, m, *ip++);
             fl[fdepth++] = d;
             break;
         }
-        case PS_OP_FRANGE: fl[fdepth] = hal_field(OWN(fdepth), sc->nbr.range, sel, m); fdepth++; break;
+        case PS_OP_FRANGE:
         case PS_OP_FVEC:
-            fl[fdepth] = hal_field(OWN(fdepth), sc->nbr.vec_x, sel, m);
+        case PS_OP_FLAG: {
+            const uint32_t op = ip[-1];
+            const float *src = op == PS_OP_FRANGE ? sc->nbr.range : op == PS_OP_FLAG ? sc->nbr.lag : sc->nbr.vec_x;
+            fl[fdepth] = ps_field_hal(OWN(fdepth), src, sel, m);
             fdepth++;
-            fl[fdepth] = hal_field(OWN(fdepth), sc->nbr.vec_y, sel, m);
-            fdepth++;
-            break;
-        case PS_OP_FLAG: fl[fdepth] = hal_field(OWN(fdepth), sc->nbr.lag, sel, m); fdepth++; break;
-        case PS_OP_FSCALAR: {
-            float v = fp[*ip++], *d = OWN(fdepth);
-            for (i = 0; i < m; i++) d[i] = v;
-            fl[fdepth++] = d;
+            if (op == PS_OP_FVEC) {
+                fl[fdepth] = ps_field_hal(OWN(fdepth), sc->nbr.vec_y, sel, m);
+                fdepth++;
+            }
             break;
         }
+        case PS_OP_FSCALAR:
+            ps_field_fill(OWN(fdepth), fp[*ip++], m);
+            fl[fdepth] = OWN(fdepth);
+            fdepth++;
+            break;
         case PS_OP_FLOCAL: fl[fdepth] = fl[*ip++]; fdepth++; break;
         case PS_OP_FSLIDE:
             A = ip[0]; B = ip[1]; ip += 2;
-            for (i = 0; i < A; i++) {
-                /* slot t := slot s; copied down if s points at the buffer of a slot above t */
-                uint32_t t = fdepth - A - B + i, s = fdepth - A + i, k;
-                const float *src = fl[s];
-                for (k = t + 1u; k <= s && src != OWN(k); k++) continue;
-                if (k <= s) {
-                    float *d = OWN(t);
-                    for (k = 0; k < m; k++) d[k] = src[k];
-                    src = d;
-                }
-                fl[t] = src;
-            }
+            ps_field_slide(fl, F, cap, fdepth, A, B, m);
             fdepth -= B;
             break;
         case PS_OP_FUN:
