@@ -6,7 +6,7 @@ A Recorder logs one Swarm: the world once (static), then at each recorded round 
 
     world                 Transform3D: y up (rerun's 2D views draw y down)
     world/arena           Boxes2D: the walls          world/obstacles/{circles,rects}: Points2D, Boxes2D
-    world/lights          Points2D (filled, alpha = level) and Ellipses2D (outline)
+    world/lights          Points2D (filled, alpha = level); world/lights/outline: Ellipses2D
     world/robots          Points2D: positions, LED colours, radius, id labels (shown on demand)
     world/robots/velocity Arrows2D: velocity goals in the world frame, metres per second
     world/robots/failed   Points2D: a red ring around every failed robot (VM error or failure event)
@@ -20,7 +20,7 @@ A Recorder logs one Swarm: the world once (static), then at each recorded round 
     for _ in range(100):
         swarm.run(1)
         rec.record(swarm)          # records only every 10th round; force=True records now
-    rec.close()                    # records the last round too, flushes the file
+    rec.close(swarm)               # records the last round too, flushes the file
 
 or in one call: record(swarm, "run.rrd", rounds=100, every=10). `python -m protoswarm.sim.recording
 PROGRAM -o run.rrd` runs a program on a random layout and records it.
