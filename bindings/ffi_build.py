@@ -1,6 +1,6 @@
 """How protoswarm._native is built: the cffi declarations, read from the real C headers.
 
-The cdef is not typed twice: it is the text of hal/hal.h, vm/ps_vm.h and sim/{neighbours,pool,world}.h with
+The cdef is not typed twice: it is the text of hal/hal.h, vm/ps_vm.h and sim/{neighbours,pool,world,baseline}.h with
 comments and preprocessor lines taken out (integer #defines kept), and the integer constants
 of vm/ps_config.h, so enum values and struct layouts can never drift from the C. The C
 sources are found by glob, so a new vm/*.c or sim/*.c is compiled without editing this file.
@@ -21,7 +21,7 @@ STRICT_CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-W
 SOURCE_DIRS = ("vm", "sim")
 INCLUDE_DIRS = ("vm", "hal", "sim")
 # Headers whose declarations become the cdef, in dependency order.
-CDEF_HEADERS = ("hal/hal.h", "vm/ps_vm.h", "sim/neighbours.h", "sim/pool.h", "sim/world.h")
+CDEF_HEADERS = ("hal/hal.h", "vm/ps_vm.h", "sim/neighbours.h", "sim/pool.h", "sim/world.h", "sim/baseline.h")
 CONFIG_HEADER = "vm/ps_config.h"  # only its integer constants
 
 _COMMENT = re.compile(r"/\*.*?\*/|//[^\n]*", re.S)
@@ -89,7 +89,7 @@ ffibuilder = FFI()
 ffibuilder.cdef(cdef())
 ffibuilder.set_source(
     "protoswarm._native",
-    '#include "ps_vm.h"\n#include "world.h"\n',
+    '#include "ps_vm.h"\n#include "world.h"\n#include "baseline.h"\n',
     sources=strict_sources(),
     include_dirs=list(INCLUDE_DIRS),
     depends=headers(),

@@ -1,0 +1,231 @@
+"""Robot-rounds per second of the simulator against a hand-written C loop, and memory per robot.
+
+For distance-to, gradcast and disperse at 1,000 .. 1,000,000 robots, one robot per m² (uniform
+in a sqrt(N) square, layouts.random) with a comm range of sqrt(30/pi) m, so about 30
+neighbours each, in a sync world (lockstep rounds, a perfect radio), on one thread and on all:
+robot-rounds per second, nanoseconds per robot-round and bytes per robot. In the same run, and
+interleaved with the simulator's timed runs so both see the same machine state, it times the
+hand-written C distance-to of sim/baseline.c over the world's own neighbour lists (no VM, no
+radio, no clocks: the floor any simulator pays) and reports the simulator's cost over it.
+
+disperse runs with max_speed 0: the program computes its velocity goal and actuates every
+round, but robots stay put, so the neighbour lists stay cached as for the other two (a moving
+world rebuilds its grid every tick: that cost is movement's, not the round's).
+
+It ends with the MIT Proto comparison: Proto's simulator runs distance-to at about 13,600
+device-rounds/s with 10,000 devices of ~31 neighbours (16,000 with 1,000 of ~50) on this kind
+of machine; the line gives our multiple of it. No thresholds: it measures.
+
+    python benchmarks/bench_sim.py                 # 1k, 10k, 100k, 1M; 1 thread and all
+    python benchmarks/bench_sim.py --quick         # 1k and 10k, shorter timings
+    python benchmarks/bench_sim.py --sizes 10000 --programs dist --threads 1 --reps 5
+    python benchmarks/bench_sim.py --no-million    # leave the million out
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+
+import protoswarm
+from protoswarm.native import ffi, lib, ptr
+from protoswarm.sim import Swarm, World, layouts
+
+PROGRAMS = {
+    "dist": "(distance-to (= (id) 0))",
+    "grad": "(gradcast (= (id) 0) (id))",
+    "disp": "(mov (disperse))",
+}
+NEIGHBOURS = 30
+PROTO_RATE = 13_600       # MIT Proto: distance-to, 10,000 devices of ~31 neighbours, device-rounds/s
+PROTO_RATE_1K = 16_000    # 1,000 devices of ~50 neighbours
+
+
+def comm_range(neighbours: float) -> float:
+    return math.sqrt(neighbours / math.pi)  # at one robot per m²
+
+
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+class Baseline:
+    """The hand-written distance-to over a swarm's CSR lists, on its own pool of `threads`."""
+
+    def __init__(self, swarm: Swarm, threads: int) -> None:
+        a = swarm._a
+        if not swarm._w.csr_valid:
+            raise RuntimeError("the swarm's neighbour lists are not built (run a tick first)")
+        self.n = swarm.n
+        self.cap = swarm.nbr_capacity
+        self.start, self.list, self.range = a["csr_start"], a["csr_list"], a["csr_range"]
+        self.source = np.zeros(self.n, np.uint8)
+        self.source[0] = 1
+        self.a = np.full(self.n, np.inf, np.float32)
+        self.b = np.full(self.n, np.inf, np.float32)
+        self.pool = lib.ps_pool_create(threads) if threads > 1 else ffi.NULL
+        self.threads = threads
+
+    def run(self, rounds: int) -> None:
+        lib.ps_baseline_run(self.pool, self.n, ptr("uint32_t *", self.start), ptr("uint32_t *", self.list),
+                            ptr("float *", self.range), self.cap, ptr("uint8_t *", self.source),
+                            ptr("float *", self.a), ptr("float *", self.b), rounds)
+
+    def result(self, rounds_done: int) -> np.ndarray:
+        return self.a if rounds_done % 2 == 0 else self.b
+
+    def close(self) -> None:
+        if self.pool != ffi.NULL:
+            lib.ps_pool_destroy(self.pool)
+            self.pool = ffi.NULL
+
+
+def timed(fn, rounds: int) -> float:
+    t0 = time.perf_counter()
+    fn(rounds)
+    return time.perf_counter() - t0
+
+
+def calibrate(fn, n: int, seconds: float) -> int:
+    """Rounds that take about `seconds` (at least 1)."""
+    rounds = 1
+    while True:
+        dt = timed(fn, rounds)
+        if dt >= seconds / 4 or rounds * n >= 2e9:
+            return max(1, int(rounds * seconds / max(dt, 1e-9)))
+        rounds *= 4
+
+
+def measure(program: str, source: str, n: int, threads: int, pos: np.ndarray, args: argparse.Namespace,
+            neighbours: float = NEIGHBOURS) -> dict:
+    world = World(layout=pos, sync=True, comm_range=comm_range(neighbours), max_speed=0.0, heading="zero",
+                  threads=threads)
+    t0 = time.perf_counter()
+    swarm = Swarm(program, world, seed=1)
+    build = time.perf_counter() - t0
+    swarm.run(rounds=2)  # builds the lists (first tick), warms caches
+    sim = swarm.run
+    base = Baseline(swarm, swarm.threads)
+    try:
+        sim_rounds = calibrate(lambda k: sim(rounds=k), n, args.seconds)
+        base_rounds = calibrate(base.run, n, args.seconds)
+        base_done = 0
+        sim_t, base_t = [], []
+        for _ in range(args.reps):  # interleaved, so each pair sees the same machine state
+            sim_t.append(timed(lambda k: sim(rounds=k), sim_rounds) / sim_rounds)
+            base_t.append(timed(base.run, base_rounds) / base_rounds)
+            base_done += base_rounds
+        if source == "dist" and args.check:  # the loop computes what the VM does
+            deep = max(64, int(2 * math.sqrt(n)))
+            swarm.run(rounds=deep)
+            base.run(deep)
+            base_done += deep
+            want = base.result(base_done)
+            got = swarm.outputs[:, 0]
+            ok = np.isfinite(want)
+            if not np.allclose(got[ok], want[ok], rtol=1e-4, atol=1e-4) or np.isfinite(got[~ok]).any():
+                raise AssertionError(f"the baseline and the VM disagree at {n} robots")
+    finally:
+        base.close()
+    ratios = [s / b for s, b in zip(sim_t, base_t)]
+    sim_s, base_s = statistics.median(sim_t), statistics.median(base_t)
+    mem = swarm.memory_breakdown()
+    degree = float(swarm._a["csr_start"][-1]) / n
+    return {"program": source, "robots": n, "threads": swarm.threads, "degree": degree, "cap": swarm.nbr_capacity,
+            "rate": n / sim_s, "ns": sim_s / n * 1e9, "base_rate": n / base_s,
+            "ratio": statistics.median(ratios), "ratio_lo": min(ratios), "ratio_hi": max(ratios),
+            "bytes": mem["total"], "vm": mem["vm"], "radio": mem["radio"], "nbrs": mem["neighbours"],
+            "world_b": mem["world"], "build": build, "failed": swarm.failed}
+
+
+HEADER = (f"{'program':<5} {'robots':>9} {'thr':>3} {'nbrs':>5} {'robot-rounds/s':>15} {'ns/rr':>7} "
+          f"{'C loop rr/s':>13} {'x loop':>6} {'(range)':>11} {'B/robot':>8} {'vm':>4} {'radio':>5} "
+          f"{'nbr':>5} {'build s':>7}")
+
+
+def row(r: dict) -> str:
+    return (f"{r['program']:<5} {r['robots']:>9,} {r['threads']:>3} {r['degree']:>5.1f} {r['rate']:>15,.0f} "
+            f"{r['ns']:>7.1f} {r['base_rate']:>13,.0f} {r['ratio']:>6.2f} "
+            f"{'(' + format(r['ratio_lo'], '.2f') + '-' + format(r['ratio_hi'], '.2f') + ')':>11} "
+            f"{r['bytes']:>8.0f} {r['vm']:>4.0f} {r['radio']:>5.0f} {r['nbrs']:>5.0f} {r['build']:>7.2f}")
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="1k and 10k robots, shorter timings")
+    ap.add_argument("--sizes", help="robot counts, comma separated (default 1000,10000,100000,1000000)")
+    ap.add_argument("--no-million", action="store_true", help="leave out 1,000,000 robots")
+    ap.add_argument("--programs", default="dist,grad,disp", help="of dist, grad, disp")
+    ap.add_argument("--threads", help="thread counts, comma separated (default 1 and all cores)")
+    ap.add_argument("--seconds", type=float, help="seconds per timed run (default 0.3; quick 0.1)")
+    ap.add_argument("--reps", type=int, help="interleaved timed runs per row (default 5; quick 3)")
+    ap.add_argument("--no-check", dest="check", action="store_false",
+                    help="skip checking the VM's distance-to against the loop's")
+    args = ap.parse_args(argv)
+    cores = os.cpu_count() or 1
+    if args.sizes:
+        sizes = [int(s) for s in args.sizes.split(",")]
+    else:
+        sizes = [1_000, 10_000] if args.quick else [1_000, 10_000, 100_000, 1_000_000]
+    if args.no_million:
+        sizes = [s for s in sizes if s < 1_000_000]
+    threads = [int(t) for t in args.threads.split(",")] if args.threads else sorted({1, cores})
+    args.seconds = args.seconds or (0.1 if args.quick else 0.3)
+    args.reps = args.reps or (3 if args.quick else 5)
+    programs = [p for p in args.programs.split(",") if p]
+
+    print(f"machine: {cores} cores, {cpu_model()}; python {platform.python_version()}")
+    print(f"command: python benchmarks/bench_sim.py {' '.join(argv)}".rstrip())
+    print(f"sync world, one robot per m², comm range {comm_range(NEIGHBOURS):.3f} m (~{NEIGHBOURS} neighbours), "
+          f"max_speed 0; {args.reps} interleaved runs of ~{args.seconds:g} s per row, medians")
+    print("x loop: the simulator's time per round over the hand-written C distance-to's (sim/baseline.c) "
+          "on the same lists and threads")
+    print(HEADER)
+    results = []
+    for n in sizes:
+        pos = layouts.random(n, seed=1)
+        for name in programs:
+            prog = protoswarm.compile(PROGRAMS[name])
+            for t in threads:
+                r = measure(prog, name, n, t, pos, args)
+                results.append(r)
+                print(row(r), flush=True)
+    if "dist" in programs and 1_000 in sizes:  # Proto's second figure: 1,000 devices of ~50 neighbours
+        pos = layouts.random(1_000, seed=1)
+        r = measure(protoswarm.compile(PROGRAMS["dist"]), "dist50", 1_000, 1, pos, args, neighbours=50)
+        results.append(r)
+        print(row(r), flush=True)
+
+    print()
+    for r in results:
+        if r["program"] == "dist" and r["robots"] == 10_000 and r["threads"] == 1:
+            print(f"MIT Proto: {PROTO_RATE:,} device-rounds/s (distance-to, 10,000 devices, ~31 neighbours); "
+                  f"ours on one thread {r['rate']:,.0f}: {r['rate'] / PROTO_RATE:,.0f}x")
+        if r["program"] == "dist50":
+            print(f"MIT Proto: {PROTO_RATE_1K:,} device-rounds/s (distance-to, 1,000 devices, ~50 neighbours); "
+                  f"ours on one thread ({r['degree']:.0f} neighbours) {r['rate']:,.0f}: "
+                  f"{r['rate'] / PROTO_RATE_1K:,.0f}x")
+    for r in results:
+        if r["program"] == "dist" and r["threads"] == 1:
+            verdict = "within" if r["ratio"] <= 3 else "NOT within"
+            print(f"distance-to, {r['robots']:,} robots, one thread: {r['ratio']:.2f}x the hand-written loop "
+                  f"({verdict} 3x)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
