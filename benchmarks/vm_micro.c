@@ -184,7 +184,7 @@ typedef struct swarm {
     const ps_program *prog;
     uint32_t nexport, stride, parity;
     uint8_t *robots_mem;
-    uint8_t *robots;          /* n robots at `stride` bytes, 64-byte aligned in robots_mem */
+    uint8_t *robots;          /* n robots at `stride` bytes, from a 64-byte boundary in robots_mem */
     void *scratch_mem;
     ps_scratch *scratch;
     float *pub[2];            /* pub[b][i * nexport ..]: what robot i published into buffer b */
@@ -266,7 +266,8 @@ static void swarm_init(swarm *s, const graph *g, const ps_program *prog, float i
     s->g = g;
     s->prog = prog;
     s->nexport = prog->nexport;
-    s->stride = (ps_vm_size(prog) + 63u) & ~63u;
+    /* robots packed at the smallest stride the VM allows, as the simulator keeps them */
+    s->stride = (ps_vm_size(prog) + (PS_ALIGN - 1u)) & ~(uint32_t)(PS_ALIGN - 1u);
     s->robots_mem = xmalloc((size_t)g->n * s->stride + 64);
     s->robots = s->robots_mem + ((64u - ((uintptr_t)s->robots_mem & 63u)) & 63u);
     for (i = 0; i < g->n; i++)
