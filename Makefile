@@ -39,9 +39,7 @@ test: setup
 demo: setup
 	mkdir -p out
 	.venv/bin/psc sim examples/dilate-leader.proto --robots 40 --layout random --comm-range 2 \
-		--rounds 60 --seed 1 --json out/demo.json
-	$(PY) -m protoswarm.sim.recording examples/dilate-leader.proto --robots 40 --comm-range 2 \
-		--rounds 60 --seed 1 -o out/demo.rrd
+		--rounds 60 --seed 1 --json out/demo.json --rerun out/demo.rrd
 	@echo "wrote out/demo.json and out/demo.rrd; see the run with: .venv/bin/psc view out/demo.rrd (add --web for a browser)"
 
 bench: setup

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..compiler.bytecode import BytecodeError
-from . import layouts, progress
+from . import layouts, progress, recording
 from . import scenario as scn
 from .swarm import Swarm
 from .world import World
@@ -102,9 +102,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _add(out, "--json", "PATH|-", "write the results as JSON to PATH (- for stdout)")
     _add(out, "--every", "K", "also report every K rounds: snapshots in the JSON, a line in the summary")
     out.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    recording.add_arguments(parser)
 
 
 # text -> value ------------------------------------------------------------------------------
+
 
 def _num(text: str) -> Any:
     """A number if the text reads as one (whole numbers as int), else the text itself, so the
@@ -354,13 +356,15 @@ def _summary(swarm: Any, mode: str, out: Any) -> None:
 # running ------------------------------------------------------------------------------------
 
 def _run(swarm: Any, fields: dict[str, Any], period: float, bar: progress.Progress, every: int | None,
-         on_snapshot: Any) -> None:
-    """Run for the fields' rounds or seconds, calling bar.update and on_snapshot (every K rounds)."""
+         on_snapshot: Any, rec: recording.Recorder | None = None) -> None:
+    """Run for the fields' rounds or seconds, calling bar.update, on_snapshot (every K rounds) and
+    the rerun recorder (which records its due rounds)."""
     seconds = fields.get("seconds")
     total = bar.total
     step = progress.every(total) if bar.enabled else None
-    if every is not None:
-        step = every if step is None else math.gcd(step, every)
+    for k in (every, rec.every if rec is not None else None):
+        if k is not None:
+            step = k if step is None else math.gcd(step, k)
     last_snap = [0]
 
     def callback(s: Any) -> None:
@@ -368,6 +372,8 @@ def _run(swarm: Any, fields: dict[str, Any], period: float, bar: progress.Progre
         if every is not None and s.round >= last_snap[0] + every:
             last_snap[0] = s.round - s.round % every
             on_snapshot(s)
+        if rec is not None:
+            rec.record(s)
 
     kw: dict[str, Any] = {"seconds": seconds} if seconds is not None else {
         "rounds": fields.get("rounds", DEFAULT_ROUNDS)}
@@ -411,8 +417,18 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
                 bar.close()
                 print(f"round {s.round}: {_finite_line(s)}", file=sys.stdout)
 
-        with bar:
-            _run(swarm, fields, period, bar, every, on_snapshot)
+        try:
+            rec = recording.attach(swarm, args)
+        except recording.RecordingError as e:
+            raise CliError(str(e)) from None
+        try:
+            if rec is not None:
+                rec.record(swarm)  # the state before the first round
+            with bar:
+                _run(swarm, fields, period, bar, every, on_snapshot, rec)
+        finally:
+            if rec is not None:
+                rec.close(swarm)
         if args.json is None:
             _summary(swarm, mode, sys.stdout)
             return 0

@@ -718,6 +718,20 @@ class Swarm:
         debug = self.program.debug
         return shaped(self._a["outputs"][i], debug.output if debug else None, debug.symbols if debug else ())
 
+    def record(self, path: str | None = None, *, spawn: bool = False, every: int = 1, **options: Any) -> Any:
+        """Start a rerun recording of this swarm (sim/recording.py; docs/recording.md), logging its
+        state now. Pass it as the callback of run, then close it:
+
+            rec = swarm.record("run.rrd", every=5)
+            swarm.run(rounds=100, every=1, callback=rec)
+            rec.close(swarm)
+        """
+        from .recording import Recorder
+
+        rec = Recorder(self, path=path, spawn=spawn, every=every, **options)
+        rec.record(self)
+        return rec
+
     def neighbours(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Robot i's neighbours by position now (indices ascending, up to nbr_capacity) and ranges."""
         if not 0 <= i < self.n:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import socket
 import subprocess
@@ -319,3 +320,33 @@ def test_metrics_from_plain_data(program):
     assert err == pytest.approx(np.abs(d[ok] - true[ok]).mean()) and 0 <= err < 1
     with pytest.raises(recording.RecordingError, match="a metric is"):
         recording.metric({"median": "d"})
+
+
+def test_psc_sim_rerun_records_the_run_it_reports(tmp_path):
+    """psc sim --rerun: the last recorded round holds the positions and LEDs the JSON reports."""
+    rrd, js = tmp_path / "run.rrd", tmp_path / "run.json"
+    r = subprocess.run([sys.executable, "-m", "protoswarm.compiler.psc", "sim", "-e", "(green (dilate (= (id) 0) 2))",
+                        "--robots", "25", "--rounds", "12", "--sync", "--seed", "4", "--json", str(js),
+                        "--rerun", str(rrd), "--rerun-every", "4"], capture_output=True, text=True, env=quiet_env())
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(js.read_text())
+    _, temporal = read(rrd)
+    rounds = sorted(temporal["/world/robots"])
+    assert rounds == [0, 4, 8, 12]
+    last = temporal["/world/robots"][12]
+    pos = np.array(last["Points2D:positions"], np.float32)
+    want = np.array([res["position"] for res in doc["results"]], np.float32)
+    assert np.array_equal(pos, want)
+    greens = [rgba(c)[1] for c in last["Points2D:colors"]]
+    lit = [res["rgb"][1] > 0 for res in doc["results"]]
+    assert [g == 255 for g in greens] == lit and any(lit) and not all(lit)
+
+
+def test_swarm_record_is_the_python_entry_point(tmp_path, program):
+    s = swarm_of(program)
+    rec = s.record(tmp_path / "s.rrd", every=2)
+    s.run(rounds=6, every=1, callback=rec)
+    rec.close(s)
+    _, temporal = read(tmp_path / "s.rrd")
+    assert sorted(temporal["/world/robots"]) == [0, 2, 4, 6]
+    assert np.array_equal(np.array(temporal["/world/robots"][6]["Points2D:positions"], np.float32), s.positions)
