@@ -418,7 +418,7 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
                 print(f"round {s.round}: {_finite_line(s)}", file=sys.stdout)
 
         try:
-            rec = recording.attach(swarm, args)
+            rec = recording.attach(swarm, args, metrics=sc.metrics if sc is not None else None)
         except recording.RecordingError as e:
             raise CliError(str(e)) from None
         try:

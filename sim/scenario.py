@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import difflib
 import json
+import re
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -225,7 +226,7 @@ RUN: dict[str, Callable[[Any], Any]] = {
     "every": whole(1),
 }
 
-OTHER = ("program", "expr", "description")
+OTHER = ("program", "expr", "description", "metrics")
 KEYS = (*OTHER, *RUN, *WORLD)
 
 
@@ -239,6 +240,7 @@ class Scenario:
     expr: str | None = None
     description: str = ""
     fields: dict[str, Any] = field(default_factory=dict)
+    metrics: dict[str, Callable[[Any], float]] = field(default_factory=dict)  # plotted in rerun recordings
 
     def program_bytes(self) -> bytes | None:
         """The compiled program, or None when the scenario names none. Raises ScenarioError for
@@ -290,6 +292,9 @@ def from_dict(doc: Any, path: str | Path = "<scenario>") -> Scenario:
             close = difflib.get_close_matches(key, KEYS, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else f" (keys: {', '.join(KEYS)})"
             raise ScenarioError(f"{path}: unknown key {key!r}{hint}")
+        if key == "metrics":
+            sc.metrics = _metrics(value, path)
+            continue
         if key in ("program", "expr", "description"):
             if not isinstance(value, str) or not value.strip():
                 raise ScenarioError(f"{path}: {key!r} must be a non-empty string, got {_show(value)}")
@@ -313,6 +318,25 @@ def from_dict(doc: Any, path: str | Path = "<scenario>") -> Scenario:
     if "rounds" in sc.fields and "seconds" in sc.fields:
         raise ScenarioError(f"{path}: give 'rounds' or 'seconds', not both")
     return sc
+
+
+def _metrics(value: Any, path: Path) -> dict[str, Callable[[Any], float]]:
+    from .recording import RecordingError, metric
+
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{path}: 'metrics' must be an object of name: metric, got {_show(value)}")
+    out = {}
+    for name, spec in value.items():
+        if not re.fullmatch(r"[A-Za-z0-9_.-]+", str(name)):
+            raise ScenarioError(f"{path}: metric name {name!r}: use letters, digits, '_', '-' or '.' "
+                                "(it names a plot in the recording)")
+        if not isinstance(spec, dict):
+            raise ScenarioError(f"{path}: metric {name!r} must be an object, got {_show(spec)}")
+        try:
+            out[str(name)] = metric(spec)
+        except RecordingError as e:
+            raise ScenarioError(f"{path}: metric {name!r}: {e}") from None
+    return out
 
 
 def layout_of(fields: dict[str, Any]) -> Any:

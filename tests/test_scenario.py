@@ -162,3 +162,21 @@ def test_example_scenarios_run(path, capsys):
     sc = scn.load(path)
     assert doc["robots"] == sc.fields["robots"] and doc["mode"] == ("sync" if sc.fields.get("sync") else "async")
     assert doc["rounds"] == 5 and len(doc["results"]) == doc["robots"]
+
+
+def test_metrics_are_plain_data_checked_on_load(tmp_path):
+    sc = scn.from_dict({"expr": "(distance-to (= (id) 0))", "metrics": {
+        "sources": {"count": "output", "equals": 0}, "mean": {"mean": "output"}}}, tmp_path / "m.json")
+
+    class Fake:  # what a metric reads of a swarm
+        n = 4
+        outputs = np.array([[0.0], [1.5], [np.inf], [0.0]], np.float32)
+        alive = np.array([True, True, True, False])
+        status = np.zeros(4, np.int32)
+
+    assert sc.metrics["sources"](Fake()) == 1.0  # robot 3 reads 0 but is dead
+    assert sc.metrics["mean"](Fake()) == pytest.approx(0.75)
+    for bad, message in [({"x y": {"mean": "output"}}, "metric name"), ({"m": {"median": "output"}}, "metric 'm'"),
+                         ({"m": 3}, "must be an object"), ([1], "'metrics' must be an object")]:
+        with pytest.raises(scn.ScenarioError, match=message):
+            scn.from_dict({"expr": "1", "metrics": bad}, tmp_path / "m.json")
