@@ -39,7 +39,7 @@ CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Os", "-ffunc
           "-fdata-sections", "-ffp-contract=off", "-fno-common", "-g"]
 
 TARGETS = {
-    "swarmbot": {"cpu": ["-mthumb", "-mcpu=arm7tdmi", "-mthumb-interwork"], "cpu_hz": 40_000_000,
+    "swarmbot": {"cpu": ["-mthumb", "-mcpu=arm7tdmi"], "cpu_hz": 40_000_000,
                  "desc": "ARM7TDMI (ARMv4T) Thumb, 40 MHz, no FPU"},
     "cortex-m0": {"cpu": ["-mthumb", "-mcpu=cortex-m0"], "cpu_hz": 40_000_000,
                   "desc": "Cortex-M0 (ARMv6-M), no FPU"},
@@ -64,7 +64,7 @@ class FirmwareImage:
     ram_size: int              # RAM region size
     flash_used: int            # vectors, code, constants, .data image, program
     code: int                  # .text + .rodata: VM, HAL, runtime (everything but the program)
-    code_by_part: dict         # code bytes by part: vm, firmware, libgcc, libc
+    code_by_part: dict         # code bytes by part: vm, maths (vm/ps_libm.c), firmware, libgcc, libc
     program: int               # the linked-in .psb
     ram_static: int            # .data + .bss
     stack: int                 # reserved stack
@@ -126,7 +126,7 @@ def _sections(elf: Path) -> dict[str, tuple[int, int]]:
 
 def _code_parts(map_text: str) -> dict[str, int]:
     """Bytes of .text/.rodata input sections by part, from the linker map."""
-    parts = {"vm": 0, "firmware": 0, "libgcc": 0, "libc": 0}
+    parts = {"vm": 0, "maths": 0, "firmware": 0, "libgcc": 0, "libc": 0}
     in_code = False
     pending = None
     for line in map_text.splitlines():
@@ -147,10 +147,12 @@ def _code_parts(map_text: str) -> dict[str, int]:
             continue
         pending = None
         size, obj = int(m.group(3), 16), m.group(4)
-        if "libgcc" in obj:
+        if re.search(r"libgcc\.a\(", obj):
             parts["libgcc"] += size
-        elif "libc" in obj or "libm" in obj or "libnosys" in obj:
+        elif re.search(r"lib(c|c_nano|m|nosys)\.a\(", obj):
             parts["libc"] += size
+        elif obj.endswith("vm_ps_libm.o"):
+            parts["maths"] += size
         elif re.search(r"vm_[a-z_]+\.o$", obj):
             parts["vm"] += size
         else:

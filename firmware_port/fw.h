@@ -50,12 +50,12 @@ extern const ps_hal fw_hal;
 /* radio.c: the neighbour table, fed from the receive ring. */
 typedef struct fw_nbrs {
     const ps_program *prog;
-    uint32_t cap, self, now;
+    uint32_t cap, count, self, now;
     float period_s;
-    uint32_t *id, *tick;      /* per slot; tick 0: empty */
-    float *range, *vx, *vy, *exports;
-    float *t_range, *t_vx, *t_vy, *t_lag;   /* the VM's table, increasing id */
-    const float **t_exports;
+    uint32_t *id, *tick;      /* entries 0 .. count-1, in increasing id */
+    float *range, *vx, *vy, *lag;
+    const float **exp_of;     /* exp_of[k] = exports + k * nexport */
+    float *exports;
     float *decoded;           /* one packet's exports while it is checked */
     uint16_t seq;
 } fw_nbrs;

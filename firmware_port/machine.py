@@ -229,8 +229,11 @@ class Machine:
     # what the robot shows
 
     def stats(self) -> dict[str, int]:
+        """ps_fw_stats; halt as the model saw it written to SYS_HALT."""
         raw = self.uc.mem_read(self.image.stats_addr, 4 * len(STATS_FIELDS))
-        return dict(zip(STATS_FIELDS, struct.unpack(f"<{len(STATS_FIELDS)}I", raw)))
+        st = dict(zip(STATS_FIELDS, struct.unpack(f"<{len(STATS_FIELDS)}I", raw)))
+        st["halt"] = self.halted & 0xFFFFFFFF or st["halt"]
+        return st
 
     def output(self, st: dict[str, int] | None = None) -> np.ndarray:
         st = st or self.stats()

@@ -21,6 +21,17 @@ static void halt(uint32_t code)
     for (;;) PS_REG(PS_R_SYS_HALT) = code;
 }
 
+/* "program needs <need> <what>, the board has <have>", then halt: it does not fit */
+static void too_big(uint32_t need, const char *what, uint32_t have)
+{
+    fw_puts("program needs ");
+    fw_putu(need);
+    fw_puts(what);
+    fw_putu(have);
+    fw_puts("\n");
+    halt(PS_HALT_MEMORY);
+}
+
 int main(void)
 {
     ps_error err;
@@ -49,18 +60,14 @@ int main(void)
         halt(PS_HALT_LOAD);
     }
 
+    if (ps_packet_size(&prog) > PS_RADIO_MAX)
+        too_big(ps_packet_size(&prog), " byte packets, the radio has ", PS_RADIO_MAX);
     ps_fw_stats.ram_vm = ALIGN8(ps_vm_size(&prog));
     ps_fw_stats.ram_scratch = ALIGN8(ps_scratch_size(&prog, FW_NBR_CAP));
     ps_fw_stats.ram_table = fw_nbrs_size(&prog, FW_NBR_CAP);
     need = ps_fw_stats.ram_vm + ps_fw_stats.ram_scratch + ps_fw_stats.ram_table;
-    if (ps_fw_stats.ram_vm == 0u || ps_fw_stats.ram_scratch == 0u || need > arena) {
-        fw_puts("program needs ");
-        fw_putu(need);
-        fw_puts(" bytes of RAM, the arena has ");
-        fw_putu(arena);
-        fw_puts("\n");
-        halt(PS_HALT_MEMORY);
-    }
+    if (ps_fw_stats.ram_vm == 0u || ps_fw_stats.ram_scratch == 0u || need > arena)
+        too_big(need, " bytes of RAM, the arena has ", arena);
     vm = ps_vm_init(at, ps_fw_stats.ram_vm, &prog, PS_REG(PS_R_SYS_ROBOT_ID), PS_REG(PS_R_SYS_SEED));
     at += ps_fw_stats.ram_vm;
     scratch = ps_scratch_init(at, ps_fw_stats.ram_scratch, &prog, FW_NBR_CAP);

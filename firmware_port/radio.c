@@ -2,9 +2,10 @@
  *
  * Each received entry is one packet (vm/packet.c) with the sender's range and position as the
  * localisation measured them. A packet that ps_packet_decode refuses (corrupt, malformed,
- * another program's) is counted and dropped. An accepted one replaces its sender's slot, or
- * takes a free or timed-out slot, or, when the table is full, the slot of the largest id if
- * that is larger than the sender's: the table keeps the lowest ids, as the simulator does.
+ * another program's) is counted and dropped. The table is kept in increasing id, so the VM
+ * reads its arrays as they are: timed-out entries leave at the start of a round; an accepted
+ * packet replaces its sender's entry or inserts one, and when the table is full the largest id
+ * leaves if the sender's is smaller: the table keeps the lowest ids, as the simulator does.
  */
 #include <string.h>
 #include "fw.h"
@@ -19,6 +20,11 @@ static uint32_t rd32(const uint8_t *p)
     return v;
 }
 
+static uint32_t rd32_bytes(const uint8_t *p)   /* unaligned */
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+}
+
 static float rdf(const uint8_t *p)
 {
     float v;
@@ -28,11 +34,9 @@ static float rdf(const uint8_t *p)
 
 uint32_t fw_nbrs_size(const ps_program *prog, uint32_t cap)
 {
-    uint32_t n = ALIGN8(4u * cap) * 2u;               /* id, tick */
-    n += ALIGN8(4u * cap) * 3u;                       /* range, vx, vy */
+    uint32_t n = ALIGN8(4u * cap) * 6u;                /* id, tick, range, vx, vy, lag */
+    n += ALIGN8((uint32_t)sizeof(const float *) * cap);   /* the VM's export pointers */
     n += ALIGN8(4u * cap * prog->nexport);            /* exports */
-    n += ALIGN8(4u * cap) * 4u;                       /* the VM's range, vx, vy, lag */
-    n += ALIGN8((uint32_t)sizeof(const float *) * cap);
     n += ALIGN8(4u * prog->nexport);                  /* a decoded packet */
     return n;
 }
@@ -47,9 +51,11 @@ static void *carve(uint8_t **at, uint32_t bytes)
 void fw_nbrs_init(fw_nbrs *t, void *mem, const ps_program *prog, uint32_t cap, uint32_t self)
 {
     uint8_t *at = mem;
+    uint32_t k;
     memset(mem, 0, fw_nbrs_size(prog, cap));
     t->prog = prog;
     t->cap = cap;
+    t->count = 0;
     t->self = self;
     t->now = 0;
     t->seq = 0;
@@ -59,73 +65,84 @@ void fw_nbrs_init(fw_nbrs *t, void *mem, const ps_program *prog, uint32_t cap, u
     t->range = carve(&at, 4u * cap);
     t->vx = carve(&at, 4u * cap);
     t->vy = carve(&at, 4u * cap);
+    t->lag = carve(&at, 4u * cap);
+    t->exp_of = carve(&at, (uint32_t)sizeof(const float *) * cap);
     t->exports = carve(&at, 4u * cap * prog->nexport);
-    t->t_range = carve(&at, 4u * cap);
-    t->t_vx = carve(&at, 4u * cap);
-    t->t_vy = carve(&at, 4u * cap);
-    t->t_lag = carve(&at, 4u * cap);
-    t->t_exports = carve(&at, (uint32_t)sizeof(const float *) * cap);
     t->decoded = carve(&at, 4u * prog->nexport);
+    for (k = 0; k < cap; k++) t->exp_of[k] = t->exports + k * prog->nexport;
 }
 
-static int fresh(const fw_nbrs *t, uint32_t k)
+/* entry k := entry j (j > k or j < k, one at a time) */
+static void move_entry(fw_nbrs *t, uint32_t k, uint32_t j)
 {
-    return t->tick[k] != 0u && t->now - t->tick[k] <= FW_TIMEOUT_TICKS;
+    t->id[k] = t->id[j];
+    t->tick[k] = t->tick[j];
+    t->range[k] = t->range[j];
+    t->vx[k] = t->vx[j];
+    t->vy[k] = t->vy[j];
+    memcpy(t->exports + k * t->prog->nexport, t->exports + j * t->prog->nexport, 4u * t->prog->nexport);
 }
 
-/* the slot for sender s: its own, a free or stale one, or the largest id's if larger */
-static int slot_for(fw_nbrs *t, uint32_t s, uint32_t *slot)
+/* drop the entries whose newest packet is older than the timeout, keeping the order */
+static void expire(fw_nbrs *t)
 {
-    uint32_t k, free = t->cap, big = t->cap;
-    for (k = 0; k < t->cap; k++) {
-        if (!fresh(t, k)) {
-            if (free == t->cap) free = k;
-        } else if (t->id[k] == s) {
-            *slot = k;
-            return 1;
-        } else if (big == t->cap || t->id[k] > t->id[big]) {
-            big = k;
-        }
+    uint32_t k, m = 0;
+    for (k = 0; k < t->count; k++) {
+        if (t->now - t->tick[k] > FW_TIMEOUT_TICKS) continue;
+        if (m != k) move_entry(t, m, k);
+        m++;
     }
-    if (free < t->cap) *slot = free;
-    else if (big < t->cap && t->id[big] > s) *slot = big;
-    else return 0;
-    return 1;
+    t->count = m;
+}
+
+/* the entry for sender s, in increasing id: its own, or a new one (the largest id goes if the
+ * table is full and s is smaller); returns cap if s does not get one */
+static uint32_t entry_for(fw_nbrs *t, uint32_t s)
+{
+    uint32_t k = 0, j;
+    while (k < t->count && t->id[k] < s) k++;
+    if (k < t->count && t->id[k] == s) return k;
+    if (k == t->cap) return t->cap;
+    if (t->count == t->cap) {
+        t->count--;                              /* evict the largest id */
+        ps_fw_stats.rx_table_full++;
+    }
+    for (j = t->count; j > k; j--) move_entry(t, j, j - 1);
+    t->count++;
+    t->id[k] = s;
+    return k;
 }
 
 void fw_radio_receive(fw_nbrs *t, uint32_t now)
 {
     const ps_program *prog = t->prog;
-    float *decoded = t->decoded;
     uint32_t head = PS_REG(PS_R_RX_HEAD), tail = PS_REG(PS_R_RX_TAIL);
     t->now = now;
+    expire(t);
     while (tail != head) {
         const uint8_t *e = RING(PS_R_RX_RING + (tail % PS_RX_SLOTS) * PS_RADIO_ENTRY);
         const uint8_t *pkt = e + PS_RADIO_PAYLOAD;
         uint32_t len = rd32(e + PS_RX_LEN), sender = 0, k;
         tail++;
-        if (len > PS_RADIO_MAX || ps_packet_decode(prog, pkt, len, &sender, NULL, decoded) != PS_OK) {
-            if (len >= 5u && len <= PS_RADIO_MAX &&
-                (uint32_t)pkt[1] + ((uint32_t)pkt[2] << 8) + ((uint32_t)pkt[3] << 16) +
-                ((uint32_t)pkt[4] << 24) != prog->hash)
+        if (len > PS_RADIO_MAX || ps_packet_decode(prog, pkt, len, &sender, NULL, t->decoded) != PS_OK) {
+            if (len >= 5u && len <= PS_RADIO_MAX && rd32_bytes(pkt + 1) != prog->hash)
                 ps_fw_stats.rx_foreign++;
             else
                 ps_fw_stats.rx_corrupt++;
             continue;
         }
         if (sender == t->self) continue;
-        if (!slot_for(t, sender, &k)) {
+        k = entry_for(t, sender);
+        if (k == t->cap) {
             ps_fw_stats.rx_table_full++;
             continue;
         }
-        if (fresh(t, k) && t->id[k] != sender) ps_fw_stats.rx_table_full++;   /* evicted */
-        t->id[k] = sender;
         t->tick[k] = rd32(e + PS_RX_TICK);
-        if (t->tick[k] == 0u) t->tick[k] = now;   /* a receiver that does not stamp */
+        if (t->tick[k] == 0u || now - t->tick[k] > FW_TIMEOUT_TICKS) t->tick[k] = now;   /* unstamped */
         t->range[k] = rdf(e + PS_RX_RANGE);
         t->vx[k] = rdf(e + PS_RX_X);
         t->vy[k] = rdf(e + PS_RX_Y);
-        memcpy(t->exports + k * prog->nexport, decoded, 4u * prog->nexport);
+        memcpy(t->exports + k * prog->nexport, t->decoded, 4u * prog->nexport);
         ps_fw_stats.rx_accepted++;
     }
     PS_REG(PS_R_RX_TAIL) = tail;
@@ -134,28 +151,14 @@ void fw_radio_receive(fw_nbrs *t, uint32_t now)
 
 void fw_nbrs_table(fw_nbrs *t, ps_nbr_table *table)
 {
-    uint32_t order[FW_NBR_CAP];
-    uint32_t m = 0, k, j;
-    for (k = 0; k < t->cap && k < FW_NBR_CAP; k++) {
-        if (!fresh(t, k)) continue;
-        for (j = m; j > 0 && t->id[order[j - 1]] > t->id[k]; j--) order[j] = order[j - 1];
-        order[j] = k;
-        m++;
-    }
-    for (j = 0; j < m; j++) {
-        k = order[j];
-        t->t_range[j] = t->range[k];
-        t->t_vx[j] = t->vx[k];
-        t->t_vy[j] = t->vy[k];
-        t->t_lag[j] = (float)(t->now - t->tick[k]) * t->period_s;
-        t->t_exports[j] = t->exports + k * t->prog->nexport;
-    }
-    table->count = m;
-    table->range = t->t_range;
-    table->vec_x = t->t_vx;
-    table->vec_y = t->t_vy;
-    table->lag = t->t_lag;
-    table->exports = t->t_exports;
+    uint32_t k;
+    for (k = 0; k < t->count; k++) t->lag[k] = (float)(t->now - t->tick[k]) * t->period_s;
+    table->count = t->count;
+    table->range = t->range;
+    table->vec_x = t->vx;
+    table->vec_y = t->vy;
+    table->lag = t->lag;
+    table->exports = t->exp_of;
 }
 
 void fw_radio_send(fw_nbrs *t, const float *exports, uint32_t n)

@@ -119,6 +119,7 @@ class EmulatedSwarm:
                 out = robot.round(k, ((k - 1) * self.period_us) & U32)
                 self._insns[i].append(robot.instructions)
                 sent[i] = out[-1] if out else None
+                self.bump[i] = 0.0                     # as the world: the round has read it
                 st = robot.stats()
                 self._status[i] = st["round_status"]
                 self._out[i] = robot.output(st)

@@ -4,5 +4,5 @@ MEMORY
     FLASH (rx) : ORIGIN = 0x00000000, LENGTH = 32K
     RAM (rwx)  : ORIGIN = 0x20000000, LENGTH = 8K
 }
-__stack_size = 1024;
+__stack_size = 768;
 INCLUDE sections.ld

@@ -4,5 +4,5 @@ MEMORY
     FLASH (rx) : ORIGIN = 0x00000000, LENGTH = 64K
     RAM (rwx)  : ORIGIN = 0x40000000, LENGTH = 16K
 }
-__stack_size = 1024;
+__stack_size = 768;
 INCLUDE sections.ld

@@ -1,0 +1,142 @@
+"""The emulated HAL: the firmware image itself under unicorn, in the simulator's worlds.
+
+For the same program, layout, seed and lockstep rounds, every emulated robot's output, LED
+and velocity goal equal the native simulator's bit for bit, every round. Corrupt packets and
+packets of another program reaching an emulated robot are dropped and counted.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import protoswarm
+from protoswarm.compiler import compile_source
+
+pytestmark = pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no ARM cross compiler")
+emulated = pytest.importorskip("protoswarm.sim.emulated")
+
+ROOT = Path(__file__).resolve().parent.parent
+DILATE_LEADER = (ROOT / "examples" / "dilate-leader.proto").read_text()
+
+
+def psb(src: str) -> bytes:
+    return compile_source(src).to_bytes(strip=True)
+
+
+def bits(a) -> np.ndarray:
+    return np.ascontiguousarray(a, np.float32).view(np.uint32)
+
+
+def assert_lockstep_equal(data: bytes, pos, rounds: int, target: str = "swarmbot", comm_range: float = 2.0,
+                          seed: int = 1, nbr_capacity: int | None = None, setup=None):
+    emu = emulated.EmulatedSwarm(data, pos, comm_range=comm_range, seed=seed, target=target,
+                                 nbr_capacity=nbr_capacity)
+    nat = protoswarm.Swarm(data, pos, comm_range=comm_range, seed=seed, nbr_capacity=emu.nbr_capacity)
+    if setup:
+        setup(emu, nat)
+    for k in range(1, rounds + 1):
+        nat.run(1)
+        emu.run(1)
+        assert emu.round == nat.round == k
+        for what in ("outputs", "rgb", "velocity"):
+            a, b = bits(getattr(emu, what)), bits(getattr(nat, what))
+            bad = np.nonzero((a != b).any(axis=1))[0]
+            assert bad.size == 0, f"round {k}: {what} of robots {bad[:8]} differ: {getattr(emu, what)[bad[:3]]} " \
+                                  f"vs {getattr(nat, what)[bad[:3]]}"
+        assert not np.any(emu.status), emu.status
+    return emu, nat
+
+
+def test_paper_robot_experiment_40_swarmbots():
+    """Section V-B: 40 SwarmBots elect a leader, distance-to from it, dilate 0.8 around it."""
+    pos = protoswarm.layouts.random(40, seed=1)
+    emu, nat = assert_lockstep_equal(psb(DILATE_LEADER), pos, rounds=30)
+    c = emu.counters()
+    assert c["tx_sent"] == 40 * 30 and c["rx_corrupt"] == c["rx_foreign"] == 0
+    assert 0 < int(nat.outputs.sum()) < 40       # a region around the leader, not everyone
+
+
+def test_cortex_m0_equal_native():
+    pos = protoswarm.layouts.random(12, seed=3)
+    assert_lockstep_equal(psb(DILATE_LEADER), pos, rounds=12, target="cortex-m0")
+
+
+def test_maths_equal_native():
+    """Transcendental functions give the same bits on the robot as in the simulator."""
+    src = """(let ((x (+ 0.37 (* 0.731 (id)))))
+      (tup (sin x) (cos x) (tan x) (exp (- x 3)) (log x) (log10 x) (pow x 1.37) (atan2 x -2.5)
+           (asin (/ x 40)) (acos (/ x 40)) (atan x) (sinh (/ x 4)) (cosh (/ x 4)) (tanh (/ x 9))
+           (asinh x) (acosh (+ 1 x)) (atanh (/ x 40)) (sqrt x) (rem x 1.3) (mod (- x) 1.3) (round x)
+           (min-hood (nbr (sin (* x x))))))"""
+    pos = protoswarm.layouts.random(20, seed=2)
+    assert_lockstep_equal(psb(src), pos, rounds=3)
+
+
+def test_more_neighbours_than_the_table():
+    """A dense swarm: each robot keeps its 16 lowest-id neighbours, as the native runner does."""
+    pos = protoswarm.layouts.random(30, seed=4) * 0.25
+    emu, _ = assert_lockstep_equal(psb("(distance-to (= (id) 7))"), pos, rounds=6, nbr_capacity=16)
+    assert emu.counters()["rx_table_full"] > 0
+
+
+def test_sensors_and_actuators_equal_native():
+    src = "(let ((l (light))) (mov (tup l (button))) (rgb (tup (bump) l 0.25)) (+ l (sum-hood (nbr l))))"
+
+    def setup(emu, nat):
+        for s in (emu, nat):
+            s.light[:] = np.linspace(0, 1, s.n, dtype=np.float32)
+            s.button[::3] = 1
+            s.bump[1::4] = 1
+
+    assert_lockstep_equal(psb(src), protoswarm.layouts.random(10, seed=5), rounds=4, setup=setup)
+
+
+def test_bad_packets_are_dropped_and_counted():
+    """Corrupt packets and another program's are dropped and counted; results stay native."""
+    data = psb(DILATE_LEADER)
+    other = protoswarm.Program(psb("(distance-to (= (id) 0))"))
+    prog = protoswarm.Program(data)
+    pos = protoswarm.layouts.random(40, seed=1)
+    rng = np.random.default_rng(0)
+    sent = {"corrupt": 0, "foreign": 0}
+
+    def inject_all(emu):
+        good = emulated.encode_packet(prog.hash, 1, 0, np.zeros(prog.nexport, np.float32))
+        for i in range(0, emu.n, 3):
+            flipped = bytearray(good)
+            flipped[int(rng.integers(1, len(good)))] ^= 1 << int(rng.integers(0, 8))
+            emu.inject(i, bytes(flipped))                                # a bit error: CRC fails
+            emu.inject(i, good[:-3])                                     # truncated
+            emu.inject(i, bytes(rng.integers(0, 256, 200, dtype=np.uint8)))   # too long for the radio
+            emu.inject(i, b"")                                           # empty
+            sent["corrupt"] += 4
+            emu.inject(i, emulated.encode_packet(other.hash, 39 - i, 0, [0.0] * other.nexport))  # wrong program
+            sent["foreign"] += 1
+
+    emu = emulated.EmulatedSwarm(data, pos, comm_range=2.0, seed=1)
+    nat = protoswarm.Swarm(data, pos, comm_range=2.0, seed=1, nbr_capacity=emu.nbr_capacity)
+    for _ in range(10):
+        inject_all(emu)
+        emu.run(1)
+        nat.run(1)
+        assert np.array_equal(bits(emu.outputs), bits(nat.outputs))
+    c = emu.counters()
+    assert c["rx_foreign"] >= sent["foreign"]
+    # a random bit flip in the hash bytes reads as another program's packet; all are dropped
+    assert c["rx_corrupt"] + c["rx_foreign"] == sent["corrupt"] + sent["foreign"]
+    assert c["rx_corrupt"] >= sent["corrupt"] * 3 // 4
+    assert not np.any(emu.status)
+
+
+def test_instruction_counts():
+    """Counting works and the paper's robot program fits a 0.1 s round at 40 MHz many times."""
+    pos = protoswarm.layouts.random(12, seed=1)
+    emu = emulated.EmulatedSwarm(psb(DILATE_LEADER), pos, comm_range=2.0, seed=1, count=True)
+    emu.run(4)
+    n = emu.instructions_per_round()
+    assert n.shape == (12, 4) and n.min() > 100
+    assert n.max() / 40e6 < 0.1 / 10
