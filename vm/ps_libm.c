@@ -243,29 +243,88 @@ static float cos_kernel(float x)
     return w + (((1.0f - w) - hz) + z * r);
 }
 
-/* x = n * pi/2 + r, |r| <= pi/4 (about): Cody-Waite with pi/2 in four parts of 12 bits, exact
- * for |n| < 2^12, so accurate for |x| below about 6400; beyond, deterministic but coarse. */
-static float reduce_pio2(float x, int *n)
+/* x = n * pi/2 + r, |r| <= pi/4 (about), for |x| < 4096: Cody-Waite with pi/2 in four parts
+ * of 12 bits, each k * part exact for |k| < 2^12. */
+static float reduce_pio2(float x, uint32_t *n)
 {
     const float p1 = 1.5703125f, p2 = 4.837512969970703e-04f, p3 = 7.549533620476723e-08f,
                 p4 = 2.5632829192545614e-12f, two_over_pi = 6.3661974669e-01f;
     float k = rint_small(x * two_over_pi);
-    *n = (int)k;
+    *n = (uint32_t)(int32_t)k;                   /* modulo 2^32: only n mod 4 is used */
     return (((x - k * p1) - k * p2) - k * p3) - k * p4;
 }
 
-static int huge_angle(float x) { return (bits(x) & 0x7FFFFFFFu) >= 0x4A800000u; }   /* |x| >= 2^22 */
+/* the bits of 2/pi after the binary point, 256 of them */
+static const uint32_t two_over_pi_bits[] = {0xA2F9836Eu, 0x4E441529u, 0xFC2757D1u, 0xF534DDC0u,
+                                            0xDB629599u, 0x3C439041u, 0xFE5163ABu, 0xDEBBC561u};
 
-static float sin_cos(float x, int cosine)
+/* bits s .. s+31 of 2/pi (bit 1 is the first after the point; bits below 1 are 0) */
+static uint32_t two_over_pi_window(int s)
 {
-    int n;
+    uint32_t w = 0;
+    int i, k;
+    for (i = 0; i < 32; i++) {
+        k = s + i;
+        w <<= 1;
+        if (k >= 1) w |= (two_over_pi_bits[(k - 1) / 32] >> (31 - (k - 1) % 32)) & 1u;
+    }
+    return w;
+}
+
+/* |x| >= 4096: Payne-Hanek, exact in integers. x = m 2^e with m a 24-bit integer; the terms
+ * of m 2^e (2/pi) that are multiples of 4 are skipped, and m times the next 96 bits of 2/pi
+ * gives n (mod 4) and the fraction to 62 bits. */
+static float reduce_huge(float x, uint32_t *n)
+{
+    const float pio2_hi = 1.5707963705e+00f, pio2_lo = -4.3711388287e-08f;
+    uint32_t u = bits(x) & 0x7FFFFFFFu, m = (u & 0x007FFFFFu) | 0x00800000u, w0, w1, w2, l1, l2, q;
+    int e = (int)(u >> 23) - 150;
+    uint64_t p, f;
+    float hi, lo, r;
+    w2 = two_over_pi_window(e - 1);
+    w1 = two_over_pi_window(e + 31);
+    w0 = two_over_pi_window(e + 63);
+    p = (uint64_t)m * w0;
+    p = (uint64_t)m * w1 + (p >> 32);
+    l1 = (uint32_t)p;
+    p = (uint64_t)m * w2 + (p >> 32);
+    l2 = (uint32_t)p;
+    q = l2 >> 30;
+    f = ((uint64_t)(l2 & 0x3FFFFFFFu) << 32) | l1;    /* the fraction times 2^62 */
+    if (f >= ((uint64_t)1 << 61)) {             /* >= 1/2: to the next quadrant, negative */
+        f = ((uint64_t)1 << 62) - f;
+        q++;
+        hi = -(float)(uint32_t)(f >> 38);
+        lo = -(float)(uint32_t)((f >> 14) & 0xFFFFFFu);
+    } else {
+        hi = (float)(uint32_t)(f >> 38);
+        lo = (float)(uint32_t)((f >> 14) & 0xFFFFFFu);
+    }
+    hi *= 0x1p-24f;
+    lo *= 0x1p-48f;
+    r = hi * pio2_hi + (hi * pio2_lo + lo * pio2_hi);
+    if (bits(x) >> 31) {
+        r = -r;
+        q = 0u - q;
+    }
+    *n = q;
+    return r;
+}
+
+static float reduce(float x, uint32_t *n)
+{
+    if ((bits(x) & 0x7FFFFFFFu) >= 0x45800000u) return reduce_huge(x, n);   /* |x| >= 4096 */
+    return reduce_pio2(x, n);
+}
+
+static float sin_cos(float x, uint32_t cosine)
+{
+    uint32_t n;
     float r;
     if (is_nan(x) || (bits(x) & 0x7FFFFFFFu) == PS_INF_BITS) return from_bits(PS_NAN_BITS);
-    if (huge_angle(x)) x = ps_fmodf(x, 6.28318548203f);
     if ((bits(x) & 0x7FFFFFFFu) <= 0x3F490FDAu) return cosine ? cos_kernel(x) : sin_kernel(x);  /* |x| <= pi/4 */
-    r = reduce_pio2(x, &n);
-    n = (n + cosine) & 3;
-    switch (n) {
+    r = reduce(x, &n);
+    switch ((n + cosine) & 3u) {
     case 0: return sin_kernel(r);
     case 1: return cos_kernel(r);
     case 2: return -sin_kernel(r);
@@ -273,19 +332,18 @@ static float sin_cos(float x, int cosine)
     }
 }
 
-float ps_sinf(float x) { return sin_cos(x, 0); }
-float ps_cosf(float x) { return sin_cos(x, 1); }
+float ps_sinf(float x) { return sin_cos(x, 0u); }
+float ps_cosf(float x) { return sin_cos(x, 1u); }
 
 float ps_tanf(float x)
 {
-    int n;
+    uint32_t n;
     float r, s, c;
     if (is_nan(x) || (bits(x) & 0x7FFFFFFFu) == PS_INF_BITS) return from_bits(PS_NAN_BITS);
-    if (huge_angle(x)) x = ps_fmodf(x, 6.28318548203f);
-    r = reduce_pio2(x, &n);
+    r = reduce(x, &n);
     s = sin_kernel(r);
     c = cos_kernel(r);
-    return (n & 1) ? -c / s : s / c;
+    return (n & 1u) ? -c / s : s / c;
 }
 
 float ps_atanf(float x)
