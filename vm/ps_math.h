@@ -1,13 +1,15 @@
-/* ps_math.h: the float32 helpers opcodes.def names, and the VM's only door to libm.
+/* ps_math.h: the float32 helpers opcodes.def names, and the VM's only door to maths.
  *
- * All arithmetic is float32 with the f-suffixed libm functions. Every libm call the VM makes
- * goes through an opcodes.def expression or this header, so a port without a trusted libm can
- * swap in its own float32 routines here.
+ * All arithmetic is float32. Every maths function the VM calls goes through an opcodes.def
+ * expression or this header, and all of them are the VM's own (ps_libm.h): C libraries differ
+ * in the last bit (glibc's sinf is not newlib's), ps_libm gives the same bits on every target.
+ * <math.h> is included for INFINITY only.
  */
 #ifndef PS_MATH_H
 #define PS_MATH_H
 
 #include <math.h>
+#include "ps_libm.h"
 
 #define PS_PI_F 3.14159265358979323846f
 #define PS_TWO23_F 8388608.0f   /* 2^23: every float at least this large is an integer */
@@ -16,23 +18,23 @@
 static inline float ps_round_even(float a)
 {
     float f, d, r;
-    if (!(fabsf(a) < PS_TWO23_F)) return a;            /* NaN, infinity, already integral */
-    f = floorf(a);
+    if (!(ps_fabsf(a) < PS_TWO23_F)) return a;            /* NaN, infinity, already integral */
+    f = ps_floorf(a);
     d = a - f;                                          /* exact: |a| < 2^23 */
     if (d > 0.5f) r = f + 1.0f;
     else if (d < 0.5f) r = f;
-    else r = (floorf(f * 0.5f) * 2.0f == f) ? f : f + 1.0f;  /* a tie: to the even one */
-    return copysignf(r, a);                             /* round(-0.3) is -0 */
+    else r = (ps_floorf(f * 0.5f) * 2.0f == f) ? f : f + 1.0f;  /* a tie: to the even one */
+    return ps_copysignf(r, a);                             /* round(-0.3) is -0 */
 }
 
 /* Floored modulo: the result has the sign of b (as Python's and numpy's %). */
 static inline float ps_mod_floor(float a, float b)
 {
-    float r = fmodf(a, b);
+    float r = ps_fmodf(a, b);
     if (r != 0.0f) {
         if ((r < 0.0f) != (b < 0.0f)) r += b;
     } else {
-        r = copysignf(0.0f, b);
+        r = ps_copysignf(0.0f, b);
     }
     return r;
 }
