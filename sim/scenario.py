@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import difflib
 import json
-import re
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
