@@ -61,28 +61,39 @@ static void trace_put(ps_world *w, ps_worker *wk, uint64_t t, uint32_t seq, uint
     wk->trace_len++;
 }
 
+/* the slot after `slot` in a ring of history + 1 slots */
+static uint32_t next_slot(const ps_world *w, uint32_t slot) {
+    return slot == w->history ? 0u : slot + 1u;
+}
+
 void ps_radio_send(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const float *exports, uint32_t n) {
-    const uint32_t nexport = w->prog->nexport;
-    uint32_t *r = ring_of(w, i), *e = entry_of(w, r, (r[H_HEAD] + 1u) % (w->history + 1u));
+    const uint32_t nexport = w->prog->nexport, m = n < nexport ? n : nexport;
+    uint32_t *r = ring_of(w, i), *e = entry_of(w, r, next_slot(w, r[H_HEAD]));
+    float *v = (float *)(void *)(e + 2);
+    uint32_t k;
     e[0] = (uint32_t)t_us;
     e[1] = r[H_SEQ]++;
-    memcpy(e + 2, exports, (n < nexport ? n : nexport) * sizeof(float));
+    for (k = 0; k < m; k++) v[k] = exports[k];
     r[H_PENDING] = 1;
-    if (w->traced && w->traced[i]) trace_put(w, wk, t_us, e[1], i, PS_TRACE_SEND, 0, (const float *)(void *)(e + 2));
+    if (w->traced && w->traced[i]) trace_put(w, wk, t_us, e[1], i, PS_TRACE_SEND, 0, v);
 }
 
 void ps_radio_commit(ps_world *w, uint32_t i, uint64_t t_us) {
     const uint32_t nexport = w->prog->nexport;
-    uint32_t *r = ring_of(w, i), *e;
+    uint32_t *r = ring_of(w, i), *e, k;
+    const float *v;
+    float *pub;
     if (!r[H_PENDING]) return;
-    r[H_HEAD] = (r[H_HEAD] + 1u) % (w->history + 1u);
+    r[H_HEAD] = next_slot(w, r[H_HEAD]);
     if (r[H_COUNT] < w->history) r[H_COUNT]++;
     r[H_PENDING] = 0;
     /* the newest message again, where the fast path reads it: its full send time is within
      * the tick that just ended */
     e = entry_of(w, r, r[H_HEAD]);
     w->pub_sent[i] = (int64_t)(t_us - (uint32_t)(t_us - e[0]));
-    memcpy(w->pub + (size_t)i * nexport, e + 2, nexport * sizeof(float));
+    v = (const float *)(const void *)(e + 2);
+    pub = w->pub + (size_t)i * nexport;
+    for (k = 0; k < nexport; k++) pub[k] = v[k];
 }
 
 /* The message receiver i hears from sender j at time t (low 32 bits), or NULL; *lag_us its
@@ -187,34 +198,64 @@ static uint32_t gather_csr(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us
 }
 
 /* A perfect radio without delay, noise or tracing, over the lists: the newest committed
- * message (pub), if it is fresh, and the table finished in the same pass. */
-static uint32_t gather_fast(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us) {
-    const float *pos = w->pos, px = pos[2 * (size_t)i], py = pos[2 * (size_t)i + 1];
-    const uint32_t *l = w->csr_list + w->csr_start[i], *end = w->csr_list + w->csr_start[i + 1];
-    const float *range = w->csr_range + w->csr_start[i];
-    const uint32_t cap = w->nbr_capacity, nexport = w->prog->nexport, uses = w->uses;
-    const int64_t t = (int64_t)t_us, timeout = w->timeout_us;
-    const int64_t *sent = w->pub_sent;
-    const float h = w->heading[i];
-    const float cs = h == 0.0f ? 1.0f : cosf(h), sn = h == 0.0f ? 0.0f : sinf(h);
-    const double lag_scale = (1.0 + (double)w->drift[i]) * 1e-6;
-    uint32_t m = 0;
-    for (; l < end && m < cap; l++, range++) {
-        const uint32_t j = *l;
-        const int64_t age = t - sent[j];
-        if (age > timeout) continue;
-        wk->nbr_index[m] = j;
-        wk->nbr_range[m] = *range;  /* sqrtf of the same float d2 as the other paths */
-        if (uses & PS_USES_VEC) {
-            const float dx = pos[2 * (size_t)j] - px, dy = pos[2 * (size_t)j + 1] - py;
-            wk->nbr_vec_x[m] = cs * dx + sn * dy;
-            wk->nbr_vec_y[m] = cs * dy - sn * dx;
+ * message (pub) of each listed neighbour whose message is fresh. When every robot's is (the
+ * world's all_fresh), the table is the list itself: its ranges are read in place, and only the
+ * columns the program reads are filled. */
+static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
+    const uint32_t s = w->csr_start[i], deg = w->csr_start[i + 1] - s, cap = w->nbr_capacity;
+    const uint32_t *l = w->csr_list + s;  /* then the heard ones, for the columns below */
+    const float *restrict range = w->csr_range + s;
+    const uint32_t nexport = w->prog->nexport, uses = w->uses;
+    const float *restrict pub = w->pub;
+    const float **restrict ex = wk->nbr_exports;
+    uint32_t m = 0, k;
+    if (w->all_fresh) {
+        m = deg < cap ? deg : cap;
+        if (nexport == 1)
+            for (k = 0; k < m; k++) ex[k] = pub + l[k];
+        else
+            for (k = 0; k < m; k++) ex[k] = pub + (size_t)l[k] * nexport;
+        table->range = range;  /* sqrtf of the same float d2 as the other paths */
+    } else {
+        const int64_t t = (int64_t)t_us, timeout = w->timeout_us;
+        const int64_t *restrict sent = w->pub_sent;
+        uint32_t *idx = wk->nbr_index;
+        float *restrict rg = wk->nbr_range;
+        for (k = 0; k < deg && m < cap; k++) {
+            const uint32_t j = l[k];
+            if (t - sent[j] > timeout) continue;
+            idx[m] = j;
+            rg[m] = range[k];
+            ex[m] = pub + (size_t)j * nexport;
+            m++;
         }
-        if (uses & PS_USES_LAG) wk->nbr_lag[m] = (float)((double)age * lag_scale);
-        wk->nbr_exports[m] = w->pub + (size_t)j * nexport;
-        m++;
+        table->range = rg;
+        l = idx;
     }
-    return m;
+    table->count = m;
+    table->exports = ex;
+    table->vec_x = wk->nbr_vec_x;
+    table->vec_y = wk->nbr_vec_y;
+    table->lag = wk->nbr_lag;
+    if (uses & PS_USES_VEC) {
+        const float *restrict pos = w->pos;
+        const float px = pos[2 * (size_t)i], py = pos[2 * (size_t)i + 1], h = w->heading[i];
+        const float cs = h == 0.0f ? 1.0f : cosf(h), sn = h == 0.0f ? 0.0f : sinf(h);
+        float *restrict vx = wk->nbr_vec_x, *restrict vy = wk->nbr_vec_y;
+        for (k = 0; k < m; k++) {
+            const uint32_t j = l[k];
+            const float dx = pos[2 * (size_t)j] - px, dy = pos[2 * (size_t)j + 1] - py;
+            vx[k] = cs * dx + sn * dy;
+            vy[k] = cs * dy - sn * dx;
+        }
+    }
+    if (uses & PS_USES_LAG) {
+        const int64_t t = (int64_t)t_us;
+        const int64_t *restrict sent = w->pub_sent;
+        const double lag_scale = (1.0 + (double)w->drift[i]) * 1e-6;
+        float *restrict lag = wk->nbr_lag;
+        for (k = 0; k < m; k++) lag[k] = (float)((double)(t - sent[l[k]]) * lag_scale);
+    }
 }
 
 /* Gaussian pair from two hashes (Box-Muller). */
@@ -235,16 +276,18 @@ static void finish(ps_nbr_table *table, ps_worker *wk, uint32_t m) {
 }
 
 void ps_radio_gather(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
-    const int lossy = w->loss > 0.0f || w->loss_growth > 0.0f || w->delay_us || w->traced;
-    const float h = w->heading[i];
-    const float cs = h == 0.0f ? 1.0f : cosf(h), sn = h == 0.0f ? 0.0f : sinf(h);
-    const double lag_scale = (1.0 + (double)w->drift[i]) * 1e-6;
-    const float noise = w->noise;
+    float h, cs, sn, noise;
+    double lag_scale;
     uint32_t m, k;
-    if (w->csr_valid && !lossy && noise == 0.0f) {
-        finish(table, wk, gather_fast(w, wk, i, t_us));
+    if (w->fast) {  /* ps_world_run: a perfect radio over valid lists */
+        gather_fast(w, wk, i, t_us, table);
         return;
     }
+    h = w->heading[i];
+    cs = h == 0.0f ? 1.0f : cosf(h);
+    sn = h == 0.0f ? 0.0f : sinf(h);
+    lag_scale = (1.0 + (double)w->drift[i]) * 1e-6;
+    noise = w->noise;
     m = w->csr_valid ? gather_csr(w, wk, i, t_us) : gather_grid(w, wk, i, t_us);
     for (k = 0; k < m; k++) {
         float dx = wk->nbr_vec_x[k], dy = wk->nbr_vec_y[k];

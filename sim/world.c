@@ -22,6 +22,8 @@ ps_status ps_world_init(ps_world *w) {
     w->csr_valid = 0;
     w->csr_needed = 0;
     w->failed = 0;
+    w->oldest_sent = PS_NEVER;
+    w->fast = w->all_fresh = 0;
     return PS_OK;
 }
 
@@ -91,60 +93,94 @@ void ps_world_regrid(ps_world *w) {
     (void)regrid(w);
 }
 
-static void run_round(ps_world *w, ps_worker *wk, uint32_t i, uint64_t tick_end) {
-    const uint32_t ow = w->prog->out_width;
-    ps_sim_ctx ctx;
-    ps_vm *vm;
-    ps_status st;
-    uint64_t t = w->next_us[i];
-    if (!w->alive[i] || t >= tick_end) return;
-    if (t < w->now_us) t = w->now_us;  /* a robot that fell behind runs at the tick's start */
-    ctx.w = w;
-    ctx.wk = wk;
-    ctx.id = i;
-    ctx.t_us = t;
-    vm = ps_vm_of(w, i);
-    st = ps_vm_round(vm, wk->scratch, &ps_sim_hal, &ctx, w->budget);
-    if ((w->status[i] != PS_OK) != (st != PS_OK)) wk->failed_delta += st != PS_OK ? 1 : -1;
-    w->status[i] = (int32_t)st;
-    (void)ps_vm_status(vm, &w->pc[i]);
-    memcpy(w->outputs + (size_t)i * ow, ps_vm_output(vm), ow * sizeof(float));
-    w->bump[i] = 0.0f;  /* the round has read it */
-    w->next_us[i] = ps_clock_next(w, i, t);
-    wk->rounds++;
-}
-
 static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     ps_world *w = arg;
     ps_worker *wk = &w->workers[part];
-    const uint64_t tick_end = w->now_us + w->tick_us;
-    uint32_t lo, hi, i;
+    const uint64_t now = w->now_us, tick_end = now + w->tick_us, period_us = w->period_us;
+    const uint32_t ow = w->prog->out_width, budget = w->budget;
+    const uint8_t *alive = w->alive;
+    uint64_t *next_us = w->next_us;
+    ps_scratch *scratch = wk->scratch;
+    uint32_t lo, hi, i, rounds = 0;
+    int32_t failed_delta = 0;
+    ps_sim_ctx ctx;
     chunk(w, part, parts, &lo, &hi);
-    wk->rounds = 0;
-    wk->failed_delta = 0;
-    for (i = lo; i < hi; i++) run_round(w, wk, i, tick_end);
+    ctx.w = w;
+    ctx.wk = wk;
+    for (i = lo; i < hi; i++) {
+        uint64_t t = next_us[i];
+        ps_vm *vm;
+        ps_status st;
+        const float *out;
+        float *row;
+        uint32_t k;
+        if (!alive[i] || t >= tick_end) continue;
+        if (t < now) t = now;  /* a robot that fell behind runs at the tick's start */
+        ctx.id = i;
+        ctx.t_us = t;
+        vm = ps_vm_of(w, i);
+        st = ps_vm_round(vm, scratch, &ps_sim_hal, &ctx, budget);
+        if ((w->status[i] != PS_OK) != (st != PS_OK)) failed_delta += st != PS_OK ? 1 : -1;
+        w->status[i] = (int32_t)st;
+        (void)ps_vm_status(vm, &w->pc[i]);
+        out = ps_vm_output(vm);
+        row = w->outputs + (size_t)i * ow;
+        for (k = 0; k < ow; k++) row[k] = out[k];
+        w->bump[i] = 0.0f;  /* the round has read it */
+        next_us[i] = period_us ? t + period_us : ps_clock_next(w, i, t);
+        rounds++;
+    }
+    wk->rounds = rounds;
+    wk->failed_delta = failed_delta;
 }
 
 static void phase_commit(void *arg, uint32_t part, uint32_t parts) {
     ps_world *w = arg;
+    ps_worker *wk = &w->workers[part];
     const uint64_t tick_end = w->now_us + w->tick_us;
+    const int moving = w->max_speed > 0.0f;  /* ps_motion_move moves nothing otherwise */
+    const int64_t *sent = w->pub_sent;
+    int64_t oldest = INT64_MAX;
     uint32_t lo, hi, i;
     chunk(w, part, parts, &lo, &hi);
     for (i = lo; i < hi; i++) {
         ps_radio_commit(w, i, tick_end);
-        if (w->alive[i]) ps_motion_move(w, i);
+        if (sent[i] < oldest) oldest = sent[i];
+        if (moving && w->alive[i]) ps_motion_move(w, i);
         if (w->nlights) ps_motion_light(w, i);
     }
+    wk->oldest_sent = oldest;
+}
+
+/* The facts of the world a run can count on until the host next has control: a perfect radio,
+ * and one interval for everyone. */
+static void run_facts(ps_world *w) {
+    uint32_t i, one = 1;
+    double own_us;
+    w->perfect = !(w->loss > 0.0f || w->loss_growth > 0.0f || w->delay_us || w->traced || w->noise != 0.0f);
+    for (i = 0; i < w->n && one; i++)
+        one = w->period[i] == w->period[0] && w->jitter[i] == 0.0f && w->drift[i] == 0.0f;
+    /* what ps_clock_next computes when there is no jitter or drift */
+    own_us = floor((double)w->period[0] * 1e6 + 0.5);
+    w->period_us = !one ? 0 : own_us >= 1.0 ? (uint64_t)own_us : 1u;
 }
 
 uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
     uint32_t t, k;
+    run_facts(w);
     for (t = 0; t < ticks; t++) {
         /* moving robots query the fresh grid; still ones get lists, built once */
         if (!regrid(w) && !w->csr_valid && w->csr_needed <= w->csr_cap) build_csr(w);
+        w->fast = w->perfect && w->csr_valid;
+        /* the latest round of the tick is at tick_end - 1: if even then the oldest message is
+         * fresh, every listed neighbour is heard */
+        w->all_fresh = w->fast && (int64_t)(w->now_us + w->tick_us - 1u) - w->oldest_sent <= (int64_t)w->timeout_us;
         ps_pool_run(w->pool, phase_rounds, w);
         for (k = 0; k < w->nworkers; k++) w->failed = (uint32_t)((int64_t)w->failed + w->workers[k].failed_delta);
         ps_pool_run(w->pool, phase_commit, w);
+        w->oldest_sent = INT64_MAX;
+        for (k = 0; k < w->nworkers; k++)
+            if (w->workers[k].oldest_sent < w->oldest_sent) w->oldest_sent = w->workers[k].oldest_sent;
         w->now_us += w->tick_us;
         w->ticks++;
     }

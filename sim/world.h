@@ -65,6 +65,7 @@ typedef struct ps_worker {
     uint32_t trace_dropped;     /* records that did not fit */
     int32_t failed_delta;       /* the change in failed robots of this chunk in the latest tick */
     uint32_t rounds;            /* rounds this worker ran in the latest tick */
+    int64_t oldest_sent;        /* the least pub_sent of this chunk after the latest commit */
 } ps_worker;
 
 typedef struct ps_world {
@@ -145,6 +146,14 @@ typedef struct ps_world {
     uint32_t nworkers;
     ps_pool *pool;              /* nworkers threads, or NULL: the caller runs every chunk */
     uint32_t failed;            /* robots whose latest round failed */
+
+    /* what ps_world_run derives for itself at each call and tick (the host leaves them be) */
+    uint32_t perfect;           /* a perfect radio: no loss, delay, noise or tracing */
+    uint32_t fast;              /* this tick: a perfect radio over valid lists (the fast path) */
+    uint32_t all_fresh;         /* this tick: every robot's newest message is within the timeout */
+    uint64_t period_us;         /* every robot's interval in world us (one period, no jitter or
+                                 * drift), or 0: each is computed from its own clock */
+    int64_t oldest_sent;        /* the least pub_sent after the latest commit */
 } ps_world;
 
 /* Lay out every robot's VM and ring, clear the run state, measure lights. PS_ERR_MEMORY when

@@ -229,13 +229,14 @@ void ps_fold_key(uint32_t kind, const float *const *values, uint32_t nvalues,
         /* lex_best of one field: the first of the least (greatest) keys that are not NaN */
         const float *k = keys[0];
         float bk = id;
-        for (i = 0, best = m; i < m; i++) {
-            float v = k[i];
-            if (v == v && (best == m || (max ? v > bk : v < bk))) {
-                best = i;
-                bk = v;
-            }
+        best = m;
+        if (max) {
+            for (i = 0; i < m; i++) if (k[i] > bk) { bk = k[i]; best = i; }
+        } else {
+            for (i = 0; i < m; i++) if (k[i] < bk) { bk = k[i]; best = i; }
         }
+        if (best == m)   /* every key is the identity or NaN: the first identity, if any */
+            for (i = 0; i < m && best == m; i++) if (k[i] == k[i]) best = i;
     } else {
         best = lex_best(keys, nkeys, m, id, max);
     }

@@ -276,7 +276,8 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         case PS_OP_POP: sp -= *ip++; break;
         case PS_OP_SLIDE:
             A = ip[0]; B = ip[1]; ip += 2;
-            for (i = 0; i < A; i++) sp[(int32_t)i - (int32_t)(A + B)] = sp[(int32_t)i - (int32_t)A];
+            if (A == 1) sp[-1 - (int32_t)B] = sp[-1];   /* the usual case: one result */
+            else for (i = 0; i < A; i++) sp[(int32_t)i - (int32_t)(A + B)] = sp[(int32_t)i - (int32_t)A];
             sp -= B;
             break;
         case PS_OP_LOCAL: *sp = fp[*ip++]; sp++; break;
