@@ -31,7 +31,7 @@ def _find(name: str) -> Path:
     raise FileNotFoundError(f"cannot find the {name}/ sources next to {HERE}")
 
 
-VM_SOURCES = ["program.c", "verify.c", "vm.c", "field.c", "pointwise.c", "packet.c", "ps_libm.c"]
+VM_SOURCES = ["program.c", "opcodes.c", "verify.c", "vm.c", "field.c", "pointwise.c", "packet.c", "ps_libm.c"]
 FW_SOURCES = ["main.c", "hal.c", "radio.c", "uart.c"]
 ASM_SOURCES = ["wait.S", "program.S"]
 
@@ -125,8 +125,12 @@ def _sections(elf: Path) -> dict[str, tuple[int, int]]:
 
 
 def _code_parts(map_text: str) -> dict[str, int]:
-    """Bytes of .text/.rodata input sections by part, from the linker map."""
-    parts = {"vm": 0, "maths": 0, "firmware": 0, "libgcc": 0, "libc": 0}
+    """Bytes of .text/.rodata input sections by part, from the linker map.
+
+    Merged string sections are listed at overlapping addresses (the first contributor shows the
+    merged size), so the bytes are counted by address: each byte once, for the first entry
+    that covers it."""
+    entries = []  # (address, size, part)
     in_code = False
     pending = None
     for line in map_text.splitlines():
@@ -146,17 +150,25 @@ def _code_parts(map_text: str) -> dict[str, int]:
             pending = None
             continue
         pending = None
-        size, obj = int(m.group(3), 16), m.group(4)
+        addr, size, obj = int(m.group(2), 16), int(m.group(3), 16), m.group(4)
         if re.search(r"libgcc\.a\(", obj):
-            parts["libgcc"] += size
+            part = "libgcc"
         elif re.search(r"lib(c|c_nano|m|nosys)\.a\(", obj):
-            parts["libc"] += size
+            part = "libc"
         elif obj.endswith("vm_ps_libm.o"):
-            parts["maths"] += size
+            part = "maths"
         elif re.search(r"vm_[a-z_]+\.o$", obj):
-            parts["vm"] += size
+            part = "vm"
         else:
-            parts["firmware"] += size
+            part = "firmware"
+        entries.append((addr, size, part))
+    parts = dict.fromkeys(("vm", "maths", "firmware", "libgcc", "libc"), 0)
+    covered = 0  # the end of the bytes counted so far
+    for addr, size, part in sorted(entries, key=lambda e: (e[0], -e[1])):
+        lo = max(addr, covered)
+        if addr + size > lo:
+            parts[part] += addr + size - lo
+            covered = addr + size
     return {k: v for k, v in parts.items() if v}
 
 

@@ -52,10 +52,11 @@ def test_code_sizes(distance_to):
     assert img.flash_used <= img.flash_size
     assert parts["firmware"] <= 3 * 1024, img.report()
     assert parts["maths"] > 0 and parts.get("libc", 0) <= 512, img.report()   # memcpy/memset only
+    # the parts count each byte once (merged strings overlap in the map): they add up to the
+    # code but for alignment fill
+    assert img.code - 64 <= sum(parts.values()) <= img.code, img.report()
 
 
-@pytest.mark.xfail(strict=False, reason="issue #5 budget: the VM's Thumb code grew to ~15.4 KB with the "
-                   "hot-path work (13.3 KB before it), so VM + HAL is ~17.7 KB; see firmware_port/README.md")
 def test_code_budget(distance_to):
     """VM plus HAL within 16 KB of Thumb code (the VM's maths and the C runtime counted apart)."""
     img = distance_to

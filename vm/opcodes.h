@@ -3,8 +3,8 @@
  * Nothing here lists an opcode by hand: every enum and table is an X-macro expansion of
  * opcodes.def, so the C VM, its verifier and its disassembler follow the one table.
  * Opcodes count OP, FN1 and FN2 entries in file order; function ids count FN1 and FN2 entries;
- * fold kinds count HOOD entries. The tables are static inline functions, so a file pays only
- * for those it uses.
+ * fold kinds count HOOD entries. The name tables are static inline functions, so a file pays
+ * only for those it uses (the disassembler's names never reach a robot's flash).
  */
 #ifndef PS_OPCODES_H
 #define PS_OPCODES_H
@@ -67,36 +67,16 @@ static inline const char *ps_op_name(uint32_t op)
     return op < PS_OP_COUNT ? names[op] : "?";
 }
 
-/* The operand kinds of an opcode, one letter each (see opcodes.def: b c h j f k). */
-static inline const char *ps_op_operands(uint32_t op)
-{
-    static const char *const kinds[PS_OP_COUNT] = {
-#define OP(name, operands, pop, push, fpop, fpush, meaning) operands,
-#define FN1(name, spelling, expr) "",
-#define FN2(name, spelling, expr) "",
-#define HOOD(name, spelling)
-#include "opcodes.def"
-#undef OP
-#undef FN1
-#undef FN2
-#undef HOOD
-    };
-    return op < PS_OP_COUNT ? kinds[op] : "";
-}
+/* The operand kinds of an opcode, one letter each (see opcodes.def: b c h j f k), and the bytes
+ * the whole instruction takes, opcode included. Functions in opcodes.c, not inline: the VM and
+ * the verifier both need them, and one table in flash is what a robot can afford. */
+const char *ps_op_operands(uint32_t op);
+uint32_t ps_op_size(uint32_t op);
 
 /* Bytes an operand of kind k takes. */
 static inline uint32_t ps_operand_size(char k)
 {
     return (k == 'h' || k == 'j') ? 2u : 1u;
-}
-
-/* Bytes the whole instruction takes, opcode included. */
-static inline uint32_t ps_op_size(uint32_t op)
-{
-    const char *k = ps_op_operands(op);
-    uint32_t n = 1;
-    for (; *k; k++) n += ps_operand_size(*k);
-    return n;
 }
 
 /* A function's source spelling ("+", "sqrt"). */
