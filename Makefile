@@ -42,8 +42,11 @@ demo: setup
 		--rounds 60 --seed 1 --json out/demo.json --rerun out/demo.rrd
 	@echo "wrote out/demo.json and out/demo.rrd; see the run with: .venv/bin/psc view out/demo.rrd (add --web for a browser)"
 
+# The simulator against the hand-written C loop at 1k..1M robots, then the VM alone
+# (docs/performance.md). Both tables also go to out/bench.txt.
 bench: setup
-	$(PY) benchmarks/bench_runner.py
+	mkdir -p out
+	{ $(PY) benchmarks/bench_sim.py && $(PY) benchmarks/bench_vm.py; } 2>&1 | tee out/bench.txt
 
 # Firmware images (ELF, raw binary, Intel HEX) of a program for both targets, with flash and RAM
 # use printed (firmware_port/README.md). FIRMWARE_SRC picks the program.
