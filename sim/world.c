@@ -103,6 +103,7 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     ps_scratch *scratch = wk->scratch;
     uint32_t lo, hi, i, rounds = 0;
     int32_t failed_delta = 0;
+    uint64_t latest = 0;
     ps_sim_ctx ctx;
     chunk(w, part, parts, &lo, &hi);
     ctx.w = w;
@@ -114,7 +115,10 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
         const float *out;
         float *row;
         uint32_t k;
-        if (!alive[i] || t >= tick_end) continue;
+        if (!alive[i] || t >= tick_end) {
+            if (t > latest) latest = t;
+            continue;
+        }
         if (t < now) t = now;  /* a robot that fell behind runs at the tick's start */
         ctx.id = i;
         ctx.t_us = t;
@@ -127,9 +131,12 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
         row = w->outputs + (size_t)i * ow;
         for (k = 0; k < ow; k++) row[k] = out[k];
         w->bump[i] = 0.0f;  /* the round has read it */
-        next_us[i] = period_us ? t + period_us : ps_clock_next(w, i, t);
+        t = period_us ? t + period_us : ps_clock_next(w, i, t);
+        next_us[i] = t;
+        if (t > latest) latest = t;
         rounds++;
     }
+    wk->latest_next = latest;
     wk->rounds = rounds;
     wk->failed_delta = failed_delta;
 }
@@ -163,20 +170,32 @@ static void run_facts(ps_world *w) {
     /* what ps_clock_next computes when there is no jitter or drift */
     own_us = floor((double)w->period[0] * 1e6 + 0.5);
     w->period_us = !one ? 0 : own_us >= 1.0 ? (uint64_t)own_us : 1u;
+    /* the host may have moved rounds (phases, reboots) since the latest tick */
+    w->latest_next = 0;
+    for (i = 0; i < w->n; i++)
+        if (w->next_us[i] > w->latest_next) w->latest_next = w->next_us[i];
 }
 
 uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
     uint32_t t, k;
+    uint64_t last;
     run_facts(w);
     for (t = 0; t < ticks; t++) {
         /* moving robots query the fresh grid; still ones get lists, built once */
         if (!regrid(w) && !w->csr_valid && w->csr_needed <= w->csr_cap) build_csr(w);
         w->fast = w->perfect && w->csr_valid;
-        /* the latest round of the tick is at tick_end - 1: if even then the oldest message is
-         * fresh, every listed neighbour is heard */
-        w->all_fresh = w->fast && (int64_t)(w->now_us + w->tick_us - 1u) - w->oldest_sent <= (int64_t)w->timeout_us;
+        /* the latest round of the tick is at tick_end - 1 at most, and at no robot's next
+         * round time later than its start (a sync world: every round is at the start): if even
+         * then the oldest message is fresh, every listed neighbour is heard */
+        last = w->now_us + w->tick_us - 1u;
+        if (w->latest_next < last) last = w->latest_next > w->now_us ? w->latest_next : w->now_us;
+        w->all_fresh = w->fast && (int64_t)last - w->oldest_sent <= (int64_t)w->timeout_us;
         ps_pool_run(w->pool, phase_rounds, w);
-        for (k = 0; k < w->nworkers; k++) w->failed = (uint32_t)((int64_t)w->failed + w->workers[k].failed_delta);
+        w->latest_next = 0;
+        for (k = 0; k < w->nworkers; k++) {
+            w->failed = (uint32_t)((int64_t)w->failed + w->workers[k].failed_delta);
+            if (w->workers[k].latest_next > w->latest_next) w->latest_next = w->workers[k].latest_next;
+        }
         ps_pool_run(w->pool, phase_commit, w);
         w->oldest_sent = INT64_MAX;
         for (k = 0; k < w->nworkers; k++)

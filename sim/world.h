@@ -66,6 +66,7 @@ typedef struct ps_worker {
     int32_t failed_delta;       /* the change in failed robots of this chunk in the latest tick */
     uint32_t rounds;            /* rounds this worker ran in the latest tick */
     int64_t oldest_sent;        /* the least pub_sent of this chunk after the latest commit */
+    uint64_t latest_next;       /* the greatest next_us of this chunk after the latest rounds */
 } ps_worker;
 
 typedef struct ps_world {
@@ -154,6 +155,8 @@ typedef struct ps_world {
     uint64_t period_us;         /* every robot's interval in world us (one period, no jitter or
                                  * drift), or 0: each is computed from its own clock */
     int64_t oldest_sent;        /* the least pub_sent after the latest commit */
+    uint64_t latest_next;       /* the greatest next_us of any robot (so no round of the next
+                                 * tick is later than it, or than the tick's start) */
 } ps_world;
 
 /* Lay out every robot's VM and ring, clear the run state, measure lights. PS_ERR_MEMORY when
