@@ -42,6 +42,13 @@ typedef struct ps_nbr_table {
     const float *vec_y;
     const float *lag;             /* seconds since that neighbour's data arrived */
     const float *const *exports;  /* exports[k] points at neighbour k's export values */
+    /* Or, for a HAL that keeps every neighbour's export in one array (the simulator): when
+     * export_index is not NULL (the VM sets it NULL before asking), neighbour k's export values
+     * are at export_base + export_index[k] * export_stride and exports is not read. Only a VM
+     * built with PS_NBR_INDEX (vm/ps_config.h; off under -Os) reads this form. */
+    const float *export_base;
+    const uint32_t *export_index;
+    uint32_t export_stride;
 } ps_nbr_table;
 
 typedef struct ps_hal {

@@ -211,10 +211,15 @@ static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
     uint32_t m = 0, k;
     if (w->all_fresh) {
         m = deg < cap ? deg : cap;
+#if PS_NBR_INDEX
+        (void)ex;
+        table->export_index = l;  /* the list is the table: nothing to write */
+#else
         if (nexport == 1)
             for (k = 0; k < m; k++) ex[k] = pub + l[k];
         else
             for (k = 0; k < m; k++) ex[k] = pub + (size_t)l[k] * nexport;
+#endif
         table->range = range;  /* sqrtf of the same float d2 as the other paths */
     } else {
         const int64_t t = (int64_t)t_us, timeout = w->timeout_us;
@@ -226,14 +231,23 @@ static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
             if (t - sent[j] > timeout) continue;
             idx[m] = j;
             rg[m] = range[k];
+#if !PS_NBR_INDEX
             ex[m] = pub + (size_t)j * nexport;
+#endif
             m++;
         }
         table->range = rg;
         l = idx;
+#if PS_NBR_INDEX
+        table->export_index = idx;
+#endif
     }
     table->count = m;
     table->exports = ex;
+#if PS_NBR_INDEX
+    table->export_base = pub;
+    table->export_stride = nexport;
+#endif
     table->vec_x = wk->nbr_vec_x;
     table->vec_y = wk->nbr_vec_y;
     table->lag = wk->nbr_lag;
@@ -273,6 +287,9 @@ static void finish(ps_nbr_table *table, ps_worker *wk, uint32_t m) {
     table->vec_y = wk->nbr_vec_y;
     table->lag = wk->nbr_lag;
     table->exports = wk->nbr_exports;
+#if PS_NBR_INDEX
+    table->export_index = NULL;  /* each points into its sender's ring */
+#endif
 }
 
 void ps_radio_gather(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {

@@ -15,15 +15,34 @@ uint32_t ps_field_select(const ps_nbr_table *nbr, uint32_t slot, uint32_t *idx)
 {
     const float *const *ex = nbr->exports;
     uint32_t k, m = 0, n = nbr->count;
+#if PS_NBR_INDEX
+    if (nbr->export_index) {
+        const uint32_t *ix = nbr->export_index, stride = nbr->export_stride;
+        const float *base = nbr->export_base + slot;
+        for (k = 0; k < n; k++)
+            if (base[(size_t)ix[k] * stride] != 0.0f) idx[m++] = k;
+        return m;
+    }
+#endif
     for (k = 0; k < n; k++)
         if (ex[k][slot] != 0.0f) idx[m++] = k;
     return m;
 }
 
 /* FNBR: d := the section's neighbours' export[slot]. */
-void ps_field_nbr(float *d, const float *const *nx, const uint32_t *sel, uint32_t m, uint32_t slot)
+void ps_field_nbr(float *d, const ps_nbr_table *nbr, const uint32_t *sel, uint32_t m, uint32_t slot)
 {
+    const float *const *nx = nbr->exports;
     uint32_t j;
+#if PS_NBR_INDEX
+    if (nbr->export_index) {
+        const uint32_t *ix = nbr->export_index, stride = nbr->export_stride;
+        const float *base = nbr->export_base + slot;
+        if (sel) for (j = 0; j < m; j++) d[j] = base[(size_t)ix[sel[j]] * stride];
+        else for (j = 0; j < m; j++) d[j] = base[(size_t)ix[j] * stride];
+        return;
+    }
+#endif
     if (sel) for (j = 0; j < m; j++) d[j] = nx[sel[j]][slot];
     else for (j = 0; j < m; j++) d[j] = nx[j][slot];
 }
@@ -136,6 +155,8 @@ static uint32_t lex_best(const float *const *f, uint32_t w, uint32_t m, float id
 #define PLAIN(j) x[j]
 #define SUM(j) (x[j] + y[j])
 #define NBR_SUM(j) (nx[j][slot] + y[j])
+#define IX_SUM(j) (base[(size_t)ix[j] * stride] + y[j])
+#define IX1_SUM(j) (base[ix[j]] + y[j])
 
 /* min-hood (max 0) or max-hood (max 1) of the field x, or (y not NULL) of the field x + y:
  * the first value that is least (greatest); a NaN never wins; +inf (-inf) if there is none.
@@ -157,10 +178,27 @@ float ps_fold_minmax(const float *x, const float *y, uint32_t m, int max)
 }
 
 /* The same of the field (nbr export[slot]) + y over every neighbour, without gathering it. */
-float ps_fold_minmax_nbr(const float *const *nx, uint32_t slot, const float *y, uint32_t m, int max)
+float ps_fold_minmax_nbr(const ps_nbr_table *nbr, uint32_t slot, const float *y, uint32_t m, int max)
 {
+    const float *const *nx = nbr->exports;
     float a0 = max ? -INFINITY : INFINITY;
     uint32_t j = 0;
+#if PS_NBR_INDEX
+    if (nbr->export_index) {
+        const uint32_t *ix = nbr->export_index, stride = nbr->export_stride;
+        const float *base = nbr->export_base + slot;
+        if (stride == 1u) {   /* one export: the loop of a hand-written gradient */
+            if (max) MINMAX(IX1_SUM, >);
+            else MINMAX(IX1_SUM, <);
+            FIRST_ZERO(IX1_SUM);
+        } else {
+            if (max) MINMAX(IX_SUM, >);
+            else MINMAX(IX_SUM, <);
+            FIRST_ZERO(IX_SUM);
+        }
+        return a0;
+    }
+#endif
     if (max) MINMAX(NBR_SUM, >);
     else MINMAX(NBR_SUM, <);
     FIRST_ZERO(NBR_SUM);
@@ -171,6 +209,8 @@ float ps_fold_minmax_nbr(const float *const *nx, uint32_t slot, const float *y, 
 #undef PLAIN
 #undef SUM
 #undef NBR_SUM
+#undef IX_SUM
+#undef IX1_SUM
 
 void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, float range,
              float *out)

@@ -37,6 +37,19 @@
 #endif
 #endif
 
+/* PS_NBR_INDEX: 1 lets a HAL give its neighbour table's exports as one array and an index per
+ * neighbour (ps_nbr_table.export_index, hal.h) instead of a pointer per neighbour, so a host
+ * that keeps every robot's export in one array (the simulator) need not write those pointers
+ * every round. 0 leaves that code out (the HAL must give exports); the default is 1, except
+ * under -Os, as PS_UNROLL. */
+#ifndef PS_NBR_INDEX
+#ifdef __OPTIMIZE_SIZE__
+#define PS_NBR_INDEX 0
+#else
+#define PS_NBR_INDEX 1
+#endif
+#endif
+
 /* PS_TRACE: off by default. Define it to the name of a function with this signature and the VM
  * calls it before each instruction (e.g. -DPS_TRACE=my_trace, printing with ps_disasm):
  *     void my_trace(void *ctx, const ps_program *prog, uint32_t pc,

@@ -86,14 +86,14 @@ void ps_apply2(uint32_t fn, float *out, const float *x, const float *y, uint32_t
 
 /* field.c: the field-section loops and folds over the m neighbours of a section. */
 uint32_t ps_field_select(const ps_nbr_table *nbr, uint32_t slot, uint32_t *idx);
-void ps_field_nbr(float *d, const float *const *nx, const uint32_t *sel, uint32_t m, uint32_t slot);
+void ps_field_nbr(float *d, const ps_nbr_table *nbr, const uint32_t *sel, uint32_t m, uint32_t slot);
 const float *ps_field_hal(float *d, const float *src, const uint32_t *sel, uint32_t m);
 void ps_field_fill(float *d, float v, uint32_t m);
 void ps_field_slide(const float **fl, float *F, uint32_t cap, uint32_t n, uint32_t a, uint32_t b,
                     uint32_t m);
 void ps_field_mux(float *out, const float *c, const float *a, const float *b, uint32_t m);
 float ps_fold_minmax(const float *x, const float *y, uint32_t m, int max);
-float ps_fold_minmax_nbr(const float *const *nx, uint32_t slot, const float *y, uint32_t m, int max);
+float ps_fold_minmax_nbr(const ps_nbr_table *nbr, uint32_t slot, const float *y, uint32_t m, int max);
 /* Fold fields f[0 .. width) into out[0 .. width) (range: the comm range, for INT). */
 void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, float range,
              float *out);

@@ -398,7 +398,6 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         case PS_OP_FBEGIN: m = sc->nbr.count; sel = NULL; break;
         case PS_OP_FBEGINIF: sel = sc->idx; m = ps_field_select(&sc->nbr, *ip++, sc->idx); break;
         case PS_OP_FNBR: {
-            const float *const *nx = sc->nbr.exports;
             float *d = OWN(fdepth);
 #ifndef PS_TRACE
             /* FNBR a; FRANGE; FBIN +; FOLD min-hood/max-hood over every neighbour, that is
@@ -408,14 +407,14 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             if (ip[1] == PS_OP_FRANGE && ip[2] == PS_OP_FBIN && ip[3] == PS_FN_ADD &&
                 ip[4] == PS_OP_FOLD && (ip[5] == PS_HOOD_MIN || ip[5] == PS_HOOD_MAX) &&
                 !sel && left >= 3) {
-                *sp++ = ps_fold_minmax_nbr(nx, ip[0], sc->nbr.range, m, ip[5] == PS_HOOD_MAX);
+                *sp++ = ps_fold_minmax_nbr(&sc->nbr, ip[0], sc->nbr.range, m, ip[5] == PS_HOOD_MAX);
                 ip += 6;
                 left -= 3;
                 fdepth = 0;
                 break;
             }
 #endif
-            ps_field_nbr(d, nx, sel, m, *ip++);
+            ps_field_nbr(d, &sc->nbr, sel, m, *ip++);
             fl[fdepth++] = d;
             break;
         }
@@ -546,6 +545,9 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
     vm->last_clock = now;
 
     sc->nbr.count = 0;   /* a HAL without neighbours, or one that finds none */
+#if PS_NBR_INDEX
+    sc->nbr.export_index = NULL;   /* a HAL that gives exports leaves it so */
+#endif
     if (sc->has_fields && hal->neighbours) {
         hal->neighbours(ctx, &sc->nbr);
         if (sc->nbr.count > sc->capacity) sc->nbr.count = sc->capacity;
