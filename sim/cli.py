@@ -6,6 +6,11 @@ program_bytes None when only a scenario names the program. Options are read as t
 here by the checkers sim/scenario.py uses for scenario files, so every bad value gives a one-line
 message naming the option, and exit status 1. The world is, lowest first: the defaults, the
 scenario file (--scenario), the options given; a repeatable option replaces its whole list.
+
+--backend emulated runs the same world on emulated SwarmBots (sim/emulated.py: the firmware
+image for --target under unicorn) and writes the same JSON. What the emulated swarm cannot
+honour (asynchronous rounds, failures, another budget, a recording, ...) is a usage error:
+`psc: error: ...` on stderr and exit status 2, never silently ignored.
 """
 
 from __future__ import annotations
@@ -32,6 +37,14 @@ DEFAULT_ROUNDS = 100
 
 class CliError(Exception):
     pass
+
+
+class UsageError(Exception):
+    """Options that do not go together (exit status 2)."""
+
+
+BACKENDS = ("native", "emulated")
+FIRMWARE_TARGETS = ("swarmbot", "cortex-m0")   # protoswarm.firmware.TARGETS, without importing it
 
 
 # option -> (field, parser of its text); the parsed value goes through scenario.WORLD / RUN's
@@ -101,8 +114,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out = parser.add_argument_group("output")
     _add(out, "--json", "PATH|-", "write the results as JSON to PATH (- for stdout)")
     _add(out, "--every", "K", "also report every K rounds: snapshots in the JSON, a line in the summary")
-    out.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    out.add_argument("--quiet", action="store_true", help="no progress bar on stderr (and, with --backend "
+                     "emulated, no instruction counts)")
     recording.add_arguments(parser)
+
+    be = parser.add_argument_group("backend")
+    be.add_argument("--backend", choices=BACKENDS, default="native",
+                    help="native: the VM built for this machine (default); emulated: each robot the firmware "
+                    "image itself under an emulator (slow; --sync worlds; prints instructions per round)")
+    be.add_argument("--target", choices=FIRMWARE_TARGETS, default=None,
+                    help="the firmware target of --backend emulated (default swarmbot)")
 
 
 # text -> value ------------------------------------------------------------------------------
@@ -283,6 +304,55 @@ def make_swarm(program: bytes, world: World, seed: int) -> tuple[Swarm, str]:
     return Swarm(program, world, seed=seed), "sync" if world.sync else "async"
 
 
+def _given(args: argparse.Namespace, name: str) -> bool:
+    """Whether the options (not the scenario file) set the field `name`."""
+    if name == "sync":
+        return getattr(args, "sync", None) is not None
+    return any(getattr(args, dest, None) is not None for dest, (field, _) in OPTIONS.items() if field == name)
+
+
+def check_emulated(args: argparse.Namespace) -> None:
+    """The options --backend emulated cannot honour that no World field says (UsageError)."""
+    for flag, given in (("--rerun", getattr(args, "rerun", None) is not None),
+                        ("--rerun-spawn", bool(getattr(args, "rerun_spawn", False)))):
+        if given:
+            raise UsageError(f"{flag}: --backend emulated does not record runs (yet); record the same world "
+                             "with the native backend, whose results it equals")
+
+
+def make_emulated(program: bytes, world: World, seed: int, args: argparse.Namespace,
+                  sc: scn.Scenario | None) -> Any:
+    """The EmulatedSwarm running `program` in `world` on args.target, counting instructions
+    unless --quiet. UsageError for what it cannot honour, CliError if the firmware cannot be
+    built or does not start."""
+    from ..firmware.build import BuildError
+    from .emulated import EmulatedSwarm, FirmwareHalted, Unsupported
+
+    target = args.target or "swarmbot"
+    try:
+        return EmulatedSwarm.from_world(program, world, seed=seed, target=target, count=not args.quiet)
+    except Unsupported as e:
+        if e.field == "sync":
+            raise UsageError(f"--backend emulated {e}: add --sync") from None
+        where = field_flag(e.field) if _given(args, e.field) or sc is None else f"{sc.path}: {e.field}"
+        raise UsageError(f"{where}: --backend emulated {e}") from None
+    except (BuildError, FirmwareHalted) as e:
+        raise CliError(f"--backend emulated, {target} firmware: {e}") from None
+
+
+def instruction_report(swarm: Any) -> str | None:
+    """Instructions per robot per round, and the round time they imply at the target's clock."""
+    n = swarm.instructions_per_round()
+    if not n.size:
+        return None
+    hz, period_ms = swarm.cpu_hz, swarm.period_us / 1e3
+    mean, most = float(n.mean()), int(n.max())
+    i, k = np.unravel_index(int(n.argmax()), n.shape)
+    return (f"emulated {swarm.target}: {mean:,.0f} instructions per robot per round on average, {most:,} at most "
+            f"(robot {i}, round {k + 1}); at {hz / 1e6:g} MHz and one instruction a cycle that is "
+            f"{mean / hz * 1e3:.3g} ms and {most / hz * 1e3:.3g} ms of the {period_ms:g} ms round")
+
+
 # output -------------------------------------------------------------------------------------
 
 def json_number(x: float) -> float | str:
@@ -393,11 +463,19 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
                 where = f"{sc.path} names no program ('program' or 'expr')" if sc else "no program"
                 raise CliError(f"{where}: give SRC.proto, OUT.psb or -e EXPR")
         seed = fields.get("seed", 0)
+        emulated = getattr(args, "backend", "native") == "emulated"
+        if not emulated and getattr(args, "target", None) is not None:
+            raise UsageError("--target is the firmware target of --backend emulated; add --backend emulated")
+        if emulated:
+            check_emulated(args)
         try:
             world = world_of(fields)
         except scn.FieldError as e:
             raise CliError(str(e)) from None
-        swarm, mode = make_swarm(program_bytes, world, seed)
+        if emulated:
+            swarm, mode = make_emulated(program_bytes, world, seed, args, sc), "sync"
+        else:
+            swarm, mode = make_swarm(program_bytes, world, seed)
         period = world.period if isinstance(world.period, (int, float)) else float(np.mean(world.period))
         total = (round(fields["seconds"] / period) if "seconds" in fields
                  else fields.get("rounds", DEFAULT_ROUNDS))
@@ -429,9 +507,14 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
         finally:
             if rec is not None:
                 rec.close(swarm)
+        report = instruction_report(swarm) if emulated and not args.quiet else None
         if args.json is None:
             _summary(swarm, mode, sys.stdout)
+            if report:
+                print(report, file=sys.stdout)
             return 0
+        if report:
+            print(report, file=sys.stderr)
         layout = fields.get("layout", "random")
         doc: dict[str, Any] = {"robots": swarm.n, "rounds": swarm.round, "seed": seed, "mode": mode,
                                "comm_range": world.comm_range,
@@ -455,6 +538,9 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
     except CompileErrors as e:
         print(e.format(), file=sys.stderr)
         return 1
+    except UsageError as e:
+        print(f"psc: error: {e}", file=sys.stderr)
+        return 2
     except BrokenPipeError:  # stdout closed early (| head): nothing more to say
         sys.stderr.close()
         return 0

@@ -3,11 +3,19 @@
 The same API subset as protoswarm.Swarm in sync mode: every robot runs one round per step and
 round k sees the packets its neighbours sent in round k-1. Each robot is the firmware ELF built
 for `target` (protoswarm.firmware.build) running in its own emulated core; its radio, sensors
-and wheels are the model's registers (protoswarm.firmware.machine), fed from the same
-neighbour geometry as the native runner: neighbours within comm_range by float32 squared
-distance, increasing id, range sqrtf(dx^2 + dy^2), relative position (dx, dy) in the robot's
-frame. So for the same program, layout and seed every robot's output, LED and velocity goal
-equal the native Swarm's bit for bit, with nbr_capacity the same on both.
+and wheels are the model's registers (protoswarm.firmware.machine), fed from the same world as
+the native runner's and with its float32 arithmetic: neighbours within comm_range by float32
+squared distance, increasing id, range sqrtf(dx^2 + dy^2), relative position (dx, dy) turned
+into the robot's frame by its heading; velocity goals moved through the world once per round
+(clamped to max_speed, refused by walls and obstacles, which raises bump); lights and button
+presses as the world's. So for the same program, world and seed every robot's output, LED and
+velocity goal equal the native Swarm's bit for bit, with nbr_capacity the same on both.
+
+EmulatedSwarm(program, positions, ...) is a still world at those positions (the older Swarm
+form); EmulatedSwarm.from_world(program, world, seed) is a sync World, set up by the simulator
+itself (positions, headings, lights, presses), or Unsupported for what the firmware cannot
+honour: asynchronous rounds, failures, a budget other than the firmware's, a timeout shorter
+than the period, more neighbours than its receive ring holds.
 
 Packets travel as bytes (vm/packet.c's format): a robot's transmit ring is read after its
 round and delivered into every neighbour's receive ring before the next. inject() adds any
@@ -17,15 +25,53 @@ and counts them (counters()).
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from ..firmware.build import cache_build
-from ..firmware.machine import Image, Machine
-from ..native import Program
+from ..compiler.bytecode import Bytecode
+from ..firmware.build import TARGETS, cache_build
+from ..firmware.machine import FirmwareHalted, Image, Machine, R
+from ..native import DEFAULT_BUDGET, Program, status_name
+from .swarm import shaped
+from .world import World
 
 U32 = 0xFFFFFFFF
+F32 = np.float32
+
+__all__ = ["EmulatedSwarm", "FirmwareHalted", "Unsupported", "crc16", "encode_packet"]
+
+
+class Unsupported(ValueError):
+    """A World field the emulated swarm cannot honour; `field` names it (a World field name)."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
+
+
+# the C library's sincosf: the simulator's C turns headings with it (gcc joins its sinf and
+# cosf of one angle into one sincosf call), so the model does too, for the same bits
+_libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+_libm.sincosf.restype = None
+_libm.sincosf.argtypes = [ctypes.c_float, ctypes.POINTER(ctypes.c_float), ctypes.POINTER(ctypes.c_float)]
+
+
+def _turn(h: np.float32) -> tuple[np.float32, np.float32]:
+    """(cos h, sin h) as sim/radio.c and sim/motion.c compute them: exactly (1, 0) for h == 0."""
+    if h == 0.0:
+        return F32(1.0), F32(0.0)
+    s, c = ctypes.c_float(), ctypes.c_float()
+    _libm.sincosf(float(h), ctypes.byref(s), ctypes.byref(c))
+    return F32(c.value), F32(s.value)
+
+
+def _clamp(v: np.float32, lo: np.float32, hi: np.float32) -> np.float32:
+    return lo if v < lo else hi if v > hi else v
 
 
 class EmulatedSwarm:
@@ -46,7 +92,7 @@ class EmulatedSwarm:
             data = bytes(program)
         else:
             data = bytes(Program(program).data)
-        self.program = Program(data)
+        self.program = Program(data)              # with its debug section, to shape outputs
         pos = np.array(positions, dtype=np.float32, order="C", copy=True)
         if pos.ndim != 2 or pos.shape[1] != 2:
             raise ValueError(f"positions must be an N x 2 array, got shape {pos.shape}")
@@ -54,16 +100,35 @@ class EmulatedSwarm:
         self._pos = pos
         self.comm_range = float(comm_range)
         self.period_us = int(round(period * 1e6))
+        self.seed = int(seed) & U32
+        self.target = target
+        self.cpu_hz = TARGETS[target]["cpu_hz"] if target in TARGETS else 0
+        self.world = World(layout=pos, sync=True, max_speed=0.0, heading="zero", comm_range=self.comm_range,
+                           period=self.period_us * 1e-6)
+        # the world model (from_world sets it from a World): headings, motion, lights, presses
+        self._heading = np.zeros(n, np.float32)
+        self._turns = [(F32(1.0), F32(0.0))] * n
+        self._max_speed, self._radius = F32(0.0), F32(0.05)
+        self._arena: np.ndarray | None = None
+        self._circles = np.zeros((0, 3), np.float32)
+        self._rects = np.zeros((0, 4), np.float32)
+        self._lights = np.zeros((0, 5), np.float32)
+        self._timeline: list[tuple[int, int, str, np.ndarray]] = []
+        self._presses = np.zeros(n, np.int32)
         if nbr_capacity is None:
             nbr_capacity = max(16, int(self._degrees().max()) if n > 1 else 0)
         self.nbr_capacity = int(nbr_capacity)
-        self.target = target
-        self.image = cache_build(data, target, self.nbr_capacity)
+        flash = Bytecode.from_bytes(data).stripped().to_bytes()   # a robot's flash needs no debug section
+        self.image = cache_build(flash, target, self.nbr_capacity)
         img = Image(self.image.elf, target)
-        self.robots = [Machine(img, target, robot_id=i, seed=seed, period_us=self.period_us,
+        self.robots = [Machine(img, target, robot_id=i, seed=self.seed, period_us=self.period_us,
                                comm_range=comm_range, count=count) for i in range(n)]
         for r in self.robots:
-            r.boot()
+            st = r.boot()
+            if st["halt"]:
+                raise FirmwareHalted(f"the {target} firmware did not start (halt code {st['halt']}): "
+                                     f"{r.uart.strip().splitlines()[-1] if r.uart.strip() else 'no message'}")
+        self.counting = bool(count)
         self._round = 0
         self._sent: list[bytes | None] = [None] * n
         self._inject: list[list[tuple[bytes, float, float, float]]] = [[] for _ in range(n)]
@@ -71,10 +136,56 @@ class EmulatedSwarm:
         self._rgb = np.zeros((n, 3), np.float32)
         self._vel = np.zeros((n, 2), np.float32)
         self._status = np.zeros(n, np.int32)
+        self._alive = np.ones(n, np.uint8)
         self.light = np.zeros(n, np.float32)
         self.button = np.zeros(n, np.float32)
         self.bump = np.zeros(n, np.float32)
         self._insns: list[list[int]] = [[] for _ in range(n)]
+
+    @classmethod
+    def from_world(cls, program: Any, world: World, seed: int = 0, target: str = "swarmbot",
+                   count: bool = False) -> EmulatedSwarm:
+        """Emulated SwarmBots in a sync `world`: the positions, headings, lights, button presses
+        and neighbour capacity the native Swarm(program, world, seed=seed) starts with, its walls,
+        obstacles, radius and max_speed. Raises Unsupported for a world the firmware cannot run
+        as the simulator does, ValueError for a world the simulator refuses."""
+        from .swarm import Swarm
+
+        if not world.sync:
+            raise Unsupported("sync", "runs lockstep rounds only (a sync world): the firmware has no model "
+                                      "of the asynchronous clocks and radio yet")
+        if len(world.events):
+            raise Unsupported("events", "has no failures, reboots or arrivals yet")
+        if world.budget is not None and int(world.budget) != DEFAULT_BUDGET:
+            raise Unsupported("budget", f"runs the firmware's budget of {DEFAULT_BUDGET} instructions a round "
+                                        f"(PS_DEFAULT_BUDGET), not {world.budget}")
+        native = Swarm(program, world.replace(threads=1), seed=seed)   # the simulator sets the world up
+        period_us = int(round(float(np.ravel(np.asarray(world.period, np.float64))[0]) * 1e6))
+        if world.timeout is not None and round(float(world.timeout) * 1e6) < period_us:
+            raise Unsupported("timeout", "hears a neighbour's packet for one round (FW_TIMEOUT_TICKS 1): a "
+                                         "timeout shorter than the period, which hears no one, is not modelled")
+        cap = native.nbr_capacity
+        if not 1 <= cap <= R["RX_SLOTS"]:
+            raise Unsupported("nbr_capacity", f"keeps 1 to {R['RX_SLOTS']} neighbours (its receive ring holds "
+                                              f"{R['RX_SLOTS']} packets a round), not {cap}")
+        swarm = cls(program, native.positions, comm_range=world.comm_range, seed=seed, period=period_us * 1e-6,
+                    nbr_capacity=cap, target=target, count=count)
+        swarm.world = world
+        swarm._heading = np.array(native.heading, np.float32)
+        swarm._turns = [_turn(h) for h in swarm._heading]
+        swarm._max_speed, swarm._radius = F32(world.max_speed), F32(world.radius)
+        arena = world.arena_rect()
+        swarm._arena = None if arena is None else np.array(arena, np.float32)
+        swarm._circles = np.array(world.circles(), np.float32).reshape(-1, 3)
+        swarm._rects = np.array(world.rectangles(), np.float32).reshape(-1, 4)
+        swarm._lights = np.array(world.light_sources(), np.float32).reshape(-1, 5)
+        swarm.light[:] = native.light
+        swarm.button[:] = native.button
+        # the presses still to come, and those under way, as the simulator scheduled them
+        swarm._timeline = list(native._timeline)
+        if native._presses is not None:
+            swarm._presses[:] = native._presses
+        return swarm
 
     # geometry: the native runner's float32 arithmetic
 
@@ -87,11 +198,66 @@ class EmulatedSwarm:
         ok = dd <= r * r
         ok[i] = False
         idx = np.nonzero(ok)[0]
-        one, zero = np.float32(1.0), np.float32(0.0)
-        return idx, np.sqrt(dd[idx]), one * dx[idx] + zero * dy[idx], one * dy[idx] - zero * dx[idx]
+        cs, sn = self._turns[i]        # into the robot's frame: turned by -heading
+        return idx, np.sqrt(dd[idx]), cs * dx[idx] + sn * dy[idx], cs * dy[idx] - sn * dx[idx]
 
     def _degrees(self) -> np.ndarray:
         return np.array([len(self._geometry(i)[0]) for i in range(self.n)])
+
+    # the world: sim/motion.c's arithmetic, in float32
+
+    def _overlaps(self, x: np.float32, y: np.float32) -> bool:
+        r = self._radius
+        a = self._arena
+        if a is not None and (x - r < a[0] or y - r < a[1] or x + r > a[2] or y + r > a[3]):
+            return True
+        for c in self._circles:
+            dx, dy, rr = x - c[0], y - c[1], c[2] + r
+            if dx * dx + dy * dy < rr * rr:
+                return True
+        for q in self._rects:
+            dx, dy = x - _clamp(x, q[0], q[2]), y - _clamp(y, q[1], q[3])
+            if (q[0] < x < q[2] and q[1] < y < q[3]) or dx * dx + dy * dy < r * r:
+                return True
+        return False
+
+    def _move(self, i: int) -> None:
+        vx, vy = self._vel[i]
+        if (vx == 0.0 and vy == 0.0) or not (math.isfinite(vx) and math.isfinite(vy)):
+            return
+        cs, sn = self._turns[i]
+        dt = F32(self.period_us) * F32(1e-6)      # (float)tick_us * 1e-6f: a sync tick is the period
+        wx = cs * vx - sn * vy
+        wy = sn * vx + cs * vy
+        speed = np.sqrt(wx * wx + wy * wy)
+        if speed > self._max_speed:
+            s = self._max_speed / speed
+            wx *= s
+            wy *= s
+        nx = self._pos[i, 0] + wx * dt
+        ny = self._pos[i, 1] + wy * dt
+        if not (math.isfinite(nx) and math.isfinite(ny)) or self._overlaps(nx, ny):
+            self.bump[i] = 1.0
+            return
+        self._pos[i] = (nx, ny)
+
+    def _relight(self) -> None:
+        x, y = self._pos[:, 0], self._pos[:, 1]
+        best = np.zeros(self.n, np.float32)
+        for kind, sx, sy, r, level in self._lights:
+            dx, dy = x - sx, y - sy
+            d2, r2 = dx * dx + dy * dy, r * r
+            v = np.where(d2 <= r2, level, F32(0.0)) if kind == 0.0 else level / (F32(1.0) + d2 / r2)
+            best = np.where(v > best, v, best).astype(np.float32)
+        self.light[:] = np.where(best < F32(1.0), best, F32(1.0))
+
+    def _apply_due(self) -> None:
+        """Button presses due by now (sim/swarm.py's timeline, applied before the tick)."""
+        now = self._round * self.period_us
+        while self._timeline and self._timeline[0][0] <= now:
+            _, _, action, robots = self._timeline.pop(0)
+            np.add.at(self._presses, robots, 1 if action == "press" else -1)
+            self.button[robots] = (self._presses[robots] > 0).astype(np.float32)
 
     # stepping
 
@@ -99,34 +265,72 @@ class EmulatedSwarm:
         """Deliver `payload` to robot i before its next round, after its neighbours' packets."""
         self._inject[i].append((bytes(payload), range_, x, y))
 
-    def run(self, rounds: int) -> int:
-        """Run `rounds` lockstep rounds. Returns how many robots' latest round failed."""
-        for _ in range(int(rounds)):
-            k = self._round + 1
-            sent: list[bytes | None] = [None] * self.n
-            for i, robot in enumerate(self.robots):
-                idx, rng, vx, vy = self._geometry(i)
-                for j, d, x, y in zip(idx, rng, vx, vy):
-                    pkt = self._sent[j]
-                    if pkt is not None:
-                        robot.deliver(pkt, k - 1, float(d), float(np.arctan2(y, x)), float(x), float(y))
-                for pkt, d, x, y in self._inject[i]:
-                    robot.deliver(pkt, k - 1, d, float(np.arctan2(y, x)), x, y)
-                self._inject[i].clear()
-                robot.set_sensors(float(self.light[i]), float(self.button[i]), float(self.bump[i]),
-                                  (float(self._pos[i, 0]), float(self._pos[i, 1])))
-                robot.instructions = 0
-                out = robot.round(k, ((k - 1) * self.period_us) & U32)
+    def _step(self) -> None:
+        """One lockstep round of every robot, then the world's moves and lights."""
+        k = self._round + 1
+        sent: list[bytes | None] = [None] * self.n
+        for i, robot in enumerate(self.robots):
+            idx, rng, vx, vy = self._geometry(i)
+            for j, d, x, y in zip(idx, rng, vx, vy):
+                pkt = self._sent[j]
+                if pkt is not None:
+                    robot.deliver(pkt, k - 1, float(d), float(np.arctan2(y, x)), float(x), float(y))
+            for pkt, d, x, y in self._inject[i]:
+                robot.deliver(pkt, k - 1, d, float(np.arctan2(y, x)), x, y)
+            self._inject[i].clear()
+            robot.set_sensors(float(self.light[i]), float(self.button[i]), float(self.bump[i]),
+                              (float(self._pos[i, 0]), float(self._pos[i, 1])))
+            robot.instructions = 0
+            out = robot.round(k, ((k - 1) * self.period_us) & U32)
+            if self.counting:
                 self._insns[i].append(robot.instructions)
-                sent[i] = out[-1] if out else None
-                self.bump[i] = 0.0                     # as the world: the round has read it
-                st = robot.stats()
-                self._status[i] = st["round_status"]
-                self._out[i] = robot.output(st)
-                self._rgb[i] = robot.rgb()
-                self._vel[i] = robot.velocity()
-            self._sent = sent
-            self._round = k
+            sent[i] = out[-1] if out else None
+            self.bump[i] = 0.0                     # as the world: the round has read it
+            st = robot.stats()
+            self._status[i] = st["round_status"]
+            self._out[i] = robot.output(st)
+            self._rgb[i] = robot.rgb()
+            self._vel[i] = robot.velocity()
+        self._sent = sent
+        if self._max_speed > 0.0:
+            with np.errstate(all="ignore"):
+                for i in range(self.n):
+                    self._move(i)
+        if len(self._lights):
+            with np.errstate(all="ignore"):
+                self._relight()
+        self._round = k
+
+    def run(self, rounds: float | None = None, seconds: float | None = None, every: float | None = None,
+            callback: Callable[[EmulatedSwarm], Any] | None = None) -> int:
+        """Run `rounds` lockstep rounds or `seconds` of simulated time (rounded up to whole
+        rounds, as Swarm.run); callback(swarm) every `every` rounds (seconds, with seconds=).
+        Returns how many robots' latest round failed."""
+        if (rounds is None) == (seconds is None):
+            raise ValueError("give either rounds or seconds")
+        tick = self.period_us
+        now = self._round * tick
+        if rounds is not None:
+            if not (rounds >= 0 and math.isfinite(rounds)):
+                raise ValueError(f"rounds must be >= 0, got {rounds}")
+            unit, target = tick, int(round((self._round + rounds) * tick))
+        else:
+            if not (seconds >= 0 and math.isfinite(seconds)):
+                raise ValueError(f"seconds must be >= 0, got {seconds}")
+            unit, target = 1_000_000, now + int(round(seconds * 1e6))
+        end = max(self._round, -(-target // tick))
+        every_us = None if every is None and callback is None else int(round((every or 1) * unit))
+        if every_us is not None and every_us < 1:
+            raise ValueError(f"every must be positive, got {every}")
+        next_call = now + every_us if every_us is not None else None
+        while self._round < end:
+            self._apply_due()
+            self._step()
+            if next_call is not None and self._round * tick >= next_call:
+                next_call += every_us  # type: ignore[operator]
+                if callback is not None:
+                    callback(self)
+        self._apply_due()
         return self.failed
 
     # results
@@ -136,8 +340,22 @@ class EmulatedSwarm:
         return self._round
 
     @property
+    def time(self) -> float:
+        """Simulated seconds elapsed."""
+        return self._round * self.period_us * 1e-6
+
+    @property
     def positions(self) -> np.ndarray:
         return self._pos
+
+    @property
+    def heading(self) -> np.ndarray:
+        return self._heading.copy()
+
+    @property
+    def alive(self) -> np.ndarray:
+        """(N,) uint8: every robot runs (the emulated swarm has no failures)."""
+        return self._alive.copy()
 
     @property
     def outputs(self) -> np.ndarray:
@@ -160,6 +378,16 @@ class EmulatedSwarm:
     @property
     def failed(self) -> int:
         return int(np.count_nonzero(self._status))
+
+    def errors(self) -> dict[str, int]:
+        """How many robots' latest round ended in each error status."""
+        codes, counts = np.unique(self._status[self._status != 0], return_counts=True)
+        return {status_name(int(c)): int(k) for c, k in zip(codes, counts)}
+
+    def value(self, i: int) -> Any:
+        """Robot i's output shaped as the program's output (debug section), as Swarm.value."""
+        debug = self.program.debug
+        return shaped(self._out[i], debug.output if debug else None, debug.symbols if debug else ())
 
     def counters(self) -> dict[str, int]:
         """The firmware's radio counters summed over the robots (ps_fw_stats)."""

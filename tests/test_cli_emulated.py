@@ -1,0 +1,123 @@
+"""`psc sim --backend emulated`: the same world on emulated SwarmBots, the same JSON as native.
+
+Runs go through psc's own entry point (protoswarm.compiler.psc.main). Worlds are small (the
+emulator runs a few thousand robot-rounds a second) and lockstep (--sync), where the emulated
+firmware must equal the native VM bit for bit: every robot's position, value and LED.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from protoswarm.compiler.psc import main as psc_main
+
+pytestmark = pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no ARM cross compiler")
+pytest.importorskip("unicorn")
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# reads every sensor, moves (so headings, walls, obstacles and bumps matter), turns nbr-vec by the
+# heading, and keeps a gradient: a world that only matches if the emulated one is the simulator's
+WORLD_PROGRAM = """(let ((l (light)))
+  (mov (tup 1 (- (button) 0.3)))
+  (rgb (tup (bump) l 0.5))
+  (tup (distance-to (= (id) 0)) l (bump) (button) (sum-hood (1st (nbr-vec))) (min-hood (2nd (nbr-vec)))
+       (coord)))"""
+WORLD = ["--robots", "12", "--layout", "random", "--seed", "3", "--comm-range", "1.5", "--sync",
+         "--arena=0,0,4,4", "--obstacle", "circle:2,2,0.5", "--obstacle", "rect:3,0.5,4,1.5",
+         "--light", "disk:1,1,1,0.7", "--light", "point:3,3,0.8,2", "--button", "0.3:0.5:1-3",
+         "--button", "0:0.25:4,7", "--max-speed", "0.8"]
+
+
+def run_json(argv: list[str], capsys) -> dict:
+    assert psc_main(["sim", *argv, "--json", "-"]) == 0, capsys.readouterr().err
+    return json.loads(capsys.readouterr().out)
+
+
+def test_world_equal_native_robot_for_robot(tmp_path, capsys):
+    src = tmp_path / "world.proto"
+    src.write_text(WORLD_PROGRAM)
+    argv = [str(src), *WORLD, "--rounds", "10", "--every", "1"]
+    native = run_json(argv, capsys)
+    emulated = run_json([*argv, "--backend", "emulated", "--quiet"], capsys)
+    assert native["mode"] == emulated["mode"] == "sync" and native["rounds"] == 10
+    assert set(native) == set(emulated)           # the same schema, key for key
+    for a, b in zip(native["results"], emulated["results"], strict=True):
+        assert a == b, f"robot {a['id']}: native {a} emulated {b}"
+    assert [s["round"] for s in native["snapshots"]] == list(range(1, 11))
+    assert native["snapshots"] == emulated["snapshots"]            # equal every round, not only the last
+    assert native == emulated
+    # the world did something: robots moved, some bumped, the light and the gradient are read
+    start = run_json([str(src), *WORLD, "--rounds", "0"], capsys)
+    moved = [r["position"] != s["position"] for r, s in zip(native["results"], start["results"])]
+    assert sum(moved) >= 6
+    values = [r["value"] for r in native["results"]]
+    assert values[0][0] == 0 and any(v[1] > 0 for v in values)
+    rounds = [[r["value"] for r in s["results"]] for s in native["snapshots"]]
+    assert sum(v[2] for v in rounds[-1]) >= 3                      # bumped into walls or obstacles
+    pressed = [[i for i, v in enumerate(vs) if v[3] == 1] for vs in rounds]
+    assert pressed == [[4, 7]] * 3 + [[1, 2, 3]] * 5 + [[]] * 2    # 0-0.25 s and 0.3-0.8 s
+
+
+def test_paper_program_cortex_m0_seconds(capsys):
+    """dilate-leader (the paper's robot experiment) on Cortex-M0 firmware, run for seconds."""
+    argv = [str(ROOT / "examples" / "dilate-leader.proto"), "--robots", "16", "--layout", "grid",
+            "--comm-range", "1.5", "--sync", "--seconds", "0.75", "--seed", "2"]
+    native = run_json(argv, capsys)
+    emulated = run_json([*argv, "--backend", "emulated", "--target", "cortex-m0", "--quiet"], capsys)
+    assert native == emulated and native["rounds"] == 8 and native["seconds"] == 0.8
+    assert [r["value"] for r in native["results"]].count(1.0) >= 1
+
+
+def test_instruction_report(capsys):
+    argv = ["-e", "(distance-to (= (id) 0))", "--robots", "6", "--layout", "line", "--sync", "--rounds", "3",
+            "--backend", "emulated"]
+    assert psc_main(["sim", *argv]) == 0
+    out = capsys.readouterr().out
+    assert "6 robots, 3 rounds (sync)" in out
+    m = re.search(r"emulated swarmbot: ([\d,]+) instructions per robot per round on average, ([\d,]+) at most "
+                  r"\(robot (\d+), round (\d+)\); at 40 MHz and one instruction a cycle that is ([\d.e-]+) ms "
+                  r"and ([\d.e-]+) ms of the 100 ms round", out)
+    assert m, out
+    mean, most = (int(m.group(k).replace(",", "")) for k in (1, 2))
+    assert 500 < mean <= most < 100_000 and 0 <= int(m.group(3)) < 6 and 1 <= int(m.group(4)) <= 3
+    assert float(m.group(5)) == pytest.approx(mean / 40e6 * 1e3, rel=5e-3)
+    assert float(m.group(6)) == pytest.approx(most / 40e6 * 1e3, rel=5e-3)
+    # with --json - the report goes to stderr and stdout stays one JSON document
+    assert psc_main(["sim", *argv, "--json", "-"]) == 0
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["robots"] == 6 and "instructions per robot per round" in cap.err
+    assert psc_main(["sim", *argv, "--quiet"]) == 0
+    assert "instructions" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    ([], "--backend emulated runs lockstep rounds only (a sync world)"),        # the default is async
+    (["--async"], "add --sync"),
+    (["--sync", "--fail", "1:0"], "--fail/--revive/--arrive: --backend emulated has no failures"),
+    (["--sync", "--budget", "500"], "--budget: --backend emulated runs the firmware's budget of 100000"),
+    (["--sync", "--timeout", "0.05"], "--timeout: --backend emulated hears a neighbour's packet for one round"),
+    (["--sync", "--nbr-capacity", "65"], "--nbr-capacity: --backend emulated keeps 1 to 64 neighbours"),
+    (["--sync", "--rerun", "run.rrd"], "--rerun: --backend emulated does not record runs"),
+])
+def test_what_emulation_cannot_honour_is_a_usage_error(capsys, argv, message):
+    rc = psc_main(["sim", "-e", "(distance-to (= (id) 0))", "--robots", "4", "--rounds", "2",
+                   "--backend", "emulated", *argv])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert err.startswith("psc: error: ") and message in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_scenario_key_named_and_target_needs_emulated(capsys):
+    rc = psc_main(["sim", "--scenario", str(ROOT / "examples" / "failures.json"), "--sync", "--backend", "emulated"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("psc: error: ") and "failures.json: events" in err
+    rc = psc_main(["sim", "-e", "(id)", "--robots", "2", "--rounds", "1", "--target", "cortex-m0"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "psc: error: --target is the firmware target of --backend emulated" in err
