@@ -140,3 +140,38 @@ def test_instruction_counts():
     n = emu.instructions_per_round()
     assert n.shape == (12, 4) and n.min() > 100
     assert n.max() / 40e6 < 0.1 / 10
+
+
+def test_register_map_documented_as_regs_h():
+    """firmware_port/README.md's register map is the one regs.h defines and the emulated machine
+    models: every register at its offset and absolute address on both boards, the rings, the
+    entry layout, the halt codes and the boards' memory."""
+    import re
+
+    from protoswarm.firmware import machine
+
+    readme = (ROOT / "firmware_port" / "README.md").read_text()
+    R = machine.R
+    regs = {k[2:]: v for k, v in R.items() if k.startswith("R_")}
+    rows = re.findall(r"^\| `(0x[0-9A-F]+)` \| `(0x[0-9A-F]+)` \| `(0x[0-9A-F]+)` \| `?([A-Z_]+|[TR]X ring)`? \|",
+                      readme, re.M)
+    documented = {name.replace(" ring", "_RING"): tuple(int(x, 16) for x in (off, a, b)) for off, a, b, name in rows}
+    assert set(documented) == set(regs) and len(rows) == len(regs)
+    boards = {t: machine.board(t) for t in ("swarmbot", "cortex-m0")}
+    bases = boards["swarmbot"]["periph"], boards["cortex-m0"]["periph"]
+    for name, (off, a, b) in documented.items():
+        assert (off, a, b) == (regs[name], bases[0] + off, bases[1] + off), name
+    assert f"`PS_TX_SLOTS` = {R['TX_SLOTS']} entries of {R['RADIO_ENTRY']} bytes" in readme
+    assert f"`PS_RX_SLOTS` = {R['RX_SLOTS']} entries of {R['RADIO_ENTRY']} bytes" in readme
+    assert machine.PERIPH_SIZE == R["R_RX_RING"] + R["RX_SLOTS"] * R["RADIO_ENTRY"]   # the block's 16 KB
+    fields = dict((k, int(v)) for v, k in re.findall(r"^\| `(\d+)` \| (\w+) \| (?:u32|f32|bytes) \|", readme, re.M))
+    assert fields == {"length": R["RX_LEN"], "rx_tick": R["RX_TICK"], "range": R["RX_RANGE"],
+                      "bearing": R["RX_BEARING"], "x": R["RX_X"], "y": R["RX_Y"], "payload": R["RADIO_PAYLOAD"]}
+    assert f"`PS_RADIO_MAX` = {R['RADIO_ENTRY'] - R['RADIO_PAYLOAD']}" in readme
+    assert f"`0x{R['SYS_MAGIC_VALUE']:08X}`" in readme
+    for code, name in ((R["HALT_LOAD"], "LOAD"), (R["HALT_MEMORY"], "MEMORY"), (R["HALT_BOARD"], "BOARD")):
+        assert f"| {code} | `PS_HALT_{name}`" in readme
+    for t, b in boards.items():
+        kb = {k: b[f"{k}_size"] // 1024 for k in ("flash", "ram")}
+        assert (f"| {kb['flash']} KB at `0x{b['flash']:08X}` | {kb['ram']} KB at `0x{b['ram']:08X}` | "
+                f"`0x{b['periph']:08X}` |") in readme, t
