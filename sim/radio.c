@@ -292,14 +292,15 @@ static void finish(ps_nbr_table *table, ps_worker *wk, uint32_t m) {
 #endif
 }
 
-void ps_radio_gather(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
+/* The lossy, delayed, noisy or traced path, and the one while robots move (kept out of line,
+ * so the fast path's call stays light). */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static void gather_slow(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
     float h, cs, sn, noise;
     double lag_scale;
     uint32_t m, k;
-    if (w->fast) {  /* ps_world_run: a perfect radio over valid lists */
-        gather_fast(w, wk, i, t_us, table);
-        return;
-    }
     h = w->heading[i];
     cs = h == 0.0f ? 1.0f : cosf(h);
     sn = h == 0.0f ? 0.0f : sinf(h);
@@ -323,6 +324,13 @@ void ps_radio_gather(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_n
         wk->nbr_lag[k] = (float)((double)wk->nbr_lag[k] * lag_scale);
     }
     finish(table, wk, m);
+}
+
+void ps_radio_gather(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
+    if (w->fast)  /* ps_world_run: a perfect radio over valid lists */
+        gather_fast(w, wk, i, t_us, table);
+    else
+        gather_slow(w, wk, i, t_us, table);
 }
 
 void ps_csr_count(ps_world *w, uint32_t lo, uint32_t hi) {

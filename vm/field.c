@@ -182,7 +182,7 @@ float ps_fold_minmax_nbr(const ps_nbr_table *nbr, uint32_t slot, const float *y,
 {
     const float *const *nx = nbr->exports;
     float a0 = max ? -INFINITY : INFINITY;
-    uint32_t j = 0;
+    size_t j = 0;   /* not uint32_t: x86-64 then indexes with it directly */
 #if PS_NBR_INDEX
     if (nbr->export_index) {
         const uint32_t *ix = nbr->export_index, stride = nbr->export_stride;
