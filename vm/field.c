@@ -256,6 +256,61 @@ void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, f
     }
 }
 
+#if PS_UNROLL
+/* Neighbour k's export values, in either form of the table (hal.h). */
+static const float *nbr_row(const ps_nbr_table *nbr, uint32_t k)
+{
+#if PS_NBR_INDEX
+    if (nbr->export_index) return nbr->export_base + (size_t)nbr->export_index[k] * nbr->export_stride;
+#endif
+    return nbr->exports[k];
+}
+
+/* FNBR a; FNBR b; FLOCAL j; FOLDKEY kind 1 2 (gradcast's step): the values (export[a],
+ * export[b]) of the section's neighbour whose export[key] is least (MIN) or greatest (MAX),
+ * exactly as ps_fold_key does it over the gathered fields, but read in place. */
+void ps_fold_key_nbr(const ps_nbr_table *nbr, const uint32_t *sel, uint32_t m, uint32_t key, uint32_t a,
+                     uint32_t b, int max, float *out)
+{
+    const float id = max ? -INFINITY : INFINITY;
+    float bk = id;
+    uint32_t i, best = m;
+#define KEYFOLD(V, CMP)                                                                     \
+    for (i = 0; i < m; i++) {                                                               \
+        const float v = V;                                                                  \
+        const int win = v CMP bk;                                                           \
+        bk = win ? v : bk;                                                                  \
+        best = win ? i : best;                                                              \
+    }
+#if PS_NBR_INDEX
+    if (nbr->export_index && !sel) {
+        const uint32_t *ix = nbr->export_index;
+        const size_t stride = nbr->export_stride;
+        const float *base = nbr->export_base + key;
+        if (max) KEYFOLD(base[ix[i] * stride], >)
+        else KEYFOLD(base[ix[i] * stride], <)
+    } else
+#endif
+    {
+        if (max) KEYFOLD(nbr_row(nbr, sel ? sel[i] : i)[key], >)
+        else KEYFOLD(nbr_row(nbr, sel ? sel[i] : i)[key], <)
+    }
+#undef KEYFOLD
+    if (best == m)   /* every key is the identity or NaN: the first identity, if any */
+        for (i = 0; i < m && best == m; i++) {
+            const float v = nbr_row(nbr, sel ? sel[i] : i)[key];
+            if (v == v) best = i;
+        }
+    if (best < m) {
+        const float *row = nbr_row(nbr, sel ? sel[best] : best);
+        out[0] = row[a];
+        out[1] = row[b];
+    } else {
+        out[0] = out[1] = id;
+    }
+}
+#endif
+
 /* FOLDKEY: the values (nvalues fields) of the neighbour whose key (nkeys fields) is least
  * (MIN) or greatest (MAX), lexicographically, the first on ties.
  * No neighbour (or none whose key stands against the identity): +inf / -inf everywhere. */

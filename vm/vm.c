@@ -413,6 +413,20 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
                 fdepth = 0;
                 break;
             }
+#if PS_UNROLL
+            /* FNBR a; FNBR b; FLOCAL 0|1; FOLDKEY min/max 1 2 opening the section, gradcast's
+             * step: the key fold reads the exports in place, nothing gathered */
+            if (fdepth == 0 && ip[1] == PS_OP_FNBR && ip[3] == PS_OP_FLOCAL && ip[4] <= 1u &&
+                ip[5] == PS_OP_FOLDKEY && (ip[6] == PS_HOOD_MIN || ip[6] == PS_HOOD_MAX) && ip[7] == 1u &&
+                ip[8] == 2u && left >= 3) {
+                ps_fold_key_nbr(&sc->nbr, sel, m, ip[4] == 0u ? ip[0] : ip[2], ip[0], ip[2],
+                                ip[6] == PS_HOOD_MAX, sp);
+                sp += 2;
+                ip += 9;
+                left -= 3;
+                break;
+            }
+#endif
 #endif
             ps_field_nbr(d, &sc->nbr, sel, m, *ip++);
             fl[fdepth++] = d;
