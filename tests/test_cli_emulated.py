@@ -1,7 +1,7 @@
 """`psc sim --backend emulated`: the same world on emulated SwarmBots, the same JSON as native.
 
 Runs go through psc's own entry point (protoswarm.compiler.psc.main). Worlds are small (the
-emulator runs a few thousand robot-rounds a second) and lockstep (--sync), where the emulated
+emulator runs about a thousand robot-rounds a second) and lockstep (--sync), where the emulated
 firmware must equal the native VM bit for bit: every robot's position, value and LED.
 """
 
