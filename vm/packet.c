@@ -9,14 +9,18 @@
 
 #define PS_PACKET_MARKER 0xA5u
 
+/* Four bits at a time from a 16-entry table: 32 bytes of flash, and half the work of a robot's
+ * round was the bitwise loop's. */
 static uint16_t crc16(const uint8_t *p, uint32_t n)
 {
+    static const uint16_t nibble[16] = {
+        0x0000u, 0x1021u, 0x2042u, 0x3063u, 0x4084u, 0x50A5u, 0x60C6u, 0x70E7u,
+        0x8108u, 0x9129u, 0xA14Au, 0xB16Bu, 0xC18Cu, 0xD1ADu, 0xE1CEu, 0xF1EFu,
+    };
     uint32_t crc = 0xFFFFu, i;
-    int bit;
     for (i = 0; i < n; i++) {
-        crc ^= (uint32_t)p[i] << 8;
-        for (bit = 0; bit < 8; bit++)
-            crc = (crc & 0x8000u) ? ((crc << 1) ^ 0x1021u) & 0xFFFFu : (crc << 1) & 0xFFFFu;
+        crc = ((crc << 4) & 0xFFFFu) ^ nibble[(crc >> 12) ^ (p[i] >> 4)];
+        crc = ((crc << 4) & 0xFFFFu) ^ nibble[(crc >> 12) ^ (p[i] & 0x0Fu)];
     }
     return (uint16_t)crc;
 }
