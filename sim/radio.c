@@ -43,6 +43,9 @@ void ps_radio_init(ps_world *w, uint32_t i) {
     w->pub_sent[i] = PS_NEVER;
 }
 
+#if defined(__GNUC__)
+__attribute__((noinline))  /* rare: kept out of the send's and the gathers' prologues */
+#endif
 static void trace_put(ps_world *w, ps_worker *wk, uint64_t t, uint32_t seq, uint32_t sender, uint32_t receiver,
                       uint32_t lost, const float *values) {
     const uint32_t nexport = w->prog->nexport;
@@ -66,34 +69,53 @@ static uint32_t next_slot(const ps_world *w, uint32_t slot) {
     return slot == w->history ? 0u : slot + 1u;
 }
 
-void ps_radio_send(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const float *exports, uint32_t n) {
+void ps_radio_send(void *ctx, const float *exports, uint32_t n) {
+    const ps_sim_ctx *c = ctx;
+    ps_world *w = c->w;
+    const uint32_t i = c->id;
+    const uint64_t t_us = c->t_us;
     const uint32_t nexport = w->prog->nexport, m = n < nexport ? n : nexport;
     uint32_t *r = ring_of(w, i), *e = entry_of(w, r, next_slot(w, r[H_HEAD]));
     float *v = (float *)(void *)(e + 2);
     uint32_t k;
     e[0] = (uint32_t)t_us;
     e[1] = r[H_SEQ]++;
-    for (k = 0; k < m; k++) v[k] = exports[k];
+    if (m == 1)
+        v[0] = exports[0];
+    else
+        for (k = 0; k < m; k++) v[k] = exports[k];
     r[H_PENDING] = 1;
-    if (w->traced && w->traced[i]) trace_put(w, wk, t_us, e[1], i, PS_TRACE_SEND, 0, v);
+    if (w->traced && w->traced[i]) trace_put(w, c->wk, t_us, e[1], i, PS_TRACE_SEND, 0, v);
 }
 
-void ps_radio_commit(ps_world *w, uint32_t i, uint64_t t_us) {
-    const uint32_t nexport = w->prog->nexport;
-    uint32_t *r = ring_of(w, i), *e, k;
-    const float *v;
-    float *pub;
-    if (!r[H_PENDING]) return;
-    r[H_HEAD] = next_slot(w, r[H_HEAD]);
-    if (r[H_COUNT] < w->history) r[H_COUNT]++;
-    r[H_PENDING] = 0;
-    /* the newest message again, where the fast path reads it: its full send time is within
-     * the tick that just ended */
-    e = entry_of(w, r, r[H_HEAD]);
-    w->pub_sent[i] = (int64_t)(t_us - (uint32_t)(t_us - e[0]));
-    v = (const float *)(const void *)(e + 2);
-    pub = w->pub + (size_t)i * nexport;
-    for (k = 0; k < nexport; k++) pub[k] = v[k];
+/* Commit robots lo .. hi-1 at the end of a tick (t_us): each pending message becomes the
+ * ring's newest, and is mirrored, with its full send time, where the fast path reads it (pub,
+ * pub_sent; the send time is within the tick that just ended). Returns the least pub_sent
+ * among them (INT64_MAX if none). */
+int64_t ps_radio_commit_chunk(ps_world *w, uint32_t lo, uint32_t hi, uint64_t t_us) {
+    const uint32_t nexport = w->prog->nexport, history = w->history, words = 2u + nexport;
+    const size_t stride = w->msg_stride;
+    uint8_t *const msg = w->msg;
+    float *const pub_all = w->pub;
+    int64_t *const pub_sent = w->pub_sent;
+    int64_t oldest = INT64_MAX;
+    uint32_t i, k;
+    for (i = lo; i < hi; i++) {
+        uint32_t *r = (uint32_t *)(void *)(msg + (size_t)i * stride);
+        if (r[H_PENDING]) {
+            const uint32_t head = r[H_HEAD] == history ? 0u : r[H_HEAD] + 1u;
+            const uint32_t *e = r + HDR_WORDS + (size_t)head * words;
+            const float *v = (const float *)(const void *)(e + 2);
+            float *pub = pub_all + (size_t)i * nexport;
+            r[H_HEAD] = head;
+            if (r[H_COUNT] < history) r[H_COUNT]++;
+            r[H_PENDING] = 0;
+            pub_sent[i] = (int64_t)(t_us - (uint32_t)(t_us - e[0]));
+            for (k = 0; k < nexport; k++) pub[k] = v[k];
+        }
+        if (pub_sent[i] < oldest) oldest = pub_sent[i];
+    }
+    return oldest;
 }
 
 /* The message receiver i hears from sender j at time t (low 32 bits), or NULL; *lag_us its
@@ -197,6 +219,8 @@ static uint32_t gather_csr(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us
     return m;
 }
 
+static void fill_columns(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const uint32_t *l, uint32_t m);
+
 /* A perfect radio without delay, noise or tracing, over the lists: the newest committed
  * message (pub) of each listed neighbour whose message is fresh. When every robot's is (the
  * world's all_fresh), the table is the list itself: its ranges are read in place, and only the
@@ -204,28 +228,38 @@ static uint32_t gather_csr(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us
 static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
     const uint32_t s = w->csr_start[i], deg = w->csr_start[i + 1] - s, cap = w->nbr_capacity;
     const uint32_t *l = w->csr_list + s;  /* then the heard ones, for the columns below */
-    const float *restrict range = w->csr_range + s;
-    const uint32_t nexport = w->prog->nexport, uses = w->uses;
+    const uint32_t nexport = w->prog->nexport;
     const float *restrict pub = w->pub;
-    const float **restrict ex = wk->nbr_exports;
-    uint32_t m = 0, k;
+    uint32_t m = 0;
+    table->vec_x = wk->nbr_vec_x;
+    table->vec_y = wk->nbr_vec_y;
+    table->lag = wk->nbr_lag;
+    table->exports = wk->nbr_exports;
+#if PS_NBR_INDEX
+    table->export_base = pub;
+    table->export_stride = nexport;
+#endif
     if (w->all_fresh) {
         m = deg < cap ? deg : cap;
 #if PS_NBR_INDEX
-        (void)ex;
         table->export_index = l;  /* the list is the table: nothing to write */
 #else
-        if (nexport == 1)
-            for (k = 0; k < m; k++) ex[k] = pub + l[k];
-        else
+        {
+            const float **restrict ex = wk->nbr_exports;
+            uint32_t k;
             for (k = 0; k < m; k++) ex[k] = pub + (size_t)l[k] * nexport;
+        }
 #endif
-        table->range = range;  /* sqrtf of the same float d2 as the other paths */
+        table->range = w->csr_range + s;  /* sqrtf of the same float d2 as the other paths */
     } else {
+        const float *restrict range = w->csr_range + s;
         const int64_t t = (int64_t)t_us, timeout = w->timeout_us;
         const int64_t *restrict sent = w->pub_sent;
-        uint32_t *idx = wk->nbr_index;
+        uint32_t *idx = wk->nbr_index, k;
         float *restrict rg = wk->nbr_range;
+#if !PS_NBR_INDEX
+        const float **restrict ex = wk->nbr_exports;
+#endif
         for (k = 0; k < deg && m < cap; k++) {
             const uint32_t j = l[k];
             if (t - sent[j] > timeout) continue;
@@ -243,14 +277,17 @@ static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
 #endif
     }
     table->count = m;
-    table->exports = ex;
-#if PS_NBR_INDEX
-    table->export_base = pub;
-    table->export_stride = nexport;
+    if (w->uses & (PS_USES_VEC | PS_USES_LAG)) fill_columns(w, wk, i, t_us, l, m);
+}
+
+/* The fast path's vector and lag columns for the m heard neighbours l[0 .. m), when the
+ * program reads them (out of line, so a program that reads only ranges pays nothing). */
+#if defined(__GNUC__)
+__attribute__((noinline))
 #endif
-    table->vec_x = wk->nbr_vec_x;
-    table->vec_y = wk->nbr_vec_y;
-    table->lag = wk->nbr_lag;
+static void fill_columns(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const uint32_t *l, uint32_t m) {
+    const uint32_t uses = w->uses;
+    uint32_t k;
     if (uses & PS_USES_VEC) {
         const float *restrict pos = w->pos;
         const float px = pos[2 * (size_t)i], py = pos[2 * (size_t)i + 1], h = w->heading[i];
@@ -326,11 +363,12 @@ static void gather_slow(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, p
     finish(table, wk, m);
 }
 
-void ps_radio_gather(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
-    if (w->fast)  /* ps_world_run: a perfect radio over valid lists */
-        gather_fast(w, wk, i, t_us, table);
+void ps_radio_gather(void *ctx, ps_nbr_table *table) {
+    const ps_sim_ctx *c = ctx;
+    if (c->w->fast)  /* ps_world_run: a perfect radio over valid lists */
+        gather_fast(c->w, c->wk, c->id, c->t_us, table);
     else
-        gather_slow(w, wk, i, t_us, table);
+        gather_slow(c->w, c->wk, c->id, c->t_us, table);
 }
 
 void ps_csr_count(ps_world *w, uint32_t lo, uint32_t hi) {

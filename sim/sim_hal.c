@@ -50,16 +50,6 @@ static uint32_t sim_clock_us(void *ctx) {
     return ps_clock_us(c->w, c->id, c->t_us);
 }
 
-static void sim_neighbours(void *ctx, ps_nbr_table *table) {
-    ps_sim_ctx *c = ctx;
-    ps_radio_gather(c->w, c->wk, c->id, c->t_us, table);
-}
-
-static void sim_send(void *ctx, const float *exports, uint32_t n) {
-    const ps_sim_ctx *c = ctx;
-    ps_radio_send(c->w, c->wk, c->id, c->t_us, exports, n);
-}
-
 static void sim_probe(void *ctx, uint32_t probe, const float *values, uint32_t n) {
     const ps_sim_ctx *c = ctx;
     const ps_world *w = c->w;
@@ -68,4 +58,5 @@ static void sim_probe(void *ctx, uint32_t probe, const float *values, uint32_t n
         values, n);
 }
 
-const ps_hal ps_sim_hal = {sim_sense, sim_actuate, sim_clock_us, sim_neighbours, sim_send, sim_probe};
+/* neighbours and send are radio.c's own, called by the VM directly */
+const ps_hal ps_sim_hal = {sim_sense, sim_actuate, sim_clock_us, ps_radio_gather, ps_radio_send, sim_probe};

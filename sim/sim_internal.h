@@ -62,9 +62,9 @@ uint64_t ps_clock_phase(const ps_world *w, uint32_t i, uint64_t t_us, uint32_t s
 
 /* radio.c */
 void ps_radio_init(ps_world *w, uint32_t i);
-void ps_radio_send(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const float *exports, uint32_t n);
-void ps_radio_commit(ps_world *w, uint32_t i, uint64_t t_us);  /* t_us: the end of the tick */
-void ps_radio_gather(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table);
+void ps_radio_send(void *ctx, const float *exports, uint32_t n);   /* the HAL's send; ctx a ps_sim_ctx */
+int64_t ps_radio_commit_chunk(ps_world *w, uint32_t lo, uint32_t hi, uint64_t t_us);  /* the least pub_sent */
+void ps_radio_gather(void *ctx, ps_nbr_table *table);   /* the HAL's neighbours; ctx a ps_sim_ctx */
 void ps_csr_count(ps_world *w, uint32_t lo, uint32_t hi);   /* csr_start[i + 1] = degree of i */
 void ps_csr_fill(ps_world *w, uint32_t lo, uint32_t hi);
 

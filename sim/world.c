@@ -146,17 +146,15 @@ static void phase_commit(void *arg, uint32_t part, uint32_t parts) {
     ps_worker *wk = &w->workers[part];
     const uint64_t tick_end = w->now_us + w->tick_us;
     const int moving = w->max_speed > 0.0f;  /* ps_motion_move moves nothing otherwise */
-    const int64_t *sent = w->pub_sent;
-    int64_t oldest = INT64_MAX;
     uint32_t lo, hi, i;
     chunk(w, part, parts, &lo, &hi);
-    for (i = lo; i < hi; i++) {
-        ps_radio_commit(w, i, tick_end);
-        if (sent[i] < oldest) oldest = sent[i];
-        if (moving && w->alive[i]) ps_motion_move(w, i);
-        if (w->nlights) ps_motion_light(w, i);
-    }
-    wk->oldest_sent = oldest;
+    /* each robot's commit, move and light touch only its own rows: one loop each */
+    wk->oldest_sent = ps_radio_commit_chunk(w, lo, hi, tick_end);
+    if (moving)
+        for (i = lo; i < hi; i++)
+            if (w->alive[i]) ps_motion_move(w, i);
+    if (w->nlights)
+        for (i = lo; i < hi; i++) ps_motion_light(w, i);
 }
 
 /* The facts of the world a run can count on until the host next has control: a perfect radio,
