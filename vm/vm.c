@@ -296,6 +296,16 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         case PS_OP_MUX:
             sp[-3] = sp[-3] != 0.0f ? sp[-2] : sp[-1];
             sp -= 2;
+#if PS_UNROLL && !defined(PS_TRACE)
+            /* MUX; SETREP a, the end of every rep whose update is an if: one dispatch */
+            if (*ip == PS_OP_SETREP && left > 0) {
+                A = ip[1];
+                ip += 2;
+                left--;
+                state[A] = sp[-1];
+                stamp[A] = round;
+            }
+#endif
             break;
         case PS_OP_MUXN: {
             float *c = sp - (2 * *ip + 1), *src;
@@ -395,9 +405,24 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         /* field sections: slot j of the field stack fl points at its field (struct
          * ps_scratch says which); a computed field goes into its slot's own buffer OWN(j) */
 #define OWN(j) (F + (j) * cap)
-        case PS_OP_FBEGIN: m = sc->nbr.count; sel = NULL; break;
+        case PS_OP_FBEGIN:
+            m = sc->nbr.count;
+            sel = NULL;
+#if PS_UNROLL && !defined(PS_TRACE)
+            /* a section opening with FNBR (every gradient's): on to it without a dispatch */
+            if (*ip == PS_OP_FNBR && left > 0) {
+                ip++;
+                left--;
+                goto fnbr;
+            }
+#endif
+            break;
         case PS_OP_FBEGINIF: sel = sc->idx; m = ps_field_select(&sc->nbr, *ip++, sc->idx); break;
-        case PS_OP_FNBR: {
+        case PS_OP_FNBR:
+#if PS_UNROLL && !defined(PS_TRACE)
+        fnbr:
+#endif
+        {
             float *d = OWN(fdepth);
 #ifndef PS_TRACE
             /* FNBR a; FRANGE; FBIN +; FOLD min-hood/max-hood over every neighbour, that is
