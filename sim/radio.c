@@ -69,6 +69,15 @@ static uint32_t next_slot(const ps_world *w, uint32_t slot) {
     return slot == w->history ? 0u : slot + 1u;
 }
 
+/* out of line, so the send of one value keeps a light prologue */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static void copy_values(float *v, const float *x, uint32_t m) {
+    uint32_t k;
+    for (k = 0; k < m; k++) v[k] = x[k];
+}
+
 void ps_radio_send(void *ctx, const float *exports, uint32_t n) {
     const ps_sim_ctx *c = ctx;
     ps_world *w = c->w;
@@ -77,13 +86,12 @@ void ps_radio_send(void *ctx, const float *exports, uint32_t n) {
     const uint32_t nexport = w->prog->nexport, m = n < nexport ? n : nexport;
     uint32_t *r = ring_of(w, i), *e = entry_of(w, r, next_slot(w, r[H_HEAD]));
     float *v = (float *)(void *)(e + 2);
-    uint32_t k;
     e[0] = (uint32_t)t_us;
     e[1] = r[H_SEQ]++;
     if (m == 1)
         v[0] = exports[0];
     else
-        for (k = 0; k < m; k++) v[k] = exports[k];
+        copy_values(v, exports, m);
     r[H_PENDING] = 1;
     if (w->traced && w->traced[i]) trace_put(w, c->wk, t_us, e[1], i, PS_TRACE_SEND, 0, v);
 }
@@ -221,6 +229,37 @@ static uint32_t gather_csr(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us
 
 static void fill_columns(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const uint32_t *l, uint32_t m);
 
+/* The listed neighbours (deg of them from csr_list + s) whose newest message is within the
+ * timeout, capped, into the worker's index and range columns (and exports without
+ * PS_NBR_INDEX). Returns how many. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static uint32_t fresh_only(const ps_world *w, ps_worker *wk, uint32_t s, uint32_t deg, uint64_t t_us) {
+    const uint32_t *l = w->csr_list + s, cap = w->nbr_capacity;
+    const float *restrict range = w->csr_range + s;
+    const int64_t t = (int64_t)t_us, timeout = w->timeout_us;
+    const int64_t *restrict sent = w->pub_sent;
+    uint32_t *idx = wk->nbr_index, k, m = 0;
+    float *restrict rg = wk->nbr_range;
+#if !PS_NBR_INDEX
+    const uint32_t nexport = w->prog->nexport;
+    const float *restrict pub = w->pub;
+    const float **restrict ex = wk->nbr_exports;
+#endif
+    for (k = 0; k < deg && m < cap; k++) {
+        const uint32_t j = l[k];
+        if (t - sent[j] > timeout) continue;
+        idx[m] = j;
+        rg[m] = range[k];
+#if !PS_NBR_INDEX
+        ex[m] = pub + (size_t)j * nexport;
+#endif
+        m++;
+    }
+    return m;
+}
+
 /* A perfect radio without delay, noise or tracing, over the lists: the newest committed
  * message (pub) of each listed neighbour whose message is fresh. When every robot's is (the
  * world's all_fresh), the table is the list itself: its ranges are read in place, and only the
@@ -252,28 +291,11 @@ static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
 #endif
         table->range = w->csr_range + s;  /* sqrtf of the same float d2 as the other paths */
     } else {
-        const float *restrict range = w->csr_range + s;
-        const int64_t t = (int64_t)t_us, timeout = w->timeout_us;
-        const int64_t *restrict sent = w->pub_sent;
-        uint32_t *idx = wk->nbr_index, k;
-        float *restrict rg = wk->nbr_range;
-#if !PS_NBR_INDEX
-        const float **restrict ex = wk->nbr_exports;
-#endif
-        for (k = 0; k < deg && m < cap; k++) {
-            const uint32_t j = l[k];
-            if (t - sent[j] > timeout) continue;
-            idx[m] = j;
-            rg[m] = range[k];
-#if !PS_NBR_INDEX
-            ex[m] = pub + (size_t)j * nexport;
-#endif
-            m++;
-        }
-        table->range = rg;
-        l = idx;
+        m = fresh_only(w, wk, s, deg, t_us);
+        table->range = wk->nbr_range;
+        l = wk->nbr_index;
 #if PS_NBR_INDEX
-        table->export_index = idx;
+        table->export_index = l;
 #endif
     }
     table->count = m;

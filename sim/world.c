@@ -123,6 +123,10 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
         ctx.id = i;
         ctx.t_us = t;
         vm = ps_vm_of(w, i);
+#if defined(__GNUC__)
+        /* the ring the round's send writes, fetched while the round computes */
+        __builtin_prefetch(w->msg + (size_t)i * w->msg_stride, 1);
+#endif
         st = ps_vm_round(vm, scratch, &ps_sim_hal, &ctx, budget);
         if ((w->status[i] != PS_OK) != (st != PS_OK)) failed_delta += st != PS_OK ? 1 : -1;
         w->status[i] = (int32_t)st;
