@@ -133,7 +133,10 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
         (void)ps_vm_status(vm, &w->pc[i]);
         out = ps_vm_output(vm);
         row = w->outputs + (size_t)i * ow;
-        for (k = 0; k < ow; k++) row[k] = out[k];
+        if (ow == 1)
+            row[0] = out[0];
+        else
+            for (k = 0; k < ow; k++) row[k] = out[k];
         w->bump[i] = 0.0f;  /* the round has read it */
         t = period_us ? t + period_us : ps_clock_next(w, i, t);
         next_us[i] = t;
