@@ -478,6 +478,15 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         case PS_OP_FLOCAL: fl[fdepth] = fl[*ip++]; fdepth++; break;
         case PS_OP_FSLIDE:
             A = ip[0]; B = ip[1]; ip += 2;
+#if PS_UNROLL
+            /* before the fold that ends the section nothing writes a field again, so the
+             * kept fields need not be copied out of the way of later writes: move pointers */
+            if (*ip == PS_OP_FOLD || *ip == PS_OP_FOLDN || *ip == PS_OP_FOLDKEY) {
+                for (i = 0; i < A; i++) fl[fdepth - A - B + i] = fl[fdepth - A + i];
+                fdepth -= B;
+                break;
+            }
+#endif
             ps_field_slide(fl, F, cap, fdepth, A, B, m);
             fdepth -= B;
             break;
