@@ -17,7 +17,8 @@ from pathlib import Path
 from cffi import FFI
 
 ROOT = Path(__file__).resolve().parent.parent
-STRICT_CFLAGS = ["-std=c99", "-O3", "-fvisibility=hidden", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+STRICT_CFLAGS = ["-std=c99", "-O3", "-fvisibility=hidden", "-ffp-contract=off",
+                 "-Wall", "-Wextra", "-Werror", "-pedantic"]
 SOURCE_DIRS = ("vm", "sim")
 INCLUDE_DIRS = ("vm", "hal", "sim")
 # Headers whose declarations become the cdef, in dependency order.
