@@ -3,8 +3,8 @@
 Each examples/*.proto runs on a 40-robot sync world (random layout, comm range 2 m, a lit disk so
 the light programs have work, seed 1) twice: on the native VM and on emulated SwarmBots
 (sim/emulated.py, the firmware image under unicorn), checked equal every round (outputs, LEDs,
-velocity goals, positions) bit for bit, except that a NaN may differ in its sign: x86 makes
-0xFFC00000 where ARM's soft-float makes 0x7FC00000 (the column says so when it happens). The
+velocity goals, positions) bit for bit, NaNs included (the VM gives every NaN it lets out the
+bits 0x7FC00000, where x86 would make 0xFFC00000 and ARM's soft-float 0x7FC00000). The
 emulated instructions per robot per round come from the emulator's own counting
 (EmulatedSwarm(count=True): every executed basic block's instructions).
 The round time at 40 MHz is given two ways:
@@ -231,12 +231,9 @@ def bits(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, np.float32).view(np.uint32)
 
 
-def same(a: np.ndarray, b: np.ndarray) -> tuple[bool, bool]:
-    """(equal bit for bit but for NaNs' sign and payload, and whether any NaN's bits differ): x86's
-    default NaN is 0xFFC00000, the ARM soft-float's 0x7FC00000."""
-    x, y = bits(a), bits(b)
-    nan = np.isnan(np.asarray(a, np.float32)) & np.isnan(np.asarray(b, np.float32))
-    return bool(np.array_equal(x[~nan], y[~nan])), bool(np.any(x[nan] != y[nan]))
+def same(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal bit for bit."""
+    return bool(np.array_equal(bits(a), bits(b)))
 
 
 def measure(path: Path, robots: int, rounds: int, seed: int, target: str) -> dict:
@@ -245,21 +242,20 @@ def measure(path: Path, robots: int, rounds: int, seed: int, target: str) -> dic
     emu = EmulatedSwarm.from_world(data, w, seed=seed, target=target, count=True)
     nat = protoswarm.Swarm(data, w, seed=seed)
     model = Arm7Cycles(emu) if target == "swarmbot" else None
-    equal, nan_bits, cycles, model_insns, degree = True, False, [], [], []
+    equal, cycles, model_insns, degree = True, [], [], []
     for _ in range(rounds):
         degree.append(np.mean([len(nat.neighbours(i)[0]) for i in range(nat.n)]))
         nat.run(1)
         emu.run(1)
         for what in ("outputs", "rgb", "velocity", "positions"):
-            eq, nb = same(getattr(emu, what), getattr(nat, what))
-            equal, nan_bits = equal and eq, nan_bits or nb
+            equal = equal and same(getattr(emu, what), getattr(nat, what))
         if model is not None:
             c, n = model.take()
             cycles.append(c)
             model_insns.append(n)
     insns = emu.instructions_per_round()                 # (robots, rounds)
     out = {"program": path.stem, "mean": float(insns.mean()), "max": int(insns.max()), "equal": equal,
-           "nan_bits": nan_bits, "neighbours": float(np.mean(degree))}
+           "neighbours": float(np.mean(degree))}
     if model is not None:
         cyc = np.array(cycles).T
         # the model's decoding counts what the emulator's counting counts
@@ -325,7 +321,7 @@ def _row(r: dict, arm7: bool) -> None:
     if arm7:
         line += (f" {r['cpi']:.2f} | {r['cmean']:,.0f} | {r['cmax']:,} | {r['cmean'] / CPU_HZ * 1e3:.2f} | "
                  f"{r['cmax'] / CPU_HZ * 1e3:.2f} |")
-    print(line + (" **no** |" if not r["equal"] else " yes (NaN sign differs) |" if r["nan_bits"] else " yes |"),
+    print(line + (" **no** |" if not r["equal"] else " yes |"),
           flush=True)
 
 

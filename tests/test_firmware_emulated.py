@@ -76,6 +76,18 @@ def test_maths_equal_native():
     assert_lockstep_equal(psb(src), pos, rounds=3)
 
 
+def test_nans_are_the_same_bits():
+    """NaNs made at run time (x86 makes 0xFFC00000, ARM's soft-float 0x7FC00000) leave the VM as
+    0x7FC00000 on both: in outputs, in the exports neighbours sum, and in the LED."""
+    src = """(let* ((z (- (id) (id))) (nan (/ z z)) (inf (/ 1 z)))
+      (red (neg (- inf inf)))
+      (tup nan (neg nan) (- inf inf) (* z inf) (sum-hood (nbr (neg nan))) (abs (neg nan))))"""
+    pos = protoswarm.layouts.random(12, seed=4)
+    emu, nat = assert_lockstep_equal(psb(src), pos, rounds=3)
+    assert np.all(bits(nat.outputs) == 0x7FC00000), bits(nat.outputs)[:2]
+    assert np.all(bits(nat.rgb[:, 0]) == 0x7FC00000)
+
+
 def test_more_neighbours_than_the_table():
     """A dense swarm: each robot keeps its 16 lowest-id neighbours, as the native runner does."""
     pos = protoswarm.layouts.random(30, seed=4) * 0.25

@@ -9,10 +9,23 @@
 #define PS_MATH_H
 
 #include <math.h>
+#include <stdint.h>
 #include "ps_libm.h"
 
 #define PS_PI_F 3.14159265358979323846f
 #define PS_TWO23_F 8388608.0f   /* 2^23: every float at least this large is an integer */
+
+/* The one NaN the VM shows the world, 0x7FC00000. x86 makes 0xFFC00000 where ARM's soft-float
+ * makes 0x7FC00000, and no operation reads a NaN's sign or payload, so making every NaN this one
+ * where values leave the VM (outputs, exports, actuators, probes) gives the same bits on every
+ * target. */
+static inline void ps_canon_nans(float *v, uint32_t n)
+{
+    static const union { uint32_t u; float f; } nan_bits = {0x7FC00000u};
+    uint32_t i;
+    for (i = 0; i < n; i++)
+        if (v[i] != v[i]) v[i] = nan_bits.f;
+}
 
 /* Round half to even, by arithmetic alone (no dependence on the FPU rounding mode). */
 static inline float ps_round_even(float a)

@@ -236,6 +236,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             if (depth == 0) {
                 float *out = PS_VM_OUTPUT(vm);
                 for (i = 0; i < nret; i++) out[i] = sp[(int32_t)i - (int32_t)nret];
+                ps_canon_nans(out, nret);
                 res.status = PS_OK;
                 res.pc = (uint32_t)(ip - 1 - code);
                 goto stop;
@@ -392,13 +393,18 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             sp--;
             break;
         }
-        case PS_OP_MOV: if (hal->actuate) hal->actuate(ctx, PS_ACT_MOV, sp - 2, 2); break;
-        case PS_OP_RGB: if (hal->actuate) hal->actuate(ctx, PS_ACT_RGB, sp - 3, 3); break;
-        case PS_OP_RED: if (hal->actuate) hal->actuate(ctx, PS_ACT_RED, sp - 1, 1); break;
-        case PS_OP_GREEN: if (hal->actuate) hal->actuate(ctx, PS_ACT_GREEN, sp - 1, 1); break;
-        case PS_OP_BLUE: if (hal->actuate) hal->actuate(ctx, PS_ACT_BLUE, sp - 1, 1); break;
+        case PS_OP_MOV: A = PS_ACT_MOV; B = 2; goto actuate;
+        case PS_OP_RGB: A = PS_ACT_RGB; B = 3; goto actuate;
+        case PS_OP_RED: A = PS_ACT_RED; B = 1; goto actuate;
+        case PS_OP_GREEN: A = PS_ACT_GREEN; B = 1; goto actuate;
+        case PS_OP_BLUE: A = PS_ACT_BLUE; B = 1;
+        actuate:
+            ps_canon_nans(sp - B, B);
+            if (hal->actuate) hal->actuate(ctx, (ps_actuator)A, sp - B, B);
+            break;
         case PS_OP_PROBE:
             A = ip[0]; B = ip[1]; ip += 2;
+            ps_canon_nans(sp - B, B);
             if (hal->probe) hal->probe(ctx, A, sp - B, B);
             break;
 
@@ -613,6 +619,7 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         else
             for (i = 0; i < p->ndomain; i++) ex[i] = 0.0f;
         for (i = 0; i < p->nmirror; i++) ex[p->mirrors[2u * i]] = state[p->mirrors[2u * i + 1u]];
+        ps_canon_nans(ex, p->nexport);
         vm->rounds++;
         if (hal->send) hal->send(ctx, PS_VM_EXPORT(vm), p->nexport);
     }
