@@ -46,6 +46,7 @@ PROGRAMS = {
 NEIGHBOURS = 30
 PROTO_RATE = 13_600       # MIT Proto: distance-to, 10,000 devices of ~31 neighbours, device-rounds/s
 PROTO_RATE_1K = 16_000    # 1,000 devices of ~50 neighbours
+CHECK_MAX = 100_000       # the most robots whose distance-to is checked against the loop's
 
 
 def comm_range(neighbours: float) -> float:
@@ -129,7 +130,9 @@ def measure(program: str, source: str, n: int, threads: int, pos: np.ndarray, ar
             sim_t.append(timed(lambda k: sim(rounds=k), sim_rounds) / sim_rounds)
             base_t.append(timed(base.run, base_rounds) / base_rounds)
             base_done += base_rounds
-        if source == "dist" and args.check:  # the loop computes what the VM does
+        # the loop computes what the VM does: checked once both have converged, which takes
+        # ~2 sqrt(N) rounds (minutes at a million robots, so up to 100,000 only)
+        if source == "dist" and args.check and n <= CHECK_MAX:
             deep = max(64, int(2 * math.sqrt(n)))
             swarm.run(rounds=deep)
             base.run(deep)
@@ -174,7 +177,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--seconds", type=float, help="seconds per timed run (default 0.3; quick 0.1)")
     ap.add_argument("--reps", type=int, help="interleaved timed runs per row (default 5; quick 3)")
     ap.add_argument("--no-check", dest="check", action="store_false",
-                    help="skip checking the VM's distance-to against the loop's")
+                    help="skip checking the VM's distance-to against the loop's (done up to 100,000 robots)")
     args = ap.parse_args(argv)
     cores = os.cpu_count() or 1
     if args.sizes:

@@ -3,7 +3,7 @@
 Compiles distance-to, gradcast and disperse with psc (stripped) into a temporary directory,
 builds vm_micro.c with the VM's sources (gcc -O2 -std=c99 -ffp-contract=off), and runs it for
 N = 1,000 and 100,000 robots with about K = 8, 16, 30, 60 neighbours each. No thresholds: it
-measures. See docs/vm-performance.md.
+measures. See docs/performance.md.
     python benchmarks/bench_vm.py [--seconds S] [--reps R] [--sizes N,N] [--ks K,K]
 """
 
