@@ -46,6 +46,6 @@ void ps_baseline_run(ps_pool *pool, uint32_t n, const uint32_t *start, const uin
     for (r = 0; r < rounds; r++) {
         j.prev = r % 2u ? b : a;
         j.next = r % 2u ? a : b;
-        ps_pool_run(pool, part, &j);
+        (n < PS_POOL_MIN_ROBOTS ? ps_pool_run_here : ps_pool_run)(pool, part, &j);  /* as the world does */
     }
 }

@@ -97,6 +97,12 @@ void ps_pool_run(ps_pool *pool, ps_pool_fn fn, void *arg) {
     pthread_mutex_unlock(&pool->lock);
 }
 
+void ps_pool_run_here(ps_pool *pool, ps_pool_fn fn, void *arg) {
+    const uint32_t parts = ps_pool_threads(pool);
+    uint32_t k;
+    for (k = 0; k < parts; k++) fn(arg, k, parts);
+}
+
 uint32_t ps_pool_threads(const ps_pool *pool) {
     return pool ? pool->threads : 1;
 }

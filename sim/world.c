@@ -40,6 +40,11 @@ void ps_world_reset_robot(ps_world *w, uint32_t i) {
     memset(w->outputs + (size_t)i * w->prog->out_width, 0, w->prog->out_width * sizeof(float));
 }
 
+/* A phase over every robot: on the pool's threads, or all its parts here for a small world. */
+static void run_phase(ps_world *w, ps_pool_fn fn) {
+    (w->n < PS_POOL_MIN_ROBOTS ? ps_pool_run_here : ps_pool_run)(w->pool, fn, w);
+}
+
 static void chunk(const ps_world *w, uint32_t part, uint32_t parts, uint32_t *lo, uint32_t *hi) {
     *lo = (uint32_t)((uint64_t)w->n * part / parts);
     *hi = (uint32_t)((uint64_t)w->n * (part + 1u) / parts);
@@ -63,7 +68,7 @@ static void phase_fill(void *arg, uint32_t part, uint32_t parts) {
 static void build_csr(ps_world *w) {
     uint64_t total = 0;
     uint32_t i;
-    ps_pool_run(w->pool, phase_count, w);
+    run_phase(w, phase_count);
     w->csr_start[0] = 0;
     for (i = 0; i < w->n; i++) {
         total += w->csr_start[i + 1];
@@ -74,7 +79,7 @@ static void build_csr(ps_world *w) {
         }
         w->csr_start[i + 1] = (uint32_t)total;
     }
-    ps_pool_run(w->pool, phase_fill, w);
+    run_phase(w, phase_fill);
     w->csr_valid = 1;
 }
 
@@ -195,13 +200,13 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
         last = w->now_us + w->tick_us - 1u;
         if (w->latest_next < last) last = w->latest_next > w->now_us ? w->latest_next : w->now_us;
         w->all_fresh = w->fast && (int64_t)last - w->oldest_sent <= (int64_t)w->timeout_us;
-        ps_pool_run(w->pool, phase_rounds, w);
+        run_phase(w, phase_rounds);
         w->latest_next = 0;
         for (k = 0; k < w->nworkers; k++) {
             w->failed = (uint32_t)((int64_t)w->failed + w->workers[k].failed_delta);
             if (w->workers[k].latest_next > w->latest_next) w->latest_next = w->workers[k].latest_next;
         }
-        ps_pool_run(w->pool, phase_commit, w);
+        run_phase(w, phase_commit);
         w->oldest_sent = INT64_MAX;
         for (k = 0; k < w->nworkers; k++)
             if (w->workers[k].oldest_sent < w->oldest_sent) w->oldest_sent = w->workers[k].oldest_sent;

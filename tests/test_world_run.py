@@ -12,6 +12,7 @@ from test_swarm import dijkstra, neighbour_graph
 
 import protoswarm
 from protoswarm import World
+from protoswarm.native import lib
 
 DISTANCE = "(distance-to (= (id) 0))"
 R = 1.6
@@ -85,8 +86,14 @@ BUSY_SRC = ("(let ((d (distance-to (= (id) 0)))) (mov (tup (rnd -0.3 0.3) (- (li
             "(probe 'd d) (tup d (sum-hood (nbr-vec)) (bump)))")
 
 
-def run_busy(seed: int, threads: int, trace: bool = False) -> dict[str, np.ndarray]:
-    s = protoswarm.Swarm(protoswarm.compile(BUSY_SRC), BUSY.replace(threads=threads), seed=seed)
+# Big enough that the phases run on the pool's threads (smaller worlds run their parts on the
+# calling thread: sim/pool.h's PS_POOL_MIN_ROBOTS), at BUSY's density.
+BUSY_BIG = BUSY.replace(robots=5000, arena=(0.0, 0.0, 72.0, 72.0),
+                        obstacles=[(36.0, 36.0, 2.0), (3.0, 3.0, 6.0, 5.0)])
+
+
+def run_busy(seed: int, threads: int, trace: bool = False, world: World = BUSY) -> dict[str, np.ndarray]:
+    s = protoswarm.Swarm(protoswarm.compile(BUSY_SRC), world.replace(threads=threads), seed=seed)
     assert s.threads == threads
     tr = s.trace([0, 1, 2, 300]) if trace else None
     s.run(seconds=3.0)
@@ -111,7 +118,8 @@ def test_same_seed_same_arrays_different_seed_different():
 
 
 def test_thread_count_does_not_change_a_bit():
-    one, two = run_busy(5, 1, trace=True), run_busy(5, 2, trace=True)
+    assert BUSY_BIG.robots >= lib.PS_POOL_MIN_ROBOTS
+    one, two = run_busy(5, 1, trace=True, world=BUSY_BIG), run_busy(5, 2, trace=True, world=BUSY_BIG)
     assert same(one, two)
     assert len(one["trace_time"]) > 100 and one["trace_lost"].any()
 
