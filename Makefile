@@ -13,14 +13,16 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 setup: system $(STAMP)
 
-# System packages: Python with venv and headers, a C compiler, the ARM cross compiler, and
-# Chromium for the test that opens the rerun web viewer (tests/test_viewer_e2e.py).
+# System packages: Python with venv and headers, a C compiler, the ARM cross compiler, gcc's
+# 32-bit multilib on x86-64 (tests/test_vm_portable.py builds the VM with -m32), and Chromium for
+# the test that opens the rerun web viewer (tests/test_viewer_e2e.py).
 system:
 	@pkgs=""; \
 	python3 -c 'import ensurepip, os, sysconfig, sys; sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))' 2>/dev/null \
 		|| pkgs="$$pkgs python3 python3-venv python3-dev"; \
 	command -v cc >/dev/null || pkgs="$$pkgs build-essential"; \
 	command -v arm-none-eabi-gcc >/dev/null || pkgs="$$pkgs gcc-arm-none-eabi libnewlib-arm-none-eabi"; \
+	[ -d /usr/lib/gcc/x86_64-linux-gnu/*/32 ] 2>/dev/null || { [ "$$(uname -m)" = x86_64 ] && pkgs="$$pkgs gcc-multilib"; }; \
 	command -v chromium >/dev/null || pkgs="$$pkgs chromium"; \
 	if [ -n "$$pkgs" ]; then \
 		echo "installing:$$pkgs"; \
