@@ -7,6 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..firmware.build import TARGETS as FIRMWARE_TARGETS
 from . import CompileErrors, compile_source
 from .bytecode import Bytecode, BytecodeError
 from .disasm import DecodeError, listing
@@ -189,7 +190,7 @@ def parser() -> argparse.ArgumentParser:
     fsub.required = True
     fb = fsub.add_parser("build", help="ELF, raw binary and Intel HEX images for a target; prints flash and RAM use")
     fb.add_argument("program", metavar="SRC.proto|OUT.psb")
-    fb.add_argument("--target", required=True, choices=["swarmbot", "cortex-m0"])
+    fb.add_argument("--target", required=True, choices=list(FIRMWARE_TARGETS))
     fb.add_argument("-o", dest="output", metavar="DIR", help="output directory (default: .)")
     fb.add_argument("--neighbours", type=int, default=NBR_CAPACITY_REPORTED, metavar="N",
                     help=f"neighbour table size (default {NBR_CAPACITY_REPORTED})")

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..compiler.bytecode import BytecodeError
+from ..firmware.build import TARGETS as FIRMWARE_TARGETS
 from . import layouts, progress, recording
 from . import scenario as scn
 from .swarm import Swarm
@@ -44,7 +45,6 @@ class UsageError(Exception):
 
 
 BACKENDS = ("native", "emulated")
-FIRMWARE_TARGETS = ("swarmbot", "cortex-m0")   # protoswarm.firmware.TARGETS, without importing it
 
 
 # option -> (field, parser of its text); the parsed value goes through scenario.WORLD / RUN's
@@ -122,7 +122,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     be.add_argument("--backend", choices=BACKENDS, default="native",
                     help="native: the VM built for this machine (default); emulated: each robot the firmware "
                     "image itself under an emulator (slow; --sync worlds; prints instructions per round)")
-    be.add_argument("--target", choices=FIRMWARE_TARGETS, default=None,
+    be.add_argument("--target", choices=list(FIRMWARE_TARGETS), default=None,
                     help="the firmware target of --backend emulated (default swarmbot)")
 
 

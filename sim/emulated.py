@@ -9,9 +9,8 @@ squared distance, increasing id, range sqrtf(dx^2 + dy^2), relative position (dx
 into the robot's frame by its heading; velocity goals moved through the world once per round
 (clamped to max_speed, refused by walls and obstacles, which raises bump); lights and button
 presses as the world's. So for the same program, world and seed every robot's output, LED and
-velocity goal equal the native Swarm's bit for bit, with nbr_capacity the same on both, NaNs
-aside: a NaN made on the robot (0 * inf, inf - inf in libgcc's soft-float) is 0x7FC00000, on x86
-0xFFC00000; both are NaN ("nan" in psc sim's JSON).
+velocity goal equal the native Swarm's bit for bit, with nbr_capacity the same on both (NaNs
+too: the VM gives every NaN it lets out one pattern, vm/ps_math.h's ps_canon_nans).
 
 EmulatedSwarm(program, positions, ...) is a still world at those positions (the older Swarm
 form); EmulatedSwarm.from_world(program, world, seed) is a sync World, set up by the simulator

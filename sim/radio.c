@@ -65,8 +65,8 @@ static void trace_put(ps_world *w, ps_worker *wk, uint64_t t, uint32_t seq, uint
 }
 
 /* the slot after `slot` in a ring of history + 1 slots */
-static uint32_t next_slot(const ps_world *w, uint32_t slot) {
-    return slot == w->history ? 0u : slot + 1u;
+static uint32_t next_slot(uint32_t history, uint32_t slot) {
+    return slot == history ? 0u : slot + 1u;
 }
 
 /* out of line, so the send of one value keeps a light prologue */
@@ -84,7 +84,7 @@ void ps_radio_send(void *ctx, const float *exports, uint32_t n) {
     const uint32_t i = c->id;
     const uint64_t t_us = c->t_us;
     const uint32_t nexport = w->prog->nexport, m = n < nexport ? n : nexport;
-    uint32_t *r = ring_of(w, i), *e = entry_of(w, r, next_slot(w, r[H_HEAD]));
+    uint32_t *r = ring_of(w, i), *e = entry_of(w, r, next_slot(w->history, r[H_HEAD]));
     float *v = (float *)(void *)(e + 2);
     e[0] = (uint32_t)t_us;
     e[1] = r[H_SEQ]++;
@@ -111,7 +111,7 @@ int64_t ps_radio_commit_chunk(ps_world *w, uint32_t lo, uint32_t hi, uint64_t t_
     for (i = lo; i < hi; i++) {
         uint32_t *r = (uint32_t *)(void *)(msg + (size_t)i * stride);
         if (r[H_PENDING]) {
-            const uint32_t head = r[H_HEAD] == history ? 0u : r[H_HEAD] + 1u;
+            const uint32_t head = next_slot(history, r[H_HEAD]);
             const uint32_t *e = r + HDR_WORDS + (size_t)head * words;
             const float *v = (const float *)(const void *)(e + 2);
             float *pub = pub_all + (size_t)i * nexport;

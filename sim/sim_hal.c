@@ -46,7 +46,6 @@ static void sim_actuate(void *ctx, ps_actuator which, const float *values, uint3
 
 static uint32_t sim_clock_us(void *ctx) {
     const ps_sim_ctx *c = ctx;
-    if (c->w->period_us) return (uint32_t)c->t_us;  /* no drift (ps_world_run checked) */
     return ps_clock_us(c->w, c->id, c->t_us);
 }
 

@@ -22,7 +22,6 @@ ps_status ps_world_init(ps_world *w) {
     w->csr_valid = 0;
     w->csr_needed = 0;
     w->failed = 0;
-    w->oldest_sent = PS_NEVER;
     w->fast = w->all_fresh = 0;
     return PS_OK;
 }
@@ -173,17 +172,18 @@ static void phase_commit(void *arg, uint32_t part, uint32_t parts) {
  * and one interval for everyone. */
 static void run_facts(ps_world *w) {
     uint32_t i, one = 1;
-    double own_us;
     w->perfect = !(w->loss > 0.0f || w->loss_growth > 0.0f || w->delay_us || w->traced || w->noise != 0.0f);
     for (i = 0; i < w->n && one; i++)
         one = w->period[i] == w->period[0] && w->jitter[i] == 0.0f && w->drift[i] == 0.0f;
-    /* what ps_clock_next computes when there is no jitter or drift */
-    own_us = floor((double)w->period[0] * 1e6 + 0.5);
-    w->period_us = !one ? 0 : own_us >= 1.0 ? (uint64_t)own_us : 1u;
-    /* the host may have moved rounds (phases, reboots) since the latest tick */
+    w->period_us = one && w->n ? ps_clock_next(w, 0, 0) : 0;   /* the same for every robot, then */
+    /* the host may have moved rounds (phases, reboots) or reset robots' rings since the
+     * latest tick */
     w->latest_next = 0;
-    for (i = 0; i < w->n; i++)
+    w->oldest_sent = INT64_MAX;
+    for (i = 0; i < w->n; i++) {
         if (w->next_us[i] > w->latest_next) w->latest_next = w->next_us[i];
+        if (w->pub_sent[i] < w->oldest_sent) w->oldest_sent = w->pub_sent[i];
+    }
 }
 
 uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
