@@ -92,13 +92,12 @@ def truth_nearest(alive: np.ndarray) -> np.ndarray:
 
 
 def truth_gradcast(alive: np.ndarray, tol: np.ndarray | float = 1e-4) -> list[set[int]]:
-    """The values gradcast may hold at each survivor. gradcast takes the value of the neighbour
-    with the least distance-to (min-hood keyed by the 1st, ties to the lowest id), so the value
-    flows down the gradient of distance-to from the nearest source (not always the nearest
-    source's: a far neighbour with a smaller distance wins over the next hop of the shortest
-    path). Neighbours whose distances are within the tolerance of the least (1e-4: float32
-    against float64; with noise, each robot's noise tolerance) may each be the one taken."""
-    nbrs, _ = survivors_graph(alive)
+    """The values gradcast may hold at each survivor: its nearest source's id along the graph.
+    gradcast keys on each neighbour's distance plus its range, the minimum distance-to takes, so
+    the value flows along shortest paths; where two neighbours give minima within the tolerance
+    (1e-4: float32 against float64; with noise, each robot's noise tolerance) either may be the
+    one taken, and so may its value."""
+    nbrs, d = survivors_graph(alive)
     dist = truth_distance(alive)
     tol = np.broadcast_to(np.asarray(tol, np.float64), (N,))
     allowed: list[set[int]] = [set() for _ in range(N)]
@@ -109,8 +108,8 @@ def truth_gradcast(alive: np.ndarray, tol: np.ndarray | float = 1e-4) -> list[se
             allowed[i] = {int(i)}
             continue
         js = nbrs[i]
-        best = np.min(dist[js] + tol[js])
-        for j in js[dist[js] - tol[js] <= best]:
+        via = dist[js] + d[i, js]
+        for j in js[via <= via.min() + tol[i] + tol[js]]:
             allowed[i] |= allowed[j]
     return allowed
 
@@ -123,7 +122,8 @@ def _gradcast_vs_nearest(allowed: list[set[int]], alive: np.ndarray) -> str:
     nearest = truth_nearest(alive)
     ambiguous = sum(len(a) > 1 for a in allowed)
     off = sum(len(a) == 1 and nearest[i] not in a for i, a in enumerate(allowed))
-    return f"{ambiguous} robots near a tie, {off} whose gradient leads to the farther source"
+    assert off == 0, f"{off} robots whose shortest path leads to another source than the nearest"
+    return f"{ambiguous} robots near a tie between sources"
 
 
 def truth_leader(alive: np.ndarray) -> np.ndarray:

@@ -157,32 +157,39 @@ def test_elect_leader_of_negated_ids_picks_the_greatest() -> None:
     assert sorted(leaders) == sorted(want)
 
 
+def owner(nbrs: list[np.ndarray], d: np.ndarray, sources: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Dijkstra from several sources at once: each robot's distance and its nearest source (the
+    one whose shortest path reaches it; on an exact tie, the one settled first)."""
+    dist = np.full(len(nbrs), np.inf)
+    own = np.full(len(nbrs), -1)
+    heap = [(0.0, int(s), int(s)) for s in sources]
+    for _, s, _ in heap:
+        dist[s], own[s] = 0.0, s
+    heapq.heapify(heap)
+    while heap:
+        du, u, src = heapq.heappop(heap)
+        if du > dist[u]:
+            continue
+        for v in nbrs[u]:
+            alt = du + d[u, v]
+            if alt < dist[v]:
+                dist[v], own[v] = alt, src
+                heapq.heappush(heap, (alt, int(v), src))
+    return dist, own
+
+
 @pytest.mark.parametrize(("n", "seed", "r"), [(80, 8, 2.0), (150, 9, 1.8)])
 def test_gradcast_carries_the_value_of_the_nearest_source(n: int, seed: int, r: float) -> None:
     pos = protoswarm.layouts.random(n, seed=seed)
     nbrs, d = geometry(pos, r)
     sources = np.array([0, n // 3, 2 * n // 3])
-    is_src = np.isin(np.arange(n), sources)
-    dist = dijkstra(nbrs, d, is_src)
-    # The paper's gradcast takes the value of the neighbour whose distance estimate is least, so
-    # the truth is: a source's own value, else that neighbour's result (it is strictly nearer).
-    val = 100.0 + np.arange(n)
-    truth = np.full(n, np.nan)
-    for i in np.argsort(dist):
-        if is_src[i]:
-            truth[i] = val[i]
-        elif np.isfinite(dist[i]):
-            truth[i] = truth[nbrs[i][np.argmin(dist[nbrs[i]])]]
+    dist, own = owner(nbrs, d, sources)
     src = " ".join(f"(= (id) {k})" for k in sources)
-    s = swarm(f"(gradcast (or {src}) (+ 100 (id)))", pos, r, 4 * hops(nbrs) + 8)
+    s = swarm(f"(gradcast (or {src}) (+ 100 (id)))", pos, r, 2 * hops(nbrs) + 4)
     got = s.outputs[:, 0]
     finite = np.isfinite(dist)
-    np.testing.assert_array_equal(got[finite], truth[finite])
-    # and that is the value of the source nearest by graph distance, wherever the nearest-estimate
-    # neighbour lies on a shortest path (almost everywhere)
-    nearest = np.array([min(sources, key=lambda k: dijkstra(nbrs, d, np.arange(n) == k)[i]) for i in range(n)])
-    agree = np.mean(got[finite] == val[nearest][finite])
-    assert agree > 0.9
+    assert finite.sum() > n // 2
+    np.testing.assert_array_equal(got[finite], 100.0 + own[finite])
 
 
 def test_gradcast_on_a_line_is_exactly_the_nearest_source() -> None:
@@ -286,8 +293,16 @@ def test_vector_fields_match_numpy(n: int, seed: int, r: float) -> None:
 
     g = grad_of(dist)
     contour = 0.5 * (1.5 - dist)[:, None] * g + np.stack([-g[:, 1], g[:, 0]], axis=1)
-    truths = [int_hood(nbrs, r, vec), int_hood(nbrs, r, spring(0.5 * r)), int_hood(nbrs, r, spring(0.7)),
-              g, -g, contour, grad_of(p[:, 0])]
+    # cluster-to: towards the neighbour that gives distance-to's minimum (dist[j] + d[i, j]); where
+    # two neighbours tie within float32 rounding, towards the one the VM picked
+    via = np.zeros((n, 2))
+    for i in range(1, n):
+        key = dist[nbrs[i]] + d[i, nbrs[i]]
+        near = nbrs[i][key <= key.min() + 1e-4]
+        got = out[i, 4]
+        via[i] = min((vec(i, j) for j in near), key=lambda v: float(np.abs(v - got).max()))
+    truths = [int_hood(nbrs, r, vec), int_hood(nbrs, r, spring(0.9 * r)), int_hood(nbrs, r, spring(0.7)),
+              g, via, contour, grad_of(p[:, 0])]
     # the distance fields are finite only where robot 0 is reachable (with all neighbours)
     ok = np.array([np.isfinite(dist[i]) and np.all(np.isfinite(dist[nbrs[i]])) for i in range(n)])
     names = ["cluster", "disperse", "disperse 0.7", "disperse-from", "cluster-to", "contour-field", "grad x"]
@@ -308,12 +323,12 @@ def test_cover_light_disperses_among_lit_neighbours_and_wanders_elsewhere() -> N
     lit = light > 0.5
     # inside (if (is-light) (disperse) ...) only lit neighbours take part
     lit_nbrs = [js[lit[js]] for js in nbrs]
-    want = int_hood(lit_nbrs, r, lambda i, j: (1 - 0.5 * r / d[i, j]) * (p[j] - p[i]))
+    want = int_hood(lit_nbrs, r, lambda i, j: (1 - 0.9 * r / d[i, j]) * (p[j] - p[i]))
     np.testing.assert_allclose(s.velocity[lit], want[lit], rtol=1e-4, atol=1e-4)
     dark = s.velocity[~lit]
     assert np.all(np.abs(dark) <= 0.1) and np.any(dark != 0)
     # and the lit robots' answer is not what all neighbours would give
-    everyone = int_hood(nbrs, r, lambda i, j: (1 - 0.5 * r / d[i, j]) * (p[j] - p[i]))
+    everyone = int_hood(nbrs, r, lambda i, j: (1 - 0.9 * r / d[i, j]) * (p[j] - p[i]))
     assert not np.allclose(everyone[lit], want[lit], atol=1e-3)
 
 
