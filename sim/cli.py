@@ -7,6 +7,9 @@ here by the checkers sim/scenario.py uses for scenario files, so every bad value
 message naming the option, and exit status 1. The world is, lowest first: the defaults, the
 scenario file (--scenario), the options given; a repeatable option replaces its whole list.
 
+A scenario's metrics (or --metric's) are the recording.metric functions: the summary, the JSON
+(--json), the CSV time series (--csv) and a rerun recording all report the values they return.
+
 --backend emulated runs the same world on emulated SwarmBots (sim/emulated.py: the firmware
 image for --target under unicorn) and writes the same JSON. What the emulated swarm cannot
 honour (asynchronous rounds, failures, another budget, a recording, ...) is a usage error:
@@ -16,9 +19,11 @@ honour (asynchronous rounds, failures, another budget, a recording, ...) is a us
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +50,7 @@ class UsageError(Exception):
 
 
 BACKENDS = ("native", "emulated")
+Metrics = dict[str, Callable[[Any], float]]  # name -> recording.metric's fn(swarm)
 
 
 # option -> (field, parser of its text); the parsed value goes through scenario.WORLD / RUN's
@@ -114,6 +120,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     out = parser.add_argument_group("output")
     _add(out, "--json", "PATH|-", "write the results as JSON to PATH (- for stdout)")
     _add(out, "--every", "K", "also report every K rounds: snapshots in the JSON, a line in the summary")
+    _add(out, "--csv", "PATH", "write a time series to PATH: a row per round (every K rounds with --every) "
+         "of the failed and alive robots, each metric, and the output's and each probe's mean, min, max")
+    _add(out, "--metric", "NAME=SPEC", "a metric to report, SPEC as in a scenario's metrics, e.g. "
+         "'leaders={\"count\":\"output\",\"equals\":0}' (repeatable; replaces the scenario's)", append=True)
     out.add_argument("--quiet", action="store_true", help="no progress bar on stderr (and, with --backend "
                      "emulated, no instruction counts)")
     recording.add_arguments(parser)
@@ -290,6 +300,26 @@ def fields_of(args: argparse.Namespace) -> tuple[dict[str, Any], scn.Scenario | 
     return fields, sc
 
 
+def metrics_of(args: argparse.Namespace, sc: scn.Scenario | None) -> Metrics:
+    """The run's metrics: --metric's if given, else the scenario's."""
+    given = getattr(args, "metric", None)
+    if not given:
+        return dict(sc.metrics) if sc is not None else {}
+    out: Metrics = {}
+    for text in given:
+        name, sep, spec = text.partition("=")
+        if not sep:
+            raise CliError(f"--metric must be NAME=SPEC, SPEC a JSON object like {{\"mean\": \"output\"}}, "
+                           f"got {text!r}")
+        try:
+            out[name] = scn.metric_of(name, json.loads(spec))
+        except json.JSONDecodeError as e:
+            raise CliError(f"--metric {name}: SPEC is not JSON: {e.msg}, got {spec!r}") from None
+        except scn.FieldError as e:
+            raise CliError(f"--metric {text}: {e}") from None
+    return out
+
+
 # the world ----------------------------------------------------------------------------------
 
 def world_of(fields: dict[str, Any]) -> World:
@@ -372,15 +402,29 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
+def _probes(swarm: Any) -> dict[str, np.ndarray]:
+    """Each probe's (N, width) values (none on the emulated backend)."""
+    return {p: np.asarray(swarm.probe(p)) for p in getattr(swarm, "probe_names", ())}
+
+
+def _probe_json(row: np.ndarray) -> float | str | list[float | str]:
+    """One robot's probe: a number for a probe of width 1, else a list."""
+    values = [json_number(float(x)) for x in row]
+    return values[0] if len(values) == 1 else values
+
+
 def results(swarm: Any) -> list[dict[str, Any]]:
     pos, rgb = swarm.positions, swarm.rgb
     alive = getattr(swarm, "alive", None)
+    probes = _probes(swarm)
     out = []
     for i in range(swarm.n):
         r = {"id": i, "position": [json_number(float(pos[i, 0])), json_number(float(pos[i, 1]))],
              "value": _jsonable(swarm.value(i)), "rgb": [json_number(float(c)) for c in rgb[i]]}
         if alive is not None:
             r["alive"] = bool(alive[i])
+        if probes:
+            r["probes"] = {p: _probe_json(v[i]) for p, v in probes.items()}
         out.append(r)
     return out
 
@@ -389,19 +433,38 @@ def _fmt(v: np.ndarray) -> str:
     return " ".join(f"{x:.4g}" for x in v)
 
 
-def _finite_line(swarm: Any) -> str:
-    o = np.asarray(swarm.outputs)
+def _finite_stats(swarm: Any, values: np.ndarray) -> str | None:
+    """'K; min .., mean .., max ..' over the K robots that are alive (not failed by an event) and
+    whose columns are all finite, or None when there are none."""
+    v = np.asarray(values)
     alive = getattr(swarm, "alive", None)
     if alive is not None:
-        o = o[np.asarray(alive, bool)]
-    finite = o[np.isfinite(o).all(axis=1)]
+        v = v[np.asarray(alive, bool)]
+    finite = v[np.isfinite(v).all(axis=1)]
     if not len(finite):
-        return "no finite outputs"
-    return (f"finite outputs: {len(finite)}; min {_fmt(finite.min(axis=0))}, mean "
-            f"{_fmt(finite.mean(axis=0))}, max {_fmt(finite.max(axis=0))}")
+        return None
+    return (f"{len(finite)}; min {_fmt(finite.min(axis=0))}, mean {_fmt(finite.mean(axis=0))}, "
+            f"max {_fmt(finite.max(axis=0))}")
 
 
-def _summary(swarm: Any, mode: str, out: Any) -> None:
+def _finite_line(swarm: Any) -> str:
+    stats = _finite_stats(swarm, swarm.outputs)
+    return f"finite outputs: {stats}" if stats else "no finite outputs"
+
+
+def _metric_values(swarm: Any, metrics: Metrics) -> dict[str, float]:
+    try:
+        return recording.metric_values(metrics, swarm)
+    except recording.RecordingError as e:
+        raise CliError(str(e)) from None
+
+
+def _metrics_json(swarm: Any, metrics: Metrics) -> dict[str, float | str]:
+    """The metrics as JSON: float64 as they are (they are not a float32 VM's), "nan" or "inf" else."""
+    return {k: v if math.isfinite(v) else json_number(v) for k, v in _metric_values(swarm, metrics).items()}
+
+
+def _summary(swarm: Any, mode: str, metrics: Metrics, out: Any) -> None:
     o = swarm.outputs
     t = getattr(swarm, "time", None)
     when = f", {t:.4g} s simulated" if isinstance(t, (int, float)) else ""
@@ -421,18 +484,83 @@ def _summary(swarm: Any, mode: str, out: Any) -> None:
         print(f"  robot {i}: {json.dumps(_jsonable(swarm.value(i)))}", file=out)
     if swarm.n > 5:
         print(f"  ... ({swarm.n - 5} more; --json for all)", file=out)
+    for name, value in _metric_values(swarm, metrics).items():
+        print(f"metric {name}: {value:.6g}", file=out)
+    for name, values in _probes(swarm).items():
+        stats = _finite_stats(swarm, values)
+        print(f"probe {name}: finite {stats}" if stats else f"probe {name}: no finite values", file=out)
+
+
+def _stat_names(name: str, width: int) -> list[str]:
+    """The CSV columns of recording.summary's [mean, min, max] per column: NAME_mean, ... for one
+    column, NAME_mean_0, NAME_min_0, NAME_max_0, NAME_mean_1, ... for several."""
+    stats = ("mean", "min", "max")
+    return [f"{name}_{s}" for s in stats] if width == 1 else [f"{name}_{s}_{k}" for k in range(width) for s in stats]
+
+
+class Series:
+    """The --csv time series: a row for round 0, every `every` rounds after, and the last round.
+    It opens its file at once, so an unwritable path fails before the run."""
+
+    def __init__(self, path: Path, swarm: Any, metrics: Metrics, every: int) -> None:
+        self.metrics, self.every = metrics, every
+        self.probes = list(getattr(swarm, "probe_names", ()))
+        header = ["round", "seconds", "failed", "alive", *metrics,
+                  *_stat_names("output", np.asarray(swarm.outputs).shape[1])]
+        for p in self.probes:
+            header += _stat_names(f"probe.{p}", swarm.probe(p).shape[1])
+        clash = sorted({h for h in header if header.count(h) > 1})
+        if clash:
+            raise CliError(f"--csv: metric {clash[0]!r} is also the name of another column; rename it")
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self.file = open(path, "w", newline="", encoding="utf-8")
+        except OSError as e:
+            where = f"{e.filename}: " if e.filename and Path(e.filename) != path else ""  # a parent in the way
+            raise CliError(f"--csv: cannot write {path}: {where}{e.strerror}") from None
+        self.writer = csv.writer(self.file)
+        self.writer.writerow(header)
+        self.last: int | None = None  # the last round written
+
+    def record(self, swarm: Any) -> None:
+        """Write the swarm's row if its round is due."""
+        rnd = int(swarm.round)
+        if self.last is None or rnd >= self.last - self.last % self.every + self.every:
+            self._write(swarm)
+
+    def _write(self, swarm: Any) -> None:
+        live = recording.live(swarm)
+        alive = getattr(swarm, "alive", None)
+        row: list[Any] = [int(swarm.round), round(float(swarm.time), 6), int(swarm.failed),
+                          swarm.n if alive is None else int(np.count_nonzero(alive)),
+                          *_metric_values(swarm, self.metrics).values(),
+                          *recording.summary(np.asarray(swarm.outputs)[live])]
+        for p in self.probes:
+            row += recording.summary(np.asarray(swarm.probe(p))[live])
+        self.writer.writerow(row)
+        self.last = int(swarm.round)
+
+    def close(self, swarm: Any) -> None:
+        """Write the last round's row if it is not written yet, and close the file."""
+        if self.file.closed:
+            return
+        try:
+            if self.last != int(swarm.round):
+                self._write(swarm)
+        finally:
+            self.file.close()
 
 
 # running ------------------------------------------------------------------------------------
 
 def _run(swarm: Any, fields: dict[str, Any], period: float, bar: progress.Progress, every: int | None,
-         on_snapshot: Any, rec: recording.Recorder | None = None) -> None:
+         on_snapshot: Any, samplers: list[recording.Recorder | Series]) -> None:
     """Run for the fields' rounds or seconds, calling bar.update, on_snapshot (every K rounds) and
-    the rerun recorder (which records its due rounds)."""
+    each sampler, the CSV series and the rerun recorder (which write their due rounds)."""
     seconds = fields.get("seconds")
     total = bar.total
     step = progress.every(total) if bar.enabled else None
-    for k in (every, rec.every if rec is not None else None):
+    for k in (every, *(s.every for s in samplers)):
         if k is not None:
             step = k if step is None else math.gcd(step, k)
     last_snap = [0]
@@ -442,8 +570,8 @@ def _run(swarm: Any, fields: dict[str, Any], period: float, bar: progress.Progre
         if every is not None and s.round >= last_snap[0] + every:
             last_snap[0] = s.round - s.round % every
             on_snapshot(s)
-        if rec is not None:
-            rec.record(s)
+        for sampler in samplers:
+            sampler.record(s)
 
     kw: dict[str, Any] = {"seconds": seconds} if seconds is not None else {
         "rounds": fields.get("rounds", DEFAULT_ROUNDS)}
@@ -457,6 +585,7 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
 
     try:
         fields, sc = fields_of(args)
+        metrics = metrics_of(args, sc)
         if program_bytes is None:
             program_bytes = sc.program_bytes() if sc is not None else None
             if program_bytes is None:
@@ -490,26 +619,35 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
                 t = getattr(s, "time", None)
                 if isinstance(t, (int, float)):
                     snap["seconds"] = json_number(t)
+                if metrics:
+                    snap["metrics"] = _metrics_json(s, metrics)
                 snapshots.append(snap)
             else:
                 bar.close()
-                print(f"round {s.round}: {_finite_line(s)}", file=sys.stdout)
+                values = ", ".join(f"{k} {v:.6g}" for k, v in _metric_values(s, metrics).items())
+                print(f"round {s.round}: {_finite_line(s)}" + (f"; {values}" if values else ""), file=sys.stdout)
 
+        _metric_values(swarm, metrics)  # a metric of a probe the program lacks fails now, not after the run
+        samplers: list[recording.Recorder | Series] = []  # closed (their last round written) even on errors
         try:
-            rec = recording.attach(swarm, args, metrics=sc.metrics if sc is not None else None)
-        except recording.RecordingError as e:
-            raise CliError(str(e)) from None
-        try:
+            if args.csv is not None:
+                samplers.append(Series(Path(args.csv), swarm, metrics, every or 1))
+            try:
+                rec = recording.attach(swarm, args, metrics=metrics)
+            except recording.RecordingError as e:
+                raise CliError(str(e)) from None
             if rec is not None:
-                rec.record(swarm)  # the state before the first round
+                samplers.append(rec)
+            for sampler in samplers:
+                sampler.record(swarm)  # the state before the first round
             with bar:
-                _run(swarm, fields, period, bar, every, on_snapshot, rec)
+                _run(swarm, fields, period, bar, every, on_snapshot, samplers)
         finally:
-            if rec is not None:
-                rec.close(swarm)
+            for sampler in samplers:
+                sampler.close(swarm)
         report = instruction_report(swarm) if emulated and not args.quiet else None
         if args.json is None:
-            _summary(swarm, mode, sys.stdout)
+            _summary(swarm, mode, metrics, sys.stdout)
             if report:
                 print(report, file=sys.stdout)
             return 0
@@ -524,6 +662,8 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
             doc["seconds"] = json_number(t)
         if sc is not None:
             doc["scenario"] = str(sc.path)
+        if metrics:
+            doc["metrics"] = _metrics_json(swarm, metrics)
         doc["results"] = results(swarm)
         if every is not None:
             doc["snapshots"] = snapshots

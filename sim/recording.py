@@ -103,7 +103,8 @@ def colour_map(values: np.ndarray) -> tuple[np.ndarray, float, float]:
 
 def summary(values: np.ndarray) -> list[float]:
     """[mean, min, max] of each column's finite values (NaN when a column has none)."""
-    v = np.asarray(values, np.float64).reshape(values.shape[0], -1)
+    v = np.asarray(values, np.float64)
+    v = v[:, None] if v.ndim == 1 else v
     out: list[float] = []
     for k in range(v.shape[1]):
         f = v[:, k][np.isfinite(v[:, k])]
@@ -162,7 +163,14 @@ def _strips(segments: np.ndarray) -> Any:
 # metrics: a scenario's (or a caller's) numbers to plot, fn(swarm) -> float ------------------
 
 def _column(swarm: Any, name: str) -> np.ndarray:
-    return np.asarray(swarm.outputs if name == "output" else swarm.probe(name), np.float64)[:, 0]
+    if name == "output":
+        return np.asarray(swarm.outputs, np.float64)[:, 0]
+    names = getattr(swarm, "probe_names", None)
+    if names is None:  # the emulated swarm
+        raise RecordingError(f"probe {name!r}: the emulated backend reports no probes")
+    if name not in names:
+        raise RecordingError(f"no probe named {name!r} (the program's probes: {', '.join(names) or 'none'})")
+    return np.asarray(swarm.probe(name), np.float64)[:, 0]
 
 
 def metric(spec: dict[str, Any]) -> Callable[[Any], float]:
@@ -174,12 +182,12 @@ def metric(spec: dict[str, Any]) -> Callable[[Any], float]:
     keys = set(spec)
     if keys <= {"count", "equals"} and "count" in keys:
         name, value = str(spec["count"]), float(spec.get("equals", 1.0))
-        return lambda s: float(np.count_nonzero((_column(s, name) == value) & _alive(s)))
+        return lambda s: float(np.count_nonzero((_column(s, name) == value) & live(s)))
     if keys == {"mean"}:
         name = str(spec["mean"])
 
         def mean(s: Any) -> float:
-            v = _column(s, name)[_alive(s)]
+            v = _column(s, name)[live(s)]
             v = v[np.isfinite(v)]
             return float(v.mean()) if v.size else math.nan
         return mean
@@ -187,7 +195,7 @@ def metric(spec: dict[str, Any]) -> Callable[[Any], float]:
         name, sources = str(spec["error"]), np.asarray(spec["distance_to"], np.int64).reshape(-1)
 
         def error(s: Any) -> float:
-            alive = _alive(s)
+            alive = live(s)
             src = sources[(sources >= 0) & (sources < s.n)]
             src = src[alive[src]]
             v = _column(s, name)
@@ -202,6 +210,18 @@ def metric(spec: dict[str, Any]) -> Callable[[Any], float]:
         return error
     raise RecordingError(f"a metric is {{'count': PROBE, 'equals': V}}, {{'mean': PROBE}} or "
                          f"{{'error': PROBE, 'distance_to': [ids]}}, got {spec!r}")
+
+
+def metric_values(metrics: dict[str, Callable[[Any], float]], swarm: Any) -> dict[str, float]:
+    """Each metric's value now: what the recording plots and psc sim reports (RecordingError names
+    a metric that cannot read this swarm)."""
+    out: dict[str, float] = {}
+    for name, fn in metrics.items():
+        try:
+            out[name] = float(fn(swarm))
+        except RecordingError as e:
+            raise RecordingError(f"metric {name!r}: {e}") from None
+    return out
 
 
 # what a swarm says about its world, old API (positions) and new (swarm.world) alike ----------
@@ -225,7 +245,8 @@ def _comm_range(swarm: Any, world: Any) -> float:
     return float(sw.comm_range) if sw is not None and hasattr(sw, "comm_range") else 2.0
 
 
-def _alive(swarm: Any) -> np.ndarray:
+def live(swarm: Any) -> np.ndarray:
+    """(N,) bool: the robots not failed by an event whose latest round ran without a VM error."""
     alive = getattr(swarm, "alive", None)
     ok = np.asarray(swarm.status) == 0
     return ok if alive is None else ok & np.asarray(alive, bool)
@@ -384,7 +405,7 @@ class Recorder:
             world_vel = np.stack([vel[:, 0] * c - vel[:, 1] * s, vel[:, 0] * s + vel[:, 1] * c], axis=1)
             send("world/robots/velocity", rr.Arrows2D.columns(origins=pos, vectors=world_vel), n)
         self._moving = moving
-        alive = _alive(swarm)
+        alive = live(swarm)
         failed = np.flatnonzero(~alive)
         send("world/robots/failed", rr.Points2D.columns(positions=pos[failed]), len(failed))
         rr.send_columns("plots/failed", indexes=index, columns=rr.Scalars.columns(scalars=[float(len(failed))]),
@@ -395,9 +416,9 @@ class Recorder:
         self._field("output", np.asarray(swarm.outputs), pos, index)
         for p in self.probe_names:
             self._field(f"probes/{p}", np.asarray(swarm.probe(p)), pos, index)
-        for name, fn in self.metrics.items():
+        for name, value in metric_values(self.metrics, swarm).items():
             rr.send_columns(f"plots/metrics/{name}", indexes=index,
-                            columns=rr.Scalars.columns(scalars=[float(fn(swarm))]), recording=rec)
+                            columns=rr.Scalars.columns(scalars=[value]), recording=rec)
         self.rounds.append(rnd)
         self.seconds += time.perf_counter() - start
         return True

@@ -28,7 +28,8 @@ class ScenarioError(ValueError):
 
 
 class FieldError(ValueError):
-    """A bad value for one field; the message starts with "must" (the caller names the field)."""
+    """A bad value for one field; the message starts with "must" (the caller names the field), or
+    for a metric with its name."""
 
 
 # values: each checker takes a JSON value (or one parsed from the command line) and returns it
@@ -240,7 +241,7 @@ class Scenario:
     expr: str | None = None
     description: str = ""
     fields: dict[str, Any] = field(default_factory=dict)
-    metrics: dict[str, Callable[[Any], float]] = field(default_factory=dict)  # plotted in rerun recordings
+    metrics: dict[str, Callable[[Any], float]] = field(default_factory=dict)  # reported and recorded by psc sim
 
     def program_bytes(self) -> bytes | None:
         """The compiled program, or None when the scenario names none. Raises ScenarioError for
@@ -321,22 +322,32 @@ def from_dict(doc: Any, path: str | Path = "<scenario>") -> Scenario:
 
 
 def _metrics(value: Any, path: Path) -> dict[str, Callable[[Any], float]]:
-    from .recording import RecordingError, metric
-
     if not isinstance(value, dict):
         raise ScenarioError(f"{path}: 'metrics' must be an object of name: metric, got {_show(value)}")
     out = {}
     for name, spec in value.items():
-        if not re.fullmatch(r"[A-Za-z0-9_.-]+", str(name)):
-            raise ScenarioError(f"{path}: metric name {name!r}: use letters, digits, '_', '-' or '.' "
-                                "(it names a plot in the recording)")
-        if not isinstance(spec, dict):
-            raise ScenarioError(f"{path}: metric {name!r} must be an object, got {_show(spec)}")
         try:
-            out[str(name)] = metric(spec)
-        except RecordingError as e:
-            raise ScenarioError(f"{path}: metric {name!r}: {e}") from None
+            out[str(name)] = metric_of(name, spec)
+        except FieldError as e:
+            raise ScenarioError(f"{path}: {e}") from None
     return out
+
+
+def metric_of(name: Any, spec: Any) -> Callable[[Any], float]:
+    """The metric NAME: SPEC of a scenario's "metrics" (or psc sim --metric), as recording.metric
+    builds it; FieldError names the metric."""
+    from .recording import RecordingError
+    from .recording import metric as build
+
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", str(name)):
+        raise FieldError(f"metric name {name!r}: use letters, digits, '_', '-' or '.' "
+                         "(it names a plot in the recording and a CSV column)")
+    if not isinstance(spec, dict):
+        raise FieldError(f"metric {name!r} must be an object, got {_show(spec)}")
+    try:
+        return build(spec)
+    except RecordingError as e:
+        raise FieldError(f"metric {name!r}: {e}") from None
 
 
 def layout_of(fields: dict[str, Any]) -> Any:

@@ -96,6 +96,22 @@ def test_instruction_report(capsys):
     assert "instructions" not in capsys.readouterr().out
 
 
+def test_csv_and_metrics_equal_native(tmp_path, capsys):
+    """--csv and --metric: the emulated series is the native one, row for row; a metric of a probe
+    (which the emulated swarm does not report) fails before the run."""
+    argv = ["-e", "(distance-to (= (id) 0))", "--robots", "9", "--layout", "grid", "--comm-range", "1.01",
+            "--sync", "--rounds", "6", "--metric", 'leaders={"count":"output","equals":0}']
+    native, emulated = tmp_path / "native.csv", tmp_path / "emulated.csv"
+    a = run_json([*argv, "--csv", str(native)], capsys)
+    b = run_json([*argv, "--backend", "emulated", "--quiet", "--csv", str(emulated)], capsys)
+    assert a == b and a["metrics"] == {"leaders": 1}
+    assert native.read_text() == emulated.read_text() and len(native.read_text().splitlines()) == 1 + 7
+    rc = psc_main(["sim", "-e", "(probe 'd (id))", "--robots", "2", "--sync", "--rounds", "1", "--backend",
+                   "emulated", "--quiet", "--metric", 'x={"mean":"d"}'])
+    err = capsys.readouterr().err
+    assert rc == 1 and err == "psc sim: metric 'x': probe 'd': the emulated backend reports no probes\n"
+
+
 @pytest.mark.parametrize("argv, message", [
     ([], "--backend emulated runs lockstep rounds only (a sync world)"),        # the default is async
     (["--async"], "add --sync"),
