@@ -112,6 +112,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _add(world, "--radius", "M", "robot radius in metres")
     _add(world, "--max-speed", "V", "top speed in m/s")
     _add(world, "--heading", "random|zero|RADIANS", "which way robots face at the start")
+    _add(world, "--drive", "ID:FILE.csv", "move robot ID along the timed waypoints of FILE ('t,x,y' lines: "
+         "seconds, metres), as the paper's radio-controlled leader; its program still runs (repeatable)",
+         append=True)
     for action, what in (("fail", "fail"), ("revive", "reboot"), ("arrive", "arrive (absent until then)")):
         _add(world, f"--{action}", "TIME:FRACTION|IDS", f"robots that {what} at TIME seconds: a "
              "fraction of the swarm (0.2 or 20%%, chosen by the seed) or ids (3 or 0,4,10-19) "
@@ -218,6 +221,17 @@ def _plain(text: str, flag: str) -> Any:
     return _num(text)
 
 
+def _drive(text: str, flag: str) -> Any:
+    robot, sep, path = text.partition(":")
+    if not sep or not path:
+        raise CliError(f"{flag} must be ID:FILE.csv, got {text!r}")
+    try:
+        way = layouts.path_from_csv(path)
+    except layouts.LayoutError as e:
+        raise CliError(f"{flag} {e}") from None
+    return {"robot": _num(robot), "path": way.tolist()}
+
+
 def _layout(text: str, flag: str) -> Any:
     if text in layouts.NAMES or text.lower().endswith(".csv"):
         return text
@@ -239,7 +253,7 @@ OPTIONS: dict[str, tuple[str, Any]] = {
     "obstacle": ("obstacles", _obstacle), "light": ("lights", _light), "button": ("buttons", _button),
     "radius": ("radius", _plain), "max_speed": ("max_speed", _plain), "heading": ("heading", _plain),
     "fail": ("events", _event("fail")), "revive": ("events", _event("revive")),
-    "arrive": ("events", _event("arrive")),
+    "arrive": ("events", _event("arrive")), "drive": ("drive", _drive),
 }
 
 

@@ -6,9 +6,10 @@ for `target` (protoswarm.firmware.build) running in its own emulated core; its r
 and wheels are the model's registers (protoswarm.firmware.machine), fed from the same world as
 the native runner's and with its float32 arithmetic: neighbours within comm_range by float32
 squared distance, increasing id, range sqrtf(dx^2 + dy^2), relative position (dx, dy) turned
-into the robot's frame by its heading; velocity goals moved through the world once per round
-(clamped to max_speed, refused by walls and obstacles, which raises bump); lights and button
-presses as the world's. So for the same program, world and seed every robot's output, LED and
+into the robot's frame by its heading; the world's physics once per round
+by the simulator's own C (ps_world_move on a native Swarm of the same world: velocity goals
+clamped to max_speed, walls, obstacles, robot-robot contact and bump, scripted robots, lights);
+button presses as the world's. So for the same program, world and seed every robot's output, LED and
 velocity goal equal the native Swarm's bit for bit, with nbr_capacity the same on both (NaNs
 too: the VM gives every NaN it lets out one pattern, vm/ps_math.h's ps_canon_nans).
 
@@ -37,8 +38,8 @@ import numpy as np
 from ..compiler.bytecode import Bytecode
 from ..firmware.build import TARGETS, cache_build
 from ..firmware.machine import FirmwareHalted, Image, Machine, R
-from ..native import DEFAULT_BUDGET, Program, status_name
-from .swarm import shaped
+from ..native import DEFAULT_BUDGET, Program, lib, status_name
+from .swarm import Swarm, shaped
 from .world import World
 
 U32 = 0xFFFFFFFF
@@ -71,10 +72,6 @@ def _turn(h: np.float32) -> tuple[np.float32, np.float32]:
     return F32(c.value), F32(s.value)
 
 
-def _clamp(v: np.float32, lo: np.float32, hi: np.float32) -> np.float32:
-    return lo if v < lo else hi if v > hi else v
-
-
 class EmulatedSwarm:
     """Robots at `positions` (N x 2, metres), each an emulated SwarmBot running `program`.
 
@@ -98,7 +95,6 @@ class EmulatedSwarm:
         if pos.ndim != 2 or pos.shape[1] != 2:
             raise ValueError(f"positions must be an N x 2 array, got shape {pos.shape}")
         self.n = n = pos.shape[0]
-        self._pos = pos
         self.comm_range = float(comm_range)
         self.period_us = int(round(period * 1e6))
         self.seed = int(seed) & U32
@@ -106,14 +102,11 @@ class EmulatedSwarm:
         self.cpu_hz = TARGETS[target]["cpu_hz"] if target in TARGETS else 0
         self.world = World(layout=pos, sync=True, max_speed=0.0, heading="zero", comm_range=self.comm_range,
                            period=self.period_us * 1e-6)
-        # the world model (from_world sets it from a World): headings, motion, lights, presses
-        self._heading = np.zeros(n, np.float32)
+        # The world's physics is the simulator's own C (ps_world_move on a native Swarm of the same
+        # world, whose rounds never run): positions, headings, motion, contact, scripts, bump and
+        # lights live in its arrays. from_world replaces it with the World's.
+        self._physics = Swarm(program, self.world.replace(threads=1), seed=seed)
         self._turns = [(F32(1.0), F32(0.0))] * n
-        self._max_speed, self._radius = F32(0.0), F32(0.05)
-        self._arena: np.ndarray | None = None
-        self._circles = np.zeros((0, 3), np.float32)
-        self._rects = np.zeros((0, 4), np.float32)
-        self._lights = np.zeros((0, 5), np.float32)
         self._timeline: list[tuple[int, int, str, np.ndarray]] = []
         self._presses = np.zeros(n, np.int32)
         if nbr_capacity is None:
@@ -135,12 +128,8 @@ class EmulatedSwarm:
         self._inject: list[list[tuple[bytes, float, float, float]]] = [[] for _ in range(n)]
         self._out = np.zeros((n, self.program.out_width), np.float32)
         self._rgb = np.zeros((n, 3), np.float32)
-        self._vel = np.zeros((n, 2), np.float32)
         self._status = np.zeros(n, np.int32)
         self._alive = np.ones(n, np.uint8)
-        self.light = np.zeros(n, np.float32)
-        self.button = np.zeros(n, np.float32)
-        self.bump = np.zeros(n, np.float32)
         self._insns: list[list[int]] = [[] for _ in range(n)]
 
     @classmethod
@@ -150,8 +139,6 @@ class EmulatedSwarm:
         and neighbour capacity the native Swarm(program, world, seed=seed) starts with, its walls,
         obstacles, radius and max_speed. Raises Unsupported for a world the firmware cannot run
         as the simulator does, ValueError for a world the simulator refuses."""
-        from .swarm import Swarm
-
         if not world.sync:
             raise Unsupported("sync", "runs lockstep rounds only (a sync world): the firmware has no model "
                                       "of the asynchronous clocks and radio yet")
@@ -172,16 +159,8 @@ class EmulatedSwarm:
         swarm = cls(program, native.positions, comm_range=world.comm_range, seed=seed, period=period_us * 1e-6,
                     nbr_capacity=cap, target=target, count=count)
         swarm.world = world
-        swarm._heading = np.array(native.heading, np.float32)
-        swarm._turns = [_turn(h) for h in swarm._heading]
-        swarm._max_speed, swarm._radius = F32(world.max_speed), F32(world.radius)
-        arena = world.arena_rect()
-        swarm._arena = None if arena is None else np.array(arena, np.float32)
-        swarm._circles = np.array(world.circles(), np.float32).reshape(-1, 3)
-        swarm._rects = np.array(world.rectangles(), np.float32).reshape(-1, 4)
-        swarm._lights = np.array(world.light_sources(), np.float32).reshape(-1, 5)
-        swarm.light[:] = native.light
-        swarm.button[:] = native.button
+        swarm._physics = native
+        swarm._turns = [_turn(h) for h in native.heading]
         # the presses still to come, and those under way, as the simulator scheduled them
         swarm._timeline = list(native._timeline)
         if native._presses is not None:
@@ -191,7 +170,7 @@ class EmulatedSwarm:
     # geometry: the native runner's float32 arithmetic
 
     def _geometry(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        p = self._pos
+        p = self.positions
         dx = p[:, 0] - p[i, 0]
         dy = p[:, 1] - p[i, 1]
         dd = dx * dx + dy * dy
@@ -204,53 +183,6 @@ class EmulatedSwarm:
 
     def _degrees(self) -> np.ndarray:
         return np.array([len(self._geometry(i)[0]) for i in range(self.n)])
-
-    # the world: sim/motion.c's arithmetic, in float32
-
-    def _overlaps(self, x: np.float32, y: np.float32) -> bool:
-        r = self._radius
-        a = self._arena
-        if a is not None and (x - r < a[0] or y - r < a[1] or x + r > a[2] or y + r > a[3]):
-            return True
-        for c in self._circles:
-            dx, dy, rr = x - c[0], y - c[1], c[2] + r
-            if dx * dx + dy * dy < rr * rr:
-                return True
-        for q in self._rects:
-            dx, dy = x - _clamp(x, q[0], q[2]), y - _clamp(y, q[1], q[3])
-            if (q[0] < x < q[2] and q[1] < y < q[3]) or dx * dx + dy * dy < r * r:
-                return True
-        return False
-
-    def _move(self, i: int) -> None:
-        vx, vy = self._vel[i]
-        if (vx == 0.0 and vy == 0.0) or not (math.isfinite(vx) and math.isfinite(vy)):
-            return
-        cs, sn = self._turns[i]
-        dt = F32(self.period_us) * F32(1e-6)      # (float)tick_us * 1e-6f: a sync tick is the period
-        wx = cs * vx - sn * vy
-        wy = sn * vx + cs * vy
-        speed = np.sqrt(wx * wx + wy * wy)
-        if speed > self._max_speed:
-            s = self._max_speed / speed
-            wx *= s
-            wy *= s
-        nx = self._pos[i, 0] + wx * dt
-        ny = self._pos[i, 1] + wy * dt
-        if not (math.isfinite(nx) and math.isfinite(ny)) or self._overlaps(nx, ny):
-            self.bump[i] = 1.0
-            return
-        self._pos[i] = (nx, ny)
-
-    def _relight(self) -> None:
-        x, y = self._pos[:, 0], self._pos[:, 1]
-        best = np.zeros(self.n, np.float32)
-        for kind, sx, sy, r, level in self._lights:
-            dx, dy = x - sx, y - sy
-            d2, r2 = dx * dx + dy * dy, r * r
-            v = np.where(d2 <= r2, level, F32(0.0)) if kind == 0.0 else level / (F32(1.0) + d2 / r2)
-            best = np.where(v > best, v, best).astype(np.float32)
-        self.light[:] = np.where(best < F32(1.0), best, F32(1.0))
 
     def _apply_due(self) -> None:
         """Button presses due by now (sim/swarm.py's timeline, applied before the tick)."""
@@ -280,7 +212,7 @@ class EmulatedSwarm:
                 robot.deliver(pkt, k - 1, d, float(np.arctan2(y, x)), x, y)
             self._inject[i].clear()
             robot.set_sensors(float(self.light[i]), float(self.button[i]), float(self.bump[i]),
-                              (float(self._pos[i, 0]), float(self._pos[i, 1])))
+                              (float(self.positions[i, 0]), float(self.positions[i, 1])))
             robot.instructions = 0
             out = robot.round(k, ((k - 1) * self.period_us) & U32)
             if self.counting:
@@ -291,15 +223,11 @@ class EmulatedSwarm:
             self._status[i] = st["round_status"]
             self._out[i] = robot.output(st)
             self._rgb[i] = robot.rgb()
-            self._vel[i] = robot.velocity()
+            self.velocity[i] = robot.velocity()
         self._sent = sent
-        if self._max_speed > 0.0:
-            with np.errstate(all="ignore"):
-                for i in range(self.n):
-                    self._move(i)
-        if len(self._lights):
-            with np.errstate(all="ignore"):
-                self._relight()
+        # the tick of the round just run, [(k - 1) period, k period): its moves and lights
+        self._physics._w.now_us = (k - 1) * self.period_us
+        lib.ps_world_move(self._physics._w)
         self._round = k
 
     def run(self, rounds: float | None = None, seconds: float | None = None, every: float | None = None,
@@ -345,13 +273,32 @@ class EmulatedSwarm:
         """Simulated seconds elapsed."""
         return self._round * self.period_us * 1e-6
 
+    # the world's state: the physics swarm's arrays (writable, as Swarm's)
+
     @property
     def positions(self) -> np.ndarray:
-        return self._pos
+        return self._physics.positions
 
     @property
     def heading(self) -> np.ndarray:
-        return self._heading.copy()
+        return self._physics.heading
+
+    @property
+    def light(self) -> np.ndarray:
+        return self._physics.light
+
+    @property
+    def button(self) -> np.ndarray:
+        return self._physics.button
+
+    @property
+    def bump(self) -> np.ndarray:
+        return self._physics.bump
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """(N, 2) each robot's velocity goal (robot frame, m/s), as its firmware last set it."""
+        return self._physics.velocity
 
     @property
     def alive(self) -> np.ndarray:
@@ -367,10 +314,6 @@ class EmulatedSwarm:
     @property
     def rgb(self) -> np.ndarray:
         return self._rgb.copy()
-
-    @property
-    def velocity(self) -> np.ndarray:
-        return self._vel.copy()
 
     @property
     def status(self) -> np.ndarray:

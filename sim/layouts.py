@@ -42,31 +42,54 @@ def _rect(arena: Sequence[float]) -> tuple[float, float, float, float]:
 
 
 def random(n: int, seed: int = 0, arena: float | Sequence[float] | None = None,
-           obstacles: Sequence[Sequence[float]] = (), margin: float = 0.0) -> np.ndarray:
+           obstacles: Sequence[Sequence[float]] = (), margin: float = 0.0, clearance: float = 0.0) -> np.ndarray:
     """n robots uniform in an arena x arena square from the origin (default sqrt(n) metres: one
     robot per m²), or in a rectangle arena = (x0, y0, x1, y1). Robots are kept `margin` metres
     (a robot's radius) inside a rectangle and clear of obstacles: circles (x, y, r) and rectangles
-    (x0, y0, x1, y1), by drawing again where they fall (the same seed, the same positions)."""
+    (x0, y0, x1, y1), and no two centres closer than `clearance` (disks of that diameter do not
+    overlap), by drawing again where they fall (the same seed, the same positions; robots that
+    needed no second draw are where they would be without obstacles or clearance)."""
     n = _count(n)
+    rng = np.random.default_rng(seed)
     if arena is None or isinstance(arena, (int, float)):
         side = _arena(n, arena)
-        x0, y0, x1, y1 = 0.0, 0.0, side, side
-        if not obstacles:  # the historical layout, kept bit-for-bit
-            return np.random.default_rng(seed).uniform(0.0, side, size=(n, 2))
+        lo, hi = (0.0, 0.0), (side, side)
+        pos = rng.uniform(0.0, side, size=(n, 2))  # the historical layout, kept bit for bit
     else:
         x0, y0, x1, y1 = _rect(arena)
-        x0, y0, x1, y1 = x0 + margin, y0 + margin, x1 - margin, y1 - margin
-        if not (x0 < x1 and y0 < y1):
+        lo, hi = (x0 + margin, y0 + margin), (x1 - margin, y1 - margin)
+        if not (lo[0] < hi[0] and lo[1] < hi[1]):
             raise LayoutError(f"robots of radius {margin} do not fit in the arena {tuple(arena)}")
-    rng = np.random.default_rng(seed)
-    pos = np.empty((n, 2))
-    todo = np.arange(n)
+        pos = rng.uniform(lo, hi, size=(n, 2))
     for _ in range(1000):
-        pos[todo] = rng.uniform((x0, y0), (x1, y1), size=(len(todo), 2))
-        todo = todo[blocked(pos[todo], obstacles, margin)]
+        todo = np.flatnonzero(blocked(pos, obstacles, margin) | crowded(pos, clearance))
         if not len(todo):
             return pos
-    raise LayoutError(f"the obstacles leave no room for robots in the arena {(x0, y0, x1, y1)}")
+        pos[todo] = rng.uniform(lo, hi, size=(len(todo), 2))
+    raise LayoutError(f"no room for {n} robots {clearance:g} m apart clear of the obstacles in the arena "
+                      f"{(*lo, *hi)}")
+
+
+def crowded(pos: np.ndarray, clearance: float) -> np.ndarray:
+    """Which robots' centres are closer than `clearance` to a robot of lower index (as float32, as
+    the simulator sees them); none when clearance is 0."""
+    n = len(pos)
+    if not clearance > 0 or n < 2:
+        return np.zeros(n, bool)
+    from ..native import ffi, lib, ptr
+
+    p = np.ascontiguousarray(pos, np.float32)
+    cap = max(2 * n, 16)
+    arrays = {"cell_start": np.zeros(cap + 1, np.uint32), "order": np.zeros(n, np.uint32),
+              "cell_of": np.zeros(n, np.uint32)}
+    g = ffi.new("ps_grid *")
+    g.cap_cells = cap
+    for name, a in arrays.items():
+        setattr(g, name, ptr("uint32_t *", a))
+    lib.ps_grid_build(g, ptr("float *", p), n, clearance)
+    flags = np.zeros(n, np.uint8)
+    lib.ps_grid_crowded(g, ptr("float *", p), n, clearance, ptr("uint8_t *", flags))
+    return flags.astype(bool)
 
 
 def blocked(pos: np.ndarray, obstacles: Sequence[Sequence[float]], margin: float = 0.0) -> np.ndarray:
@@ -146,10 +169,10 @@ def by_name(name: str, n: int, seed: int = 0, spacing: float | None = None,
             arena: Sequence[float] | None = None, obstacles: Sequence[Sequence[float]] = (),
             margin: float = 0.0) -> np.ndarray:
     """A named layout (NAMES): random (in the arena rectangle when one is given, clear of the
-    obstacles), grid (spacing apart when given, else filling sqrt(n) m), hex, line (spacing apart,
-    default 1 m) or disk."""
+    obstacles, robots of radius `margin` not overlapping), grid (spacing apart when given, else
+    filling sqrt(n) m), hex, line (spacing apart, default 1 m) or disk."""
     if name == "random":
-        return random(n, seed, arena=arena, obstacles=obstacles, margin=margin)
+        return random(n, seed, arena=arena, obstacles=obstacles, margin=margin, clearance=2 * margin)
     if name == "grid":
         side = None if spacing is None else _spacing(spacing) * math.ceil(math.sqrt(_count(n)))
         return grid(n, arena=side)
@@ -165,30 +188,40 @@ def by_name(name: str, n: int, seed: int = 0, spacing: float | None = None,
 def from_csv(path: str | Path) -> np.ndarray:
     """Positions from a file of `x,y` lines (robot ids 0..N-1 in file order). The first line may be
     a header; blank lines are skipped. Errors name the file and the line."""
+    return _csv(path, ("x", "y"), "positions", "one 'x,y' line per robot")
+
+
+def path_from_csv(path: str | Path) -> np.ndarray:
+    """A scripted robot's waypoints (World.drive) from a file of `t,x,y` lines: seconds, metres."""
+    return _csv(path, ("t", "x", "y"), "waypoints", "one 't,x,y' line per waypoint")
+
+
+def _csv(path: str | Path, columns: tuple[str, ...], what: str, form: str) -> np.ndarray:
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as e:
         raise LayoutError(f"{path}: cannot read: {e}") from None
-    rows: list[tuple[float, float]] = []
+    rows: list[list[float]] = []
+    pattern = ",".join(columns)
     for lineno, line in enumerate(text.splitlines(), 1):
         if not line.strip():
             continue
         fields = [f.strip() for f in line.split(",")]
         try:
-            if len(fields) != 2:
+            if len(fields) != len(columns):
                 raise ValueError
-            x, y = float(fields[0]), float(fields[1])
+            row = [float(f) for f in fields]
         except ValueError:
             if not rows and lineno == _first_line(text):
                 continue  # a header
-            msg = f"{path}:{lineno}: expected 'x,y' (two numbers), got {line.strip()!r}"
+            msg = f"{path}:{lineno}: expected '{pattern}' ({len(columns)} numbers), got {line.strip()!r}"
             raise LayoutError(msg) from None
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise LayoutError(f"{path}:{lineno}: positions must be finite, got {line.strip()!r}")
-        rows.append((x, y))
+        if not all(math.isfinite(v) for v in row):
+            raise LayoutError(f"{path}:{lineno}: {what} must be finite, got {line.strip()!r}")
+        rows.append(row)
     if not rows:
-        raise LayoutError(f"{path}: no positions (expected one 'x,y' line per robot)")
+        raise LayoutError(f"{path}: no {what} (expected {form})")
     return np.array(rows, dtype=np.float64)
 
 

@@ -123,3 +123,42 @@ uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float ran
     }
     return count;
 }
+
+static uint32_t cell_index(double v, double v0, double cell, uint32_t count) {
+    const double f = floor((v - v0) / cell);
+    return f <= 0.0 ? 0u : f < (double)count ? (uint32_t)f : count - 1u;
+}
+
+void ps_grid_cells(const ps_grid *g, float x, float y, float reach, uint32_t span[4]) {
+    const double r = (double)reach * PS_GRID_SLACK + 1e-6;
+    span[0] = cell_index((double)x - r, g->x0, g->cell, g->cols);
+    span[1] = cell_index((double)y - r, g->y0, g->cell, g->rows);
+    span[2] = cell_index((double)x + r, g->x0, g->cell, g->cols);
+    span[3] = cell_index((double)y + r, g->y0, g->cell, g->rows);
+}
+
+uint32_t ps_grid_crowded(const ps_grid *g, const float *pos, uint32_t n, float clearance, uint8_t *flags) {
+    const float c2 = clearance * clearance;
+    uint32_t i, count = 0;
+    for (i = 0; i < n; i++) {
+        const float *p = pos + 2 * (size_t)i;
+        uint32_t span[4], cx, cy, k;
+        flags[i] = 0;
+        if (g->cell_of[i] == PS_GRID_NOWHERE) continue;
+        ps_grid_cells(g, p[0], p[1], clearance, span);
+        for (cy = span[1]; cy <= span[3] && !flags[i]; cy++)
+            for (cx = span[0]; cx <= span[2] && !flags[i]; cx++) {
+                const uint32_t c = cy * g->cols + cx;
+                for (k = g->cell_start[c]; k < g->cell_start[c + 1]; k++) {
+                    const uint32_t j = g->order[k];
+                    const float dx = pos[2 * (size_t)j] - p[0], dy = pos[2 * (size_t)j + 1] - p[1];
+                    if (j < i && dx * dx + dy * dy < c2) {
+                        flags[i] = 1;
+                        count++;
+                        break;
+                    }
+                }
+            }
+    }
+    return count;
+}

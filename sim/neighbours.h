@@ -33,4 +33,13 @@ void ps_grid_build(ps_grid *g, const float *pos, uint32_t n, float range);
 uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float range,
                        ps_nbr_filter accept, void *env, uint32_t cap, uint32_t *idx, float *d2);
 
+/* flags[i] = 1 where robot i's centre is closer than `clearance` to a robot of lower index, else
+ * 0 (disks of diameter clearance that overlap an earlier one); returns how many. The grid must
+ * have been built with the same pos and n and a range of at least clearance. */
+uint32_t ps_grid_crowded(const ps_grid *g, const float *pos, uint32_t n, float clearance, uint8_t *flags);
+
+/* The cells that hold every robot within `reach` of (x, y): columns span[0] .. span[2], rows
+ * span[1] .. span[3] (inclusive, clamped to the grid; a little wider than reach, for rounding). */
+void ps_grid_cells(const ps_grid *g, float x, float y, float reach, uint32_t span[4]);
+
 #endif

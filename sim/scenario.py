@@ -188,6 +188,23 @@ def layout(v: Any) -> str | np.ndarray:
     raise FieldError(f"must be {', '.join(layouts.NAMES)}, a .csv file or a list of [x, y], got {_show(v)}")
 
 
+def script(v: Any) -> tuple[int, Any]:
+    """One scripted robot: {"robot": ID, "path": [[t, x, y], ...]} or {"robot": ID, "file":
+    "PATH.csv"} (t,x,y lines; load() makes the path relative to the scenario and reads it). The
+    values themselves (ids in range, times increasing) are World.scripts()'s to check."""
+    if not (isinstance(v, dict) and "robot" in v and len(v) == 2 and ("path" in v or "file" in v)):
+        raise FieldError(f'must be {{"robot": ID, "path": [[t, x, y], ...]}} or {{"robot": ID, "file": '
+                         f'"PATH.csv"}}, got {_show(v)}')
+    robot = whole(0)(v["robot"])
+    if "file" in v:
+        if not isinstance(v["file"], str) or not v["file"].strip():
+            raise FieldError(f"must name its file as a string, got {_show(v['file'])}")
+        return robot, v["file"]
+    if not (isinstance(v["path"], list) and v["path"]):
+        raise FieldError(f"must have a non-empty path of [t, x, y] waypoints, got {_show(v['path'])}")
+    return robot, [_numbers(w, (3,), "a list of [t, x, y] waypoints") for w in v["path"]]
+
+
 # The world's fields (protoswarm.World, docs/simulator.md), each with its checker.
 WORLD: dict[str, Callable[[Any], Any]] = {
     "layout": layout,
@@ -214,6 +231,7 @@ WORLD: dict[str, Callable[[Any], Any]] = {
     "radius": number(),
     "max_speed": number(),
     "heading": heading,
+    "drive": listof(script),
     "nbr_capacity": whole(1),
     "budget": whole(1),
     "threads": whole(1),
@@ -313,6 +331,11 @@ def from_dict(doc: Any, path: str | Path = "<scenario>") -> Scenario:
             raise ScenarioError(f"{path}: {key!r} {e}") from None
         if key == "layout" and isinstance(v, str) and v.lower().endswith(".csv"):
             v = str(here / v)
+        if key == "drive":  # waypoint files, relative to the scenario, read now
+            try:
+                v = [(robot, layouts.path_from_csv(here / way) if isinstance(way, str) else way) for robot, way in v]
+            except layouts.LayoutError as e:
+                raise ScenarioError(f"{path}: 'drive' {e}") from None
         sc.fields[key] = v
     if sc.program is not None and sc.expr is not None:
         raise ScenarioError(f"{path}: give 'program' (a file) or 'expr' (source text), not both")

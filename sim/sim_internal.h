@@ -68,8 +68,10 @@ void ps_radio_gather(void *ctx, ps_nbr_table *table);   /* the HAL's neighbours;
 void ps_csr_count(ps_world *w, uint32_t lo, uint32_t hi);   /* csr_start[i + 1] = degree of i */
 void ps_csr_fill(ps_world *w, uint32_t lo, uint32_t hi);
 
-/* motion.c */
-void ps_motion_move(ps_world *w, uint32_t i);
+/* motion.c: a tick's moves in two passes (propose every goal, then settle contacts) */
+float ps_motion_propose(ps_world *w, uint32_t lo, uint32_t hi);  /* velocity goals; the longest step */
+float ps_motion_drive(ps_world *w);                             /* scripted robots; the longest step */
+void ps_motion_settle(ps_world *w, uint32_t lo, uint32_t hi);    /* needs max_step and the grid */
 void ps_motion_light(ps_world *w, uint32_t i);
 
 #endif

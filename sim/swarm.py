@@ -351,6 +351,17 @@ class Swarm:
         a["circles"] = np.array(world.circles() or [(0, 0, 0)], np.float32)
         a["rects"] = np.array(world.rectangles() or [(0, 0, 0, 0)], np.float32)
         a["lights"] = np.array(world.light_sources() or [(0, 0, 0, 1, 0)], np.float32)
+        scripts = world.scripts(n)
+        for robot, path in scripts:  # a scripted robot starts at its first waypoint
+            pos[robot] = path[0, 1:]
+        if scripts:
+            a["drive_robot"] = np.array([robot for robot, _ in scripts], np.uint32)
+            a["drive_start"] = np.cumsum([0] + [len(path) for _, path in scripts]).astype(np.uint32)
+            a["drive_path"] = np.ascontiguousarray(np.concatenate([path for _, path in scripts]), np.float32)
+            a["driven"] = np.zeros(n, np.uint8)
+            a["driven"][a["drive_robot"]] = 1
+        if max_speed > 0 or scripts:  # motion.c's proposed moves
+            a["goal"] = np.zeros((n, 2), np.float32)
         self._a = a
 
         w = ffi.new("ps_world *")
@@ -370,6 +381,14 @@ class Swarm:
             for k in range(4):
                 w.arena[k] = arena[k]
         w.ncircles, w.nrects, w.nlights = len(world.circles()), len(world.rectangles()), len(world.light_sources())
+        if "goal" in a:
+            w.goal = ptr("float *", a["goal"])
+        if scripts:
+            w.ndriven = len(scripts)
+            w.drive_robot = ptr("uint32_t *", a["drive_robot"])
+            w.drive_start = ptr("uint32_t *", a["drive_start"])
+            w.drive_path = ptr("float *", a["drive_path"])
+            w.driven = ptr("uint8_t *", a["driven"])
         for name in ("vm_mem", "msg", "alive"):
             setattr(w, name, ptr("uint8_t *", a[name]))
         for name in ("pos", "grid_pos", "heading", "light", "button", "bump", "outputs", "rgb", "velocity",

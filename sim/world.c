@@ -152,20 +152,63 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     wk->failed_delta = failed_delta;
 }
 
+/* Whether anything can move: robots with a speed, or scripted ones. */
+static int moving(const ps_world *w) {
+    return w->max_speed > 0.0f || w->ndriven > 0;
+}
+
+/* Each robot's proposed move when anything moves (lights wait for the moves to settle), else its
+ * light: its own rows only. */
+static void propose_chunk(ps_world *w, ps_worker *wk, uint32_t lo, uint32_t hi) {
+    uint32_t i;
+    if (moving(w))
+        wk->max_step = ps_motion_propose(w, lo, hi);
+    else if (w->nlights)
+        for (i = lo; i < hi; i++) ps_motion_light(w, i);
+}
+
 static void phase_commit(void *arg, uint32_t part, uint32_t parts) {
     ps_world *w = arg;
-    ps_worker *wk = &w->workers[part];
-    const uint64_t tick_end = w->now_us + w->tick_us;
-    const int moving = w->max_speed > 0.0f;  /* ps_motion_move moves nothing otherwise */
+    uint32_t lo, hi;
+    chunk(w, part, parts, &lo, &hi);
+    /* each robot's commit and proposed move touch only its own rows: one loop each */
+    w->workers[part].oldest_sent = ps_radio_commit_chunk(w, lo, hi, w->now_us + w->tick_us);
+    propose_chunk(w, &w->workers[part], lo, hi);
+}
+
+static void phase_propose(void *arg, uint32_t part, uint32_t parts) {
+    ps_world *w = arg;
+    uint32_t lo, hi;
+    chunk(w, part, parts, &lo, &hi);
+    propose_chunk(w, &w->workers[part], lo, hi);
+}
+
+static void phase_settle(void *arg, uint32_t part, uint32_t parts) {
+    ps_world *w = arg;
     uint32_t lo, hi, i;
     chunk(w, part, parts, &lo, &hi);
-    /* each robot's commit, move and light touch only its own rows: one loop each */
-    wk->oldest_sent = ps_radio_commit_chunk(w, lo, hi, tick_end);
-    if (moving)
-        for (i = lo; i < hi; i++)
-            if (w->alive[i]) ps_motion_move(w, i);
+    ps_motion_settle(w, lo, hi);
     if (w->nlights)
         for (i = lo; i < hi; i++) ps_motion_light(w, i);
+}
+
+/* Once every velocity goal is proposed: the scripted robots' goals, then the contacts (which
+ * reach as far as the longest step), then the lights where the robots ended. */
+static void settle(ps_world *w) {
+    float most;
+    uint32_t k;
+    if (!moving(w)) return;
+    most = ps_motion_drive(w);
+    for (k = 0; k < w->nworkers; k++)
+        if (w->workers[k].max_step > most) most = w->workers[k].max_step;
+    w->max_step = most;
+    run_phase(w, phase_settle);
+}
+
+void ps_world_move(ps_world *w) {
+    (void)regrid(w);  /* settle reads the positions at the tick's start from the grid's copy */
+    run_phase(w, phase_propose);
+    settle(w);
 }
 
 /* The facts of the world a run can count on until the host next has control: a perfect radio,
@@ -207,6 +250,7 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
             if (w->workers[k].latest_next > w->latest_next) w->latest_next = w->workers[k].latest_next;
         }
         run_phase(w, phase_commit);
+        settle(w);
         w->oldest_sent = INT64_MAX;
         for (k = 0; k < w->nworkers; k++)
             if (w->workers[k].oldest_sent < w->oldest_sent) w->oldest_sent = w->workers[k].oldest_sent;

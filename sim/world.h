@@ -10,7 +10,9 @@
  *      (sim_hal.c): it reads committed messages only, and writes its own rows and the pending
  *      slot of its own history ring;
  *   3. commit and move: each robot's pending message becomes visible; alive robots move by
- *      their velocity goal for one tick, stopped by walls and obstacles; lights are measured;
+ *      their velocity goal (or their script) for one tick, stopped by walls, obstacles and each
+ *      other (motion.c: a pass that proposes each move, then one that settles contacts); lights
+ *      are measured;
  *   4. now_us += tick_us.
  * Within a phase a robot writes only its own rows, so robots are split into contiguous chunks,
  * one per thread, and a run is bit-for-bit the same whatever the number of threads.
@@ -66,6 +68,7 @@ typedef struct ps_worker {
     int32_t failed_delta;       /* the change in failed robots of this chunk in the latest tick */
     uint32_t rounds;            /* rounds this worker ran in the latest tick */
     int64_t oldest_sent;        /* the least pub_sent of this chunk after the latest commit */
+    float max_step;             /* the longest move this chunk proposed in the latest tick */
     uint64_t latest_next;       /* the greatest next_us of this chunk after the latest rounds */
 } ps_worker;
 
@@ -130,6 +133,17 @@ typedef struct ps_world {
     uint32_t nrects;
     const float *lights;        /* nlights x 5: kind (0 disk, 1 point), x, y, r, level */
     uint32_t nlights;           /* 0: light is whatever the host writes */
+    float *goal;                /* n x 2: where each robot's move of the tick would end (motion.c's
+                                 * own; needed when max_speed > 0 or robots are driven) */
+    /* scripted robots (the paper's radio-controlled leader): robot drive_robot[k] heads for its
+     * waypoints drive_path[3 * drive_start[k] ..] to drive_start[k + 1]: (t seconds, strictly
+     * increasing; x; y) each, at most max_speed fast when max_speed > 0. Its program still runs;
+     * its velocity goal moves nothing. */
+    uint32_t ndriven;
+    const uint32_t *drive_robot;  /* ndriven */
+    const uint32_t *drive_start;  /* ndriven + 1 */
+    const float *drive_path;      /* drive_start[ndriven] waypoints of 3 floats */
+    const uint8_t *driven;        /* n flags (1: robot i is scripted), or NULL when ndriven is 0 */
 
     /* neighbours */
     ps_grid grid;               /* the host gives its arrays (n, n and cap_cells + 1 entries) */
@@ -155,6 +169,7 @@ typedef struct ps_world {
     uint64_t period_us;         /* every robot's interval in world us (one period, no jitter or
                                  * drift), or 0: each is computed from its own clock */
     int64_t oldest_sent;        /* the least pub_sent after the latest commit */
+    float max_step;             /* the longest move proposed this tick (how far contact can reach) */
     uint64_t latest_next;       /* the greatest next_us of any robot (so no round of the next
                                  * tick is later than it, or than the tick's start) */
 } ps_world;
@@ -169,6 +184,12 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks);
 /* Reboot robot i: a fresh VM (generator seeded from the seed and the time), its next round
  * within one period, its actuators cleared. Its ring stays: messages already sent stay sent. */
 void ps_world_reset_robot(ps_world *w, uint32_t i);
+
+/* Move the robots for the tick [now_us, now_us + tick_us) as a tick's third phase does (their
+ * velocity goals and scripts, walls, obstacles, contact, bump, lights), running no rounds and
+ * committing no messages, and leave now_us be: for a host that runs the robots' rounds itself
+ * (the emulated SwarmBots) and reuses the world's physics. */
+void ps_world_move(ps_world *w);
 
 /* Rebuild the neighbour grid if a position changed since it was built. */
 void ps_world_regrid(ps_world *w);

@@ -53,6 +53,7 @@ class World:
     radius: float = 0.05            # metres
     max_speed: float = 0.5          # metres per second; 0: robots never move
     heading: Any = "random"         # "random", "zero", radians, or per robot
+    drive: Any = ()                 # scripted robots: (robot, [(t, x, y), ...]) each, t increasing
     # running
     budget: int | None = None       # instructions per robot per round
     threads: int | None = None      # worker threads; None: os.cpu_count()
@@ -88,6 +89,31 @@ class World:
     def light_sources(self) -> list[tuple[int, float, float, float, float]]:
         """(kind 0 = disk / 1 = point, x, y, r, level) per source."""
         return [_light(s) for s in self.lights]
+
+    def scripts(self, n: int) -> list[tuple[int, np.ndarray]]:
+        """The scripted robots of a swarm of n: (robot, (K, 3) float32 waypoints t, x, y) each,
+        checked: ids in range and each scripted once; times >= 0 and increasing (as float32, as
+        the C reads them); positions finite."""
+        out: list[tuple[int, np.ndarray]] = []
+        for item in self.drive:
+            try:
+                robot, path = item
+            except (TypeError, ValueError):
+                raise ValueError(f"drive: each entry is (robot, [(t, x, y), ...]), got {item!r}") from None
+            if isinstance(robot, bool) or not isinstance(robot, (int, np.integer)) or not 0 <= robot < n:
+                raise ValueError(f"drive: a robot id in 0..{n - 1}, got {robot!r}")
+            if any(robot == r for r, _ in out):
+                raise ValueError(f"drive: robot {robot} has two scripts")
+            way = np.asarray(path, dtype=np.float64)
+            if way.ndim != 2 or way.shape[1] != 3 or not len(way):
+                raise ValueError(f"drive: robot {robot}'s path is a list of (t, x, y) waypoints, got shape {way.shape}")
+            if not np.isfinite(way).all() or way[0, 0] < 0:
+                raise ValueError(f"drive: robot {robot}'s waypoints must be finite, with times from 0")
+            way = way.astype(np.float32)
+            if not (np.diff(way[:, 0]) > 0).all():
+                raise ValueError(f"drive: robot {robot}'s waypoint times must increase")
+            out.append((int(robot), way))
+        return out
 
     def arena_rect(self) -> tuple[float, float, float, float] | None:
         if self.arena is None:

@@ -326,3 +326,28 @@ def test_threads_do_not_change_the_results(capsys):
     argv = ["--robots", "300", "--seconds", "3", "--loss", "0.2", "--noise", "0.02", "--jitter", "0.2"]
     runs = [values(capsys, argv + ["--threads", t], "(distance-to (= (id) 0))")[1] for t in ("1", "4")]
     assert runs[0] == runs[1]
+
+
+def test_drive_moves_a_robot_along_its_waypoints_from_the_command_line_and_a_scenario(tmp_path, capsys):
+    way = tmp_path / "leader.csv"
+    way.write_text("t,x,y\n0,0,0\n1,0.4,0\n2,0.4,0.4\n")
+    prog = protoswarm.compile("(distance-to (= (id) 0))").to_bytes()
+    argv = ["--robots", "4", "--layout", "line", "--spacing", "0.5", "--sync", "--seconds", "2.5",
+            "--max-speed", "0", "--comm-range", "3", "--json", "-"]
+    assert sim([*argv, "--drive", f"0:{way}"], prog) == 0
+    doc = json.loads(capsys.readouterr().out)
+    np.testing.assert_allclose(doc["results"][0]["position"], [0.4, 0.4], atol=1e-6)
+    assert doc["results"][1]["position"] == [0.5, 0]       # the others stand still (max speed 0)
+    # robot 0 is still the source, measured from where it is now
+    assert doc["results"][1]["value"] == pytest.approx(math.hypot(0.1, 0.4), rel=1e-5)
+    sc = tmp_path / "drive.json"
+    sc.write_text(json.dumps({"expr": "(distance-to (= (id) 0))", "robots": 4, "layout": "line", "spacing": 0.5,
+                              "sync": True, "seconds": 2.5, "max_speed": 0, "comm_range": 3,
+                              "drive": [{"robot": 0, "file": "leader.csv"}]}))
+    assert sim(["--scenario", str(sc), "--json", "-"], None) == 0
+    assert json.loads(capsys.readouterr().out)["results"] == doc["results"]
+    for bad, message in [(f"9:{way}", "drive: a robot id in 0..3"), ("0", "--drive must be ID:FILE.csv"),
+                         (f"0:{tmp_path / 'none.csv'}", "none.csv: cannot read")]:
+        assert sim([*argv, "--drive", bad], prog) == 1
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err

@@ -187,3 +187,25 @@ def test_register_map_documented_as_regs_h():
         kb = {k: b[f"{k}_size"] // 1024 for k in ("flash", "ram")}
         assert (f"| {kb['flash']} KB at `0x{b['flash']:08X}` | {kb['ram']} KB at `0x{b['ram']:08X}` | "
                 f"`0x{b['periph']:08X}` |") in readme, t
+
+
+def test_contact_and_a_scripted_robot_equal_native():
+    """The emulated swarm moves through the simulator's own physics (ps_world_move): robots that
+    gather until they touch, and a scripted robot pushing among them, equal native every round."""
+    world = protoswarm.World(robots=14, layout="random", comm_range=1.2, sync=True, radius=0.12, max_speed=0.6,
+                             arena=(0, 0, 2.5, 2.5), drive=[(3, [(0, 0.3, 0.3), (1.5, 2.0, 2.0), (3.0, 0.3, 2.0)])])
+    data = psb("(mov (mux (= (id) 5) (cluster-to (= (id) 0)) (cluster)))")
+    emu = emulated.EmulatedSwarm.from_world(data, world, seed=2)
+    nat = protoswarm.Swarm(data, world, seed=2)
+    bumped = 0
+    for k in range(1, 31):
+        nat.run(1)
+        emu.run(1)
+        for what in ("positions", "velocity", "bump", "outputs"):
+            a, b = bits(getattr(emu, what)), bits(getattr(nat, what))
+            assert np.array_equal(a, b), f"round {k}: {what} differ"
+        bumped += int(nat.bump.sum())
+    p = nat.positions.astype(np.float64)
+    d = np.hypot(*(p[:, None] - p[None]).transpose(2, 0, 1))[np.triu_indices(14, 1)]
+    assert d.min() >= 0.24 - 1e-6 and bumped > 0
+    assert np.hypot(*(nat.positions[3] - [0.3, 2.0])) < 1.5  # the scripted robot went its way

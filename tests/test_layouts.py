@@ -161,3 +161,24 @@ def test_by_name():
     assert np.allclose(np.diff(layouts.by_name("grid", 9, spacing=0.5)[:3, 0]), 0.5)
     with pytest.raises(layouts.LayoutError, match="no layout named 'spiral'"):
         layouts.by_name("spiral", 3)
+
+
+def test_random_with_clearance_keeps_disks_apart_and_moves_only_the_crowded():
+    plain = layouts.random(2000, seed=5)
+    spaced = layouts.random(2000, seed=5, clearance=0.2)
+    p = spaced.astype(np.float32).astype(np.float64)
+    d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    assert d.min() >= 0.2
+    moved = np.any(plain != spaced, axis=1)
+    assert 0 < moved.sum() < 2000 * 0.1  # a few percent were drawn again, the rest kept
+    assert layouts.crowded(plain, 0.2)[moved].any() and not layouts.crowded(spaced, 0.2).any()
+
+
+def test_a_worlds_random_layout_never_overlaps_its_robots():
+    from protoswarm import World
+
+    pos = World(robots=3000, radius=0.1).positions(seed=2)
+    assert not layouts.crowded(pos, 0.2).any()
+    with pytest.raises(layouts.LayoutError, match="no room"):
+        layouts.random(200, seed=1, arena=(0, 0, 1, 1), clearance=0.2)

@@ -131,3 +131,122 @@ def test_button_presses_follow_their_schedule():
         r = round(t - PERIOD, 6)
         assert out[1] == (1 if 0.5 <= r < 0.8 or 1.0 <= r < 1.2 else 0), (t, out)
         assert out[0] == out[2] == (1 if 1.0 <= r < 1.2 else 0), (t, out)
+
+
+# robot-robot contact ----------------------------------------------------------------------------
+
+def pair_gaps(p: np.ndarray) -> np.ndarray:
+    """Every pair's centre distance (i < j)."""
+    p = np.asarray(p, np.float64)
+    d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+    return d[np.triu_indices(len(p), 1)]
+
+
+def test_a_robot_driving_into_a_still_one_stops_at_contact_and_bumps():
+    bump = []
+    s = swarm("(mov (if (= (id) 0) (tup 0.5 0) (tup 0 0)))", [[0.0, 0.0], [1.0, 0.0]])
+    s.run(seconds=3.0, every=TICK, callback=lambda sw: bump.append(float(sw.bump[0])))
+    gap = float(s.positions[1, 0] - s.positions[0, 0])
+    # stopped by the other disk (radius 0.1 each), within one step of 0.5 * TICK of touching
+    assert 0.2 <= gap < 0.2 + 0.5 * TICK + 1e-6
+    assert s.positions[1].tolist() == [1.0, 0.0]
+    assert bump[-1] == 1.0 and bump[len(bump) // 4] == 0.0  # bump reads the contact, not the run
+    assert s.positions[0, 1] == 0.0
+
+
+def test_robots_driving_head_on_never_overlap_and_the_result_is_symmetric():
+    s = swarm("(mov (if (= (id) 0) (tup 0.4 0) (tup -0.4 0)))", [[0.0, 0.0], [1.0, 0.0]])
+    s.run(seconds=3.0)
+    gap = float(s.positions[1, 0] - s.positions[0, 0])
+    assert 0.2 <= gap < 0.2 + 2 * 0.4 * TICK + 1e-6
+    assert math.isclose(float(s.positions[0, 0]), 1.0 - float(s.positions[1, 0]), abs_tol=1e-6)
+    assert (s.bump == 1).all()
+
+
+def test_cluster_gathers_robots_until_they_touch_and_never_overlaps():
+    """(cluster) alone collapses a swarm onto points; as disks the robots pack and stop."""
+    pos = protoswarm.layouts.random(60, seed=3, arena=4.0, clearance=0.1)
+    s = swarm("(mov (cluster))", pos, radius=0.05, max_speed=0.5, phase="random", jitter=0.1)
+    assert pair_gaps(s.positions).min() >= 0.1
+    for _ in range(20):
+        s.run(seconds=1.0)
+        assert pair_gaps(s.positions).min() >= 0.1 - 1e-6
+    nn = np.sort(np.hypot(*(s.positions[:, None] - s.positions[None]).transpose(2, 0, 1)), axis=1)[:, 1]
+    assert np.median(nn) < 0.1 + 0.05  # packed: most robots touch a neighbour
+    assert s.bump.sum() > 0 or np.median(nn) < 0.11
+
+
+def test_robots_placed_overlapping_may_part_but_never_close_in():
+    s = swarm("(mov (if (= (id) 0) (tup 0.3 0) (tup -0.3 0)))", [[0.0, 0.0], [0.1, 0.0]])
+    s.run(seconds=1.0)  # each wants to go through the other: neither gets closer
+    assert s.positions.tolist() == [[0.0, 0.0], [np.float32(0.1), 0.0]]
+    s2 = swarm("(mov (if (= (id) 0) (tup -0.3 0) (tup 0.3 0)))", [[0.0, 0.0], [0.1, 0.0]])
+    s2.run(seconds=1.0)  # apart: both move
+    assert float(s2.positions[1, 0] - s2.positions[0, 0]) > 0.5
+
+
+def test_a_failed_robot_is_still_in_the_way():
+    s = swarm("(mov (tup 0.5 0))", [[0.0, 0.0], [1.0, 0.0]], events=[(0.0, "fail", [1])])
+    s.run(seconds=3.0)
+    assert float(s.positions[1, 0] - s.positions[0, 0]) >= 0.2 and s.positions[1, 0] == 1.0
+
+
+def test_contact_results_do_not_depend_on_threads():
+    pos = protoswarm.layouts.random(6000, seed=4)
+    runs = []
+    for threads in (1, 2):
+        s = swarm("(mov (cluster))", pos, radius=0.2, max_speed=0.5, threads=threads, phase="random")
+        s.run(seconds=2.0)
+        runs.append((s.positions.copy(), s.bump.copy()))
+        assert s.threads == threads
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert np.any(runs[0][1])  # there were contacts
+
+
+def test_zero_radius_robots_pass_through_each_other():
+    s = swarm("(mov (if (= (id) 0) (tup 0.5 0) (tup 0 0)))", [[0.0, 0.0], [1.0, 0.0]], radius=0.0)
+    s.run(seconds=3.0)
+    assert s.positions[0, 0] > 1.2
+
+
+# scripted robots ----------------------------------------------------------------------------------
+
+def test_a_scripted_robot_follows_its_waypoints_and_its_program_still_runs():
+    path = [(0.0, 0.0, 0.0), (1.0, 0.4, 0.0), (2.0, 0.4, 0.3)]
+    s = swarm("(mov (tup 0.5 0.5))", [[5.0, 5.0], [3.0, 3.0]], drive=[(0, path)])
+    assert s.positions[0].tolist() == [0.0, 0.0]  # it starts at its first waypoint
+    seen = []
+    s.run(seconds=3.0, every=0.5, callback=lambda sw: seen.append((round(sw.time, 3), *sw.positions[0].tolist())))
+    want = {0.5: (0.2, 0.0), 1.0: (0.4, 0.0), 1.5: (0.4, 0.15), 2.0: (0.4, 0.3), 3.0: (0.4, 0.3)}
+    for t, x, y in seen:
+        if t in want:
+            np.testing.assert_allclose((x, y), want[t], atol=1e-5, err_msg=f"t={t}")
+    np.testing.assert_allclose(s.velocity[0], [0.5, 0.5])  # its program ran; its mov moved nothing
+    assert s.positions[1, 0] > 3.5  # the other robot obeys its mov
+
+
+def test_a_script_faster_than_the_robot_is_followed_at_top_speed():
+    s = swarm("0", [[0.0, 0.0]], drive=[(0, [(0.0, 0.0, 0.0), (1.0, 2.0, 0.0)])], max_speed=1.0)
+    s.run(seconds=1.0)
+    np.testing.assert_allclose(s.positions[0], [1.0, 0.0], atol=1e-4)
+    s.run(seconds=2.0)  # it catches up, then stays at the last waypoint
+    np.testing.assert_allclose(s.positions[0], [2.0, 0.0], atol=1e-4)
+
+
+def test_a_scripted_robot_is_stopped_by_walls_and_robots():
+    s = swarm("0", [[0.0, 0.0], [0.6, 0.0]], drive=[(0, [(0.0, 0.0, 0.0), (2.0, 1.0, 0.0)])])
+    s.run(seconds=2.0)
+    assert 0.2 <= float(s.positions[1, 0] - s.positions[0, 0]) < 0.2 + 0.5 * TICK + 1e-6
+    assert s.bump[0] == 1.0
+
+
+def test_bad_scripts_are_refused_with_the_reason():
+    import pytest
+
+    for drive, message in [([(5, [(0, 0, 0)])], "robot id"), ([(0, [(0, 0, 0)]), (0, [(0, 1, 1)])], "two scripts"),
+                           ([(0, [(1, 0, 0), (1, 1, 1)])], "increase"), ([(0, [])], "waypoints"),
+                           ([(0, [(0, float("nan"), 0)])], "finite"), ([(0, [(-1, 0, 0)])], "from 0"),
+                           ([3], "each entry")]:
+        with pytest.raises(ValueError, match=message):
+            swarm("0", [[0.0, 0.0], [1.0, 1.0]], drive=drive)
