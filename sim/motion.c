@@ -5,9 +5,11 @@
  *   1. propose: each alive robot's goal is where its velocity goal (robot frame, turned by its
  *      heading, clamped to max_speed) carries it in one tick, or where its script puts it at the
  *      tick's end (driven robots, at most max_speed * tick away when max_speed > 0). A goal whose
- *      disk would overlap the arena's walls or an obstacle is refused (goal = where it is) and
- *      raises bump. Only the end point is tested: a robot faster than an obstacle's size per
- *      tick could pass through it.
+ *      disk would run into the arena's walls, an obstacle or another robot where it stands
+ *      slides along it instead: the part of the move into it is taken away (the SwarmBot's bump
+ *      skirt, its low-level obstacle avoidance), for up to two of them; a goal straight into one,
+ *      or into a third, stays where it is. Either raises bump. Only the end point is tested: a
+ *      robot faster than an obstacle's size per tick could pass through it.
  *   2. settle: robots are disks of `radius` that do not overlap. Robot i takes its goal unless
  *      its disk there would overlap another robot j's, either where j is or where j's goal is,
  *      *and* be closer to it than i is now; then i stays and its bump is raised, like a wall.
@@ -24,37 +26,151 @@ static float clampf(float v, float lo, float hi) {
     return v < lo ? lo : v > hi ? hi : v;
 }
 
-static int overlaps(const ps_world *w, float x, float y) {
+/* Whether a disk of the robots' radius at (x, y) would overlap the arena's walls or an obstacle;
+ * if so, u is the unit normal of the first it overlaps, pointing away from it as seen from o
+ * (where the robot stands), or (0, 0) when o is inside it. */
+static int wall(const ps_world *w, float x, float y, const float *o, float *u) {
     const float r = w->radius;
     uint32_t k;
-    if (w->has_arena && (x - r < w->arena[0] || y - r < w->arena[1] || x + r > w->arena[2] || y + r > w->arena[3]))
-        return 1;
+    u[0] = u[1] = 0.0f;
+    if (w->has_arena) {
+        if (x - r < w->arena[0]) u[0] = 1.0f;
+        else if (x + r > w->arena[2]) u[0] = -1.0f;
+        else if (y - r < w->arena[1]) u[1] = 1.0f;
+        else if (y + r > w->arena[3]) u[1] = -1.0f;
+        if (u[0] != 0.0f || u[1] != 0.0f) return 1;
+    }
     for (k = 0; k < w->ncircles; k++) {
         const float *c = w->circles + 3 * (size_t)k;
         const float dx = x - c[0], dy = y - c[1], rr = c[2] + r;
-        if (dx * dx + dy * dy < rr * rr) return 1;
+        if (dx * dx + dy * dy < rr * rr) {
+            const float ex = o[0] - c[0], ey = o[1] - c[1], len = sqrtf(ex * ex + ey * ey);
+            if (len > 0.0f) {
+                u[0] = ex / len;
+                u[1] = ey / len;
+            }
+            return 1;
+        }
     }
     for (k = 0; k < w->nrects; k++) {
         const float *q = w->rects + 4 * (size_t)k;
         const float dx = x - clampf(x, q[0], q[2]), dy = y - clampf(y, q[1], q[3]);
-        if ((x > q[0] && x < q[2] && y > q[1] && y < q[3]) || dx * dx + dy * dy < r * r) return 1;
+        if ((x > q[0] && x < q[2] && y > q[1] && y < q[3]) || dx * dx + dy * dy < r * r) {
+            const float ex = o[0] - clampf(o[0], q[0], q[2]), ey = o[1] - clampf(o[1], q[1], q[3]);
+            const float len = sqrtf(ex * ex + ey * ey);
+            if (len > 0.0f) {
+                u[0] = ex / len;
+                u[1] = ey / len;
+            }
+            return 1;
+        }
     }
     return 0;
 }
 
-/* Robot i's goal at (nx, ny), if finite and clear of walls and obstacles; its length, or 0. */
-static float aim(ps_world *w, uint32_t i, float nx, float ny) {
-    const float *p = w->pos + 2 * (size_t)i;
-    float dx, dy;
-    if (!isfinite(nx) || !isfinite(ny) || overlaps(w, nx, ny)) {
+/* Whether robot i, moving from (ox, oy) to (nx, ny), would newly overlap a disk at q: overlap it
+ * and be closer to it than now. */
+static int blocks(float ox, float oy, float nx, float ny, const float *q, float d2) {
+    const float ax = nx - q[0], ay = ny - q[1], bx = ox - q[0], by = oy - q[1];
+    const float now = ax * ax + ay * ay;
+    return now < d2 && now < bx * bx + by * by;
+}
+
+/* The first robot (in the grid's order) whose disk robot i's move from o to (nx, ny) would newly
+ * overlap: where it stands (at[] = grid_pos) and, when goals is not NULL, where its goal is; or
+ * PS_GRID_NOWHERE. `beyond` is how far the others may move this tick (0 for where they stand). */
+static uint32_t blocker(const ps_world *w, uint32_t i, const float *o, float nx, float ny, const float *goals,
+                        float beyond) {
+    const ps_grid *g = &w->grid;
+    const float *at = w->grid_pos;
+    const float contact = 2.0f * w->radius, d2 = contact * contact, dx = nx - o[0], dy = ny - o[1];
+    uint32_t span[4], cx, cy, k;
+    if (g->cell_of[i] == PS_GRID_NOWHERE) return PS_GRID_NOWHERE;
+    ps_grid_cells(g, o[0], o[1], contact + sqrtf(dx * dx + dy * dy) + beyond, span);
+    for (cy = span[1]; cy <= span[3]; cy++)
+        for (cx = span[0]; cx <= span[2]; cx++) {
+            const uint32_t c = cy * g->cols + cx;
+            for (k = g->cell_start[c]; k < g->cell_start[c + 1]; k++) {
+                const uint32_t j = g->order[k];
+                const float *q = at + 2 * (size_t)j;
+                if (j == i) continue;
+                if (blocks(o[0], o[1], nx, ny, q, d2)) return j;
+                if (goals) {
+                    const float *qg = goals + 2 * (size_t)j;
+                    if ((qg[0] != q[0] || qg[1] != q[1]) && blocks(o[0], o[1], nx, ny, qg, d2)) return j;
+                }
+            }
+        }
+    return PS_GRID_NOWHERE;
+}
+
+/* Robot i's move by (dx, dy), slid along what it would run into (robots where they stand, walls,
+ * obstacles: the part of the move into each taken away, up to two of them; a third, or a move
+ * straight into one, and it stays): its goal, and its length. *stuck is set when robots stopped
+ * it dead, or all but (under a tenth of the move left). */
+static float aim(ps_world *w, uint32_t i, float dx, float dy, int *stuck) {
+    const float *o = w->grid_pos + 2 * (size_t)i;  /* where it stands: pos, unmoved this tick */
+    const float want = dx * dx + dy * dy;
+    float nx = o[0] + dx, ny = o[1] + dy;
+    int slides, robot = 0;
+    for (slides = 0;; slides++) {
+        const uint32_t j = w->radius > 0.0f ? blocker(w, i, o, nx, ny, NULL, 0.0f) : PS_GRID_NOWHERE;
+        float u[2], along;
+        if (!isfinite(nx) || !isfinite(ny)) {
+            w->bump[i] = 1.0f;
+            return 0.0f;
+        }
+        if (j != PS_GRID_NOWHERE) {
+            const float ux = o[0] - w->grid_pos[2 * (size_t)j], uy = o[1] - w->grid_pos[2 * (size_t)j + 1];
+            const float len = sqrtf(ux * ux + uy * uy);
+            u[0] = len > 0.0f ? ux / len : 0.0f;
+            u[1] = len > 0.0f ? uy / len : 0.0f;
+            robot = 1;
+        } else if (!wall(w, nx, ny, o, u)) {
+            break;
+        }
         w->bump[i] = 1.0f;
-        return 0.0f;
+        along = dx * u[0] + dy * u[1];
+        if (slides == 2 || (u[0] == 0.0f && u[1] == 0.0f) || along >= 0.0f) {
+            *stuck = robot;
+            return 0.0f;
+        }
+        dx -= along * u[0];  /* only the part of the move along its edge is left */
+        dy -= along * u[1];
+        nx = o[0] + dx;
+        ny = o[1] + dy;
     }
+    /* slid to under a tenth of the move (into a robot within 6 degrees of head on): dead */
+    if (robot && dx * dx + dy * dy < 0.01f * want) *stuck = 1;
     w->goal[2 * (size_t)i] = nx;
     w->goal[2 * (size_t)i + 1] = ny;
-    dx = nx - p[0];
-    dy = ny - p[1];
     return sqrtf(dx * dx + dy * dy);
+}
+
+/* The SwarmBot's low-level obstacle avoidance: a robot that other robots stop dead turns aside,
+ * moving at an angle the seed picks between right angles and straight back from its velocity
+ * goal, to either side, for the next 4 radius of travel, then goes on as its program says;
+ * stopped while aside, it goes on at once. avoid[2i] is the distance still to go aside (0: none),
+ * avoid[2i + 1] the angle. */
+static float turn_aside(ps_world *w, uint32_t i, float dx, float dy) {
+    float *aside = w->avoid + 2 * (size_t)i, step;
+    int stuck = 0;
+    if (aside[0] > 0.0f) {
+        const float c = cosf(aside[1]), s = sinf(aside[1]), t = dx;
+        dx = c * t - s * dy;
+        dy = s * t + c * dy;
+    }
+    step = aim(w, i, dx, dy, &stuck);
+    if (aside[0] > 0.0f) {
+        aside[0] = stuck ? 0.0f : aside[0] - step;
+        if (!(aside[0] > 0.0f)) aside[0] = 0.0f;
+    } else if (stuck) {
+        const uint32_t h = ps_hash4(w->seed, i, (uint32_t)w->now_us, PS_SALT_AVOID);
+        const float turn = 3.1415927f * (1.0f - 0.25f * ps_unit(h));  /* (3 pi/4, pi] */
+        aside[0] = 4.0f * w->radius;
+        aside[1] = h & 1u ? turn : -turn;
+    }
+    return step;
 }
 
 float ps_motion_propose(ps_world *w, uint32_t lo, uint32_t hi) {
@@ -81,7 +197,7 @@ float ps_motion_propose(ps_world *w, uint32_t lo, uint32_t hi) {
             wx *= s;
             wy *= s;
         }
-        step = aim(w, i, p[0] + wx * dt, p[1] + wy * dt);
+        step = turn_aside(w, i, wx * dt, wy * dt);
         if (step > most) most = step;
     }
     return most;
@@ -124,6 +240,7 @@ float ps_motion_drive(ps_world *w) {
         const uint32_t i = w->drive_robot[k];
         const float *p = w->pos + 2 * (size_t)i;
         float x, y, dx, dy, len, step;
+        int stuck = 0;  /* a script does not turn aside: it waits */
         if (!w->alive[i]) continue;
         script_at(w, k, t_end, &x, &y);
         dx = x - p[0];
@@ -134,58 +251,25 @@ float ps_motion_drive(ps_world *w) {
             dx *= reach / len;
             dy *= reach / len;
         }
-        step = aim(w, i, p[0] + dx, p[1] + dy);
+        step = aim(w, i, dx, dy, &stuck);
         if (step > most) most = step;
     }
     return most;
 }
 
-/* Whether robot i, moving from (ox, oy) to (nx, ny), would newly overlap a disk at q. */
-static int blocks(float ox, float oy, float nx, float ny, const float *q, float d2) {
-    const float ax = nx - q[0], ay = ny - q[1], bx = ox - q[0], by = oy - q[1];
-    const float now = ax * ax + ay * ay;
-    return now < d2 && now < bx * bx + by * by;
-}
-
 void ps_motion_settle(ps_world *w, uint32_t lo, uint32_t hi) {
-    const ps_grid *g = &w->grid;
     const float *old = w->grid_pos, *goal = w->goal;  /* grid_pos: the positions at the tick's start */
-    const float contact = 2.0f * w->radius, d2 = contact * contact;
     uint32_t i;
     for (i = lo; i < hi; i++) {
-        const float ox = old[2 * (size_t)i], oy = old[2 * (size_t)i + 1];
-        const float nx = goal[2 * (size_t)i], ny = goal[2 * (size_t)i + 1];
-        float sx, sy;
-        uint32_t span[4], cx, cy;
-        int free = 1;
-        if (nx == ox && ny == oy) continue;
-        if (contact > 0.0f && g->cell_of[i] != PS_GRID_NOWHERE) {
-            /* j can block i only within contact + i's step + the longest step of this tick */
-            sx = nx - ox;
-            sy = ny - oy;
-            ps_grid_cells(g, ox, oy, contact + sqrtf(sx * sx + sy * sy) + w->max_step, span);
-            for (cy = span[1]; cy <= span[3] && free; cy++)
-                for (cx = span[0]; cx <= span[2] && free; cx++) {
-                    const uint32_t c = cy * g->cols + cx;
-                    uint32_t k;
-                    for (k = g->cell_start[c]; k < g->cell_start[c + 1]; k++) {
-                        const uint32_t j = g->order[k];
-                        const float *qo = old + 2 * (size_t)j, *qn = goal + 2 * (size_t)j;
-                        if (j == i) continue;
-                        if (blocks(ox, oy, nx, ny, qo, d2) ||
-                            ((qn[0] != qo[0] || qn[1] != qo[1]) && blocks(ox, oy, nx, ny, qn, d2))) {
-                            free = 0;
-                            break;
-                        }
-                    }
-                }
-        }
-        if (free) {
-            w->pos[2 * (size_t)i] = nx;
-            w->pos[2 * (size_t)i + 1] = ny;
-        } else {
+        const float *o = old + 2 * (size_t)i, *g = goal + 2 * (size_t)i;
+        if (g[0] == o[0] && g[1] == o[1]) continue;
+        /* another robot can block i only within contact + i's step + the tick's longest step */
+        if (w->radius > 0.0f && blocker(w, i, o, g[0], g[1], goal, w->max_step) != PS_GRID_NOWHERE) {
             w->bump[i] = 1.0f;
+            continue;
         }
+        w->pos[2 * (size_t)i] = g[0];
+        w->pos[2 * (size_t)i + 1] = g[1];
     }
 }
 

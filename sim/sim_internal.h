@@ -49,6 +49,7 @@ static inline float ps_unit(uint32_t h) {
 #define PS_SALT_NOISE_A 0x4015e0a1u
 #define PS_SALT_NOISE_B 0x4015e0b2u
 #define PS_SALT_REBOOT 0xb0070001u
+#define PS_SALT_AVOID 0xa5001de1u
 
 static inline ps_vm *ps_vm_of(const ps_world *w, uint32_t i) {
     /* ps_world_init checked that each robot's ps_vm sits at the start of its stride */

@@ -360,8 +360,9 @@ class Swarm:
             a["drive_path"] = np.ascontiguousarray(np.concatenate([path for _, path in scripts]), np.float32)
             a["driven"] = np.zeros(n, np.uint8)
             a["driven"][a["drive_robot"]] = 1
-        if max_speed > 0 or scripts:  # motion.c's proposed moves
+        if max_speed > 0 or scripts:  # motion.c's proposed moves, and how far each turns aside
             a["goal"] = np.zeros((n, 2), np.float32)
+            a["avoid"] = np.zeros((n, 2), np.float32)
         self._a = a
 
         w = ffi.new("ps_world *")
@@ -383,6 +384,7 @@ class Swarm:
         w.ncircles, w.nrects, w.nlights = len(world.circles()), len(world.rectangles()), len(world.light_sources())
         if "goal" in a:
             w.goal = ptr("float *", a["goal"])
+            w.avoid = ptr("float *", a["avoid"])
         if scripts:
             w.ndriven = len(scripts)
             w.drive_robot = ptr("uint32_t *", a["drive_robot"])

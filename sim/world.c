@@ -35,6 +35,7 @@ void ps_world_reset_robot(ps_world *w, uint32_t i) {
     w->pc[i] = 0;
     w->next_us[i] = ps_clock_phase(w, i, w->now_us, PS_SALT_REBOOT);
     w->velocity[2 * (size_t)i] = w->velocity[2 * (size_t)i + 1] = 0.0f;
+    if (w->avoid) w->avoid[2 * (size_t)i] = 0.0f;
     w->rgb[3 * (size_t)i] = w->rgb[3 * (size_t)i + 1] = w->rgb[3 * (size_t)i + 2] = 0.0f;
     memset(w->outputs + (size_t)i * w->prog->out_width, 0, w->prog->out_width * sizeof(float));
 }

@@ -135,6 +135,8 @@ typedef struct ps_world {
     uint32_t nlights;           /* 0: light is whatever the host writes */
     float *goal;                /* n x 2: where each robot's move of the tick would end (motion.c's
                                  * own; needed when max_speed > 0 or robots are driven) */
+    float *avoid;               /* n x 2: how far each robot still turns aside after robots stopped
+                                 * it dead, and at what angle (motion.c; 0 at the start) */
     /* scripted robots (the paper's radio-controlled leader): robot drive_robot[k] heads for its
      * waypoints drive_path[3 * drive_start[k] ..] to drive_start[k + 1]: (t seconds, strictly
      * increasing; x; y) each, at most max_speed fast when max_speed > 0. Its program still runs;

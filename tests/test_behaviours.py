@@ -120,3 +120,53 @@ def test_disperse_at_half_the_range_contracts_as_the_notes_explain() -> None:
     before = spread(s.positions)
     s.run(seconds=30)
     assert spread(s.positions) < 0.8 * before
+
+
+ANTI_LEADER = "(mov (mux (elect-leader (- (id))) (cluster-to (elect-leader (id))) (tup 0 0)))"
+
+
+def touching(s: protoswarm.Swarm, a: int, b: int, slack: float = 0.01) -> bool:
+    return float(np.hypot(*(s.positions[a] - s.positions[b]))) <= 2 * s.world.radius + slack
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_cluster_to_brings_the_anti_leader_to_the_leader_in_every_run_of_figure_7(seed: int) -> None:
+    """The paper's Figure 7 program on 40 SwarmBots (sim/experiments/setting.py: own clocks,
+    5% loss, 2 cm noise, robots as disks): the greatest id reaches the least, to contact, and
+    nobody else moves."""
+    from protoswarm.sim.experiments.setting import world_40
+
+    s = protoswarm.Swarm(protoswarm.compile(ANTI_LEADER), world_40(seed), seed=seed)
+    start = s.positions.copy()
+    s.run(seconds=40, until=lambda sw: touching(sw, 39, 0))
+    assert s.stopped is not None, f"seed {seed}: {np.hypot(*(s.positions[39] - s.positions[0])):.2f} m apart at 40 s"
+    # until the election settles (a round or two) every robot thinks itself the anti-leader
+    others = np.arange(1, 39)
+    assert np.hypot(*(s.positions[others] - start[others]).T).max() < 0.15
+    assert pair_gaps_min(s.positions) >= 2 * s.world.radius - 1e-6
+
+
+def pair_gaps_min(p: np.ndarray) -> float:
+    return float(nearest_neighbour(p).min())
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_cover_light_spreads_lit_robots_over_the_lit_region(seed: int) -> None:
+    """cover-light: robots disperse where lit, wander elsewhere; the lit disk ends up covered by a
+    dispersed lattice: its robots about 0.9 ranges apart (no clump; the ones it has no room for
+    are pushed out to wander), every point of the disk within about one spacing of one."""
+    r, disk = 2.0, (6.0, 6.0, 3.0)
+    world = protoswarm.World(robots=150, layout="random", arena=(0, 0, 12, 12), comm_range=r, radius=0.05,
+                             max_speed=0.3, lights=[("disk", *disk)], noise=0.02, loss=0.05)
+    s = protoswarm.Swarm(protoswarm.compile("(mov (cover-light))"), world, seed=seed)
+    s.run(seconds=120)
+    p = s.positions.astype(np.float64)
+    lit = np.hypot(p[:, 0] - disk[0], p[:, 1] - disk[1]) <= disk[2]
+    assert lit.sum() >= 6
+    nn = nearest_neighbour(p[lit])
+    assert nn.min() > 0.75 * r  # spread, not clumped: the dispersal spacing
+    # a grid of points over the disk: each within a spacing of a lit robot, on average half that
+    g = np.mgrid[-3:3.01:0.25, -3:3.01:0.25].reshape(2, -1).T
+    g = g[np.hypot(*g.T) <= disk[2]] + disk[:2]
+    cover = np.hypot(*(g[:, None, :] - p[lit][None]).transpose(2, 0, 1)).min(axis=1)
+    assert cover.max() < 0.95 * r and cover.mean() < 0.45 * r

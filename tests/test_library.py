@@ -293,16 +293,13 @@ def test_vector_fields_match_numpy(n: int, seed: int, r: float) -> None:
 
     g = grad_of(dist)
     contour = 0.5 * (1.5 - dist)[:, None] * g + np.stack([-g[:, 1], g[:, 0]], axis=1)
-    # cluster-to: towards the neighbour that gives distance-to's minimum (dist[j] + d[i, j]); where
-    # two neighbours tie within float32 rounding, towards the one the VM picked
-    via = np.zeros((n, 2))
-    for i in range(1, n):
-        key = dist[nbrs[i]] + d[i, nbrs[i]]
-        near = nbrs[i][key <= key.min() + 1e-4]
-        got = out[i, 4]
-        via[i] = min((vec(i, j) for j in near), key=lambda v: float(np.abs(v - got).max()))
+    # cluster-to: -grad, but straight for the nearest source neighbour where one is in range
+    near = np.array([0 in nbrs[i] for i in range(n)])
+    to_source = np.array([vec(i, 0) for i in range(n)])
+    ct = np.where(near[:, None], to_source, -g)
+    ct[0] = 0.0
     truths = [int_hood(nbrs, r, vec), int_hood(nbrs, r, spring(0.9 * r)), int_hood(nbrs, r, spring(0.7)),
-              g, via, contour, grad_of(p[:, 0])]
+              g, ct, contour, grad_of(p[:, 0])]
     # the distance fields are finite only where robot 0 is reachable (with all neighbours)
     ok = np.array([np.isfinite(dist[i]) and np.all(np.isfinite(dist[nbrs[i]])) for i in range(n)])
     names = ["cluster", "disperse", "disperse 0.7", "disperse-from", "cluster-to", "contour-field", "grad x"]

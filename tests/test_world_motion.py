@@ -142,25 +142,31 @@ def pair_gaps(p: np.ndarray) -> np.ndarray:
     return d[np.triu_indices(len(p), 1)]
 
 
+def watch_gaps(s: protoswarm.Swarm, seconds: float) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """(time, every pair's gap, bump) after every tick."""
+    seen: list[tuple[float, np.ndarray, np.ndarray]] = []
+    s.run(seconds=seconds, every=TICK, callback=lambda sw: seen.append((sw.time, pair_gaps(sw.positions),
+                                                                        sw.bump.copy())))
+    return seen
+
+
 def test_a_robot_driving_into_a_still_one_stops_at_contact_and_bumps():
-    bump = []
     s = swarm("(mov (if (= (id) 0) (tup 0.5 0) (tup 0 0)))", [[0.0, 0.0], [1.0, 0.0]])
-    s.run(seconds=3.0, every=TICK, callback=lambda sw: bump.append(float(sw.bump[0])))
-    gap = float(s.positions[1, 0] - s.positions[0, 0])
+    seen = watch_gaps(s, 3.0)
+    first = next(k for k, (_, _, bump) in enumerate(seen) if bump[0])
     # stopped by the other disk (radius 0.1 each), within one step of 0.5 * TICK of touching
-    assert 0.2 <= gap < 0.2 + 0.5 * TICK + 1e-6
-    assert s.positions[1].tolist() == [1.0, 0.0]
-    assert bump[-1] == 1.0 and bump[len(bump) // 4] == 0.0  # bump reads the contact, not the run
-    assert s.positions[0, 1] == 0.0
+    assert 0.2 <= seen[first][1][0] < 0.2 + 0.5 * TICK + 1e-6
+    assert not any(bump[0] for _, _, bump in seen[:first])
+    assert min(g.min() for _, g, _ in seen) >= 0.2 - 1e-6
+    assert s.positions[1].tolist() == [1.0, 0.0]  # the still robot was not pushed
 
 
-def test_robots_driving_head_on_never_overlap_and_the_result_is_symmetric():
+def test_robots_driving_head_on_never_overlap():
     s = swarm("(mov (if (= (id) 0) (tup 0.4 0) (tup -0.4 0)))", [[0.0, 0.0], [1.0, 0.0]])
-    s.run(seconds=3.0)
-    gap = float(s.positions[1, 0] - s.positions[0, 0])
-    assert 0.2 <= gap < 0.2 + 2 * 0.4 * TICK + 1e-6
-    assert math.isclose(float(s.positions[0, 0]), 1.0 - float(s.positions[1, 0]), abs_tol=1e-6)
-    assert (s.bump == 1).all()
+    seen = watch_gaps(s, 6.0)
+    assert min(g.min() for _, g, _ in seen) >= 0.2 - 1e-6
+    assert all(any(bump[i] for _, _, bump in seen) for i in (0, 1))
+    assert s.positions[0, 0] > s.positions[1, 0]  # they turned aside and got past each other
 
 
 def test_cluster_gathers_robots_until_they_touch_and_never_overlaps():
@@ -178,8 +184,9 @@ def test_cluster_gathers_robots_until_they_touch_and_never_overlaps():
 
 def test_robots_placed_overlapping_may_part_but_never_close_in():
     s = swarm("(mov (if (= (id) 0) (tup 0.3 0) (tup -0.3 0)))", [[0.0, 0.0], [0.1, 0.0]])
-    s.run(seconds=1.0)  # each wants to go through the other: neither gets closer
-    assert s.positions.tolist() == [[0.0, 0.0], [np.float32(0.1), 0.0]]
+    seen = watch_gaps(s, 2.0)  # each wants to go through the other: neither ever gets closer
+    assert min(g[0] for _, g, _ in seen) >= float(np.float32(0.1)) - 1e-7
+    assert seen[-1][1][0] > 0.2  # and, turning aside, they parted
     s2 = swarm("(mov (if (= (id) 0) (tup -0.3 0) (tup 0.3 0)))", [[0.0, 0.0], [0.1, 0.0]])
     s2.run(seconds=1.0)  # apart: both move
     assert float(s2.positions[1, 0] - s2.positions[0, 0]) > 0.5
@@ -187,8 +194,9 @@ def test_robots_placed_overlapping_may_part_but_never_close_in():
 
 def test_a_failed_robot_is_still_in_the_way():
     s = swarm("(mov (tup 0.5 0))", [[0.0, 0.0], [1.0, 0.0]], events=[(0.0, "fail", [1])])
-    s.run(seconds=3.0)
-    assert float(s.positions[1, 0] - s.positions[0, 0]) >= 0.2 and s.positions[1, 0] == 1.0
+    seen = watch_gaps(s, 3.0)
+    assert min(g.min() for _, g, _ in seen) >= 0.2 - 1e-6 and any(bump[0] for _, _, bump in seen)
+    assert s.positions[1].tolist() == [1.0, 0.0]
 
 
 def test_contact_results_do_not_depend_on_threads():
@@ -250,3 +258,35 @@ def test_bad_scripts_are_refused_with_the_reason():
                            ([3], "each entry")]:
         with pytest.raises(ValueError, match=message):
             swarm("0", [[0.0, 0.0], [1.0, 1.0]], drive=drive)
+
+
+def test_a_move_into_a_wall_at_an_angle_slides_along_it():
+    s = swarm("(mov (tup 0.3 0.4))", [[1.0, 1.0]], arena=(0, 0, 5, 1.2), radius=0.1, max_speed=1.0)
+    s.run(seconds=2.0)
+    x, y = s.positions[0]
+    assert math.isclose(float(y), 1.1, abs_tol=0.4 * TICK + 1e-6)  # against the top wall
+    assert float(x) > 1.0 + 0.3 * 1.5  # and still going along it at its x speed
+    assert s.bump[0] == 1.0
+
+
+def test_a_move_into_a_robot_at_an_angle_slides_around_it():
+    # robot 0 drives along x; robot 1 stands a little to the side of its path
+    s = swarm("(mov (if (= (id) 0) (tup 0.4 0) (tup 0 0)))", [[0.0, 0.0], [1.0, 0.05]], radius=0.1)
+    s.run(seconds=5.0)
+    assert s.positions[0, 0] > 1.5  # it got past
+    assert s.positions[1].tolist() == [1.0, np.float32(0.05)]
+    assert pair_gaps(s.positions).min() >= 0.2 - 1e-6
+
+
+def test_a_robot_stopped_dead_by_robots_turns_aside_and_gets_past():
+    """Head on into a robot in its way: without turning aside it would press on it for ever."""
+    s = swarm("(mov (if (= (id) 0) (tup 0.4 0) (tup 0 0)))", [[0.0, 0.0], [1.0, 0.0]], radius=0.1)
+    s.run(seconds=8.0)
+    assert s.positions[0, 0] > 1.2 and s.positions[1].tolist() == [1.0, 0.0]
+    assert pair_gaps(s.positions).min() >= 0.2 - 1e-6
+
+
+def test_walls_alone_never_turn_a_robot_aside():
+    s = swarm("(mov (tup 0.5 0))", [[1.0, 1.0]], arena=(0, 0, 2, 2), radius=0.1)
+    s.run(seconds=5.0)
+    assert float(s.positions[0, 1]) == 1.0 and 1.9 - 0.5 * TICK <= float(s.positions[0, 0]) <= 1.9

@@ -1,0 +1,1 @@
+"""The paper's experiments, reproduced (docs/experiments.md): `psc experiment NAME`."""

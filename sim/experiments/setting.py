@@ -1,0 +1,58 @@
+"""The setting of the paper's experiments: SwarmBot-like robots and the worlds they run in.
+
+The paper gives the SwarmBot's parts (a 40 MHz ARM, infra-red communication and localisation,
+an omnidirectional bump skirt) but no sizes or ranges; docs/experiments.md says why each value
+here was chosen. Every experiment builds its worlds from these, so a figure's setting is written
+once.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .. import layouts
+from ..world import World
+
+# The robot and its radio: a 13 cm disk (the SwarmBot is about 5 inches across) at up to
+# 0.3 m/s, ten rounds a second on its own clock, an infra-red range of 1 m with 5% of messages
+# lost and 2 cm of localisation noise per axis.
+SWARMBOT: dict[str, Any] = {"radius": 0.065, "max_speed": 0.3, "comm_range": 1.0, "period": 0.1,
+                            "jitter": 0.1, "drift": 0.01, "loss": 0.05, "noise": 0.02}
+# The 40-robot experiments (Figures 5-7): a 3.5 m square, robots placed at random at least
+# 0.35 m apart (centre to centre), so that a robot fits between any two standing ones.
+ARENA_40 = 3.5
+CLEARANCE = 0.35
+
+# How each experiment is also run (the CSV's `variant` column): the setting above, and with
+# more loss, more noise, a fifth of the robots failing mid-run, and (the 40-robot experiments)
+# on emulated SwarmBots, which run lockstep rounds over a perfect radio.
+VARIANTS: dict[str, dict[str, Any]] = {
+    "swarmbot": {},
+    "loss": {"loss": 0.10},
+    "noise": {"noise": 0.05},
+    "failures": {},      # the experiment says when: events=[(t, "fail", 0.2)]
+    "emulated": {"sync": True},
+}
+FAIL_FRACTION = 0.2
+
+
+def arena_40() -> tuple[float, float, float, float]:
+    return (0.0, 0.0, ARENA_40, ARENA_40)
+
+
+def world_40(seed: int, **overrides: Any) -> World:
+    """The 40 SwarmBots of Figures 5-7 in their walled square, placed by the seed."""
+    pos = layouts.random(40, seed=seed, arena=arena_40(), margin=SWARMBOT["radius"], clearance=CLEARANCE)
+    return World(layout=pos, arena=arena_40(), **{**SWARMBOT, **overrides})
+
+
+def variant(name: str, fail_at: float | None = None) -> dict[str, Any]:
+    """The World overrides of a variant; `failures` fails FAIL_FRACTION of the robots at fail_at."""
+    if name not in VARIANTS:
+        raise ValueError(f"no variant {name!r} (variants: {', '.join(VARIANTS)})")
+    out = dict(VARIANTS[name])
+    if name == "failures":
+        if fail_at is None:
+            raise ValueError("the failures variant needs a time to fail at")
+        out["events"] = [(fail_at, "fail", FAIL_FRACTION)]
+    return out
