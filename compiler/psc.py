@@ -185,6 +185,12 @@ def parser() -> argparse.ArgumentParser:
     view.add_arguments(v)
     v.set_defaults(run=cmd_view)
 
+    e = sub.add_parser("experiment", help="reproduce one of the paper's experiments (docs/experiments.md)")
+    from ..sim.experiments import cli as experiment_cli
+
+    experiment_cli.add_arguments(e)
+    e.set_defaults(run=experiment_cli.run)
+
     f = sub.add_parser("firmware", help="build robot firmware with a program linked in")
     fsub = f.add_subparsers(dest="action", metavar="ACTION")
     fsub.required = True

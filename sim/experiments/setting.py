@@ -56,3 +56,25 @@ def variant(name: str, fail_at: float | None = None) -> dict[str, Any]:
             raise ValueError("the failures variant needs a time to fail at")
         out["events"] = [(fail_at, "fail", FAIL_FRACTION)]
     return out
+
+
+def swarm(source: str, world: World, seed: int, backend: str = "native") -> Any:
+    """A swarm running `source` in `world`: the native simulator, or (backend "emulated") emulated
+    SwarmBots, the firmware image under unicorn, in the same world (sync worlds only)."""
+    from ... import compile as compile_source
+    from ..swarm import Swarm
+
+    program = compile_source(source)
+    if backend == "emulated":
+        from ..emulated import EmulatedSwarm
+
+        return EmulatedSwarm.from_world(program.to_bytes(), world.replace(sync=True), seed=seed)
+    return Swarm(program, world, seed=seed)
+
+
+def record(swarm: Any, path: Any, seconds: float, every: int = 1) -> None:
+    """Run `swarm` for `seconds`, recording it to the rerun file `path` every `every` rounds."""
+    from ..recording import record as record_rounds
+
+    rounds = max(1, round(seconds / float(swarm.world.period)))
+    record_rounds(swarm, path, rounds=rounds, every=every)

@@ -1,0 +1,249 @@
+"""Running an experiment: its runs (points x sweep x variants x seeds) in parallel, one table.
+
+Each experiment is a module of this package (NAMES) with:
+
+    TITLE, CLAIM        what the paper's figure shows and what the paper says of it
+    VARIANTS            which of setting.VARIANTS it runs (the 40-robot ones also "emulated")
+    SEEDS, QUICK_SEEDS  how many seeds by default, and with --quick
+    PARAMS              its own parameters and their defaults (--sweep may vary them)
+    points(quick)       the grid it always runs (e.g. [{"robots": 100}, {"robots": 1000}])
+    run(run: Run)       one run -> a list of rows (dicts of numbers and strings; keys starting
+                        with "_" carry data for the plot and stay out of the CSV and JSON)
+    summarise(rows)     the numbers of the JSON, by variant, and "claims": [{claim, ours, holds}]
+    plot(rows, summary, path)   the PNG
+    record(path, quick)         a rerun recording of one representative run
+
+The runner crosses the points with the sweep, the variants and the seeds into Runs and maps
+run_run over them with a concurrent.futures executor: a local process pool (workers), or a Dask
+cluster's (scheduler: dask.distributed's Client(address).get_executor()), the same code path,
+so a sweep that outgrows one machine needs only an address.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import importlib
+import json
+import math
+import os
+import time
+from contextlib import contextmanager
+from collections.abc import Iterable, Iterator
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from ..world import World
+from . import setting
+
+NAMES = ("fig2", "fig3", "fig5", "fig6", "fig7", "disperse", "gradcast", "scaling")
+
+
+class ExperimentError(ValueError):
+    """A bad experiment name, sweep or option (one line, for psc's error handler)."""
+
+
+def module(name: str) -> ModuleType:
+    if name not in NAMES:
+        raise ExperimentError(f"no experiment {name!r} (experiments: {', '.join(NAMES)}, or all)")
+    return importlib.import_module(f"{__package__}.{name}")
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run: an experiment at one point of its grid and sweep, one variant, one seed."""
+    experiment: str
+    variant: str
+    seed: int
+    quick: bool
+    params: dict[str, Any] = field(default_factory=dict)     # the experiment's PARAMS, swept or not
+    world: dict[str, Any] = field(default_factory=dict)      # World fields the sweep sets
+
+    @property
+    def backend(self) -> str:
+        return "emulated" if self.variant == "emulated" else "native"
+
+    def overrides(self, fail_at: float | None = None) -> dict[str, Any]:
+        """The World fields of this run: its variant's, then the sweep's."""
+        return {**setting.variant(self.variant, fail_at), **self.world}
+
+
+WORLD_FIELDS = {f.name for f in dataclasses.fields(World)}
+
+
+def parse_sweep(items: Iterable[str]) -> dict[str, list[Any]]:
+    """--sweep KEY=V1,V2,... (repeatable): each KEY's values, numbers where they read as numbers."""
+    out: dict[str, list[Any]] = {}
+    for item in items:
+        key, sep, values = item.partition("=")
+        key = key.strip().replace("-", "_")
+        if not sep or not key or not values.strip():
+            raise ExperimentError(f"--sweep must be KEY=V1,V2,..., got {item!r}")
+        if key in out:
+            raise ExperimentError(f"--sweep {key} is given twice")
+        out[key] = [_value(v.strip()) for v in values.split(",")]
+    return out
+
+
+def _value(text: str) -> Any:
+    for kind in (int, float):
+        try:
+            v = kind(text)
+        except ValueError:
+            continue
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ExperimentError(f"--sweep values must be finite, got {text!r}")
+        return v
+    return text
+
+
+def runs(name: str, seeds: int | None, quick: bool, sweep: dict[str, list[Any]]) -> list[Run]:
+    """Every run of an experiment, in a fixed order (the table's)."""
+    mod = module(name)
+    for key in sweep:
+        if key not in mod.PARAMS and key not in WORLD_FIELDS:
+            raise ExperimentError(f"--sweep {key}: not a parameter of {name} ({', '.join(mod.PARAMS) or 'none'}) "
+                                  f"nor a World field")
+    n = seeds if seeds is not None else (mod.QUICK_SEEDS if quick else mod.SEEDS)
+    if n < 1:
+        raise ExperimentError(f"--seeds must be at least 1, got {n}")
+    grid: list[dict[str, Any]] = [{}]
+    for key, values in sweep.items():
+        grid = [{**g, key: v} for g in grid for v in values]
+    out = []
+    for point in mod.points(quick):
+        for g in grid:
+            params = {**mod.PARAMS, **point, **{k: v for k, v in g.items() if k in mod.PARAMS}}
+            world = {k: v for k, v in g.items() if k not in mod.PARAMS}
+            for variant in mod.VARIANTS:
+                for seed in range(n):
+                    out.append(Run(name, variant, seed, quick, params, world))
+    return out
+
+
+def run_run(run: Run) -> list[dict[str, Any]]:
+    """One run's rows, each labelled with the run (a top-level function: executors pickle it)."""
+    rows = module(run.experiment).run(run)
+    label = {"experiment": run.experiment, "variant": run.variant, "backend": run.backend, "seed": run.seed,
+             **run.params, **run.world}
+    return [{**label, **row} for row in rows]
+
+
+@contextmanager
+def executor(workers: int | None, scheduler: str | None) -> Iterator[Executor]:
+    """Where runs go: a Dask cluster's executor (the client closed after), a process pool, or
+    (workers 1) this process."""
+    if scheduler is not None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ExperimentError("--scheduler needs dask.distributed (pip install 'dask[distributed]')") from None
+        try:
+            client = Client(scheduler, timeout=30)
+        except (OSError, TimeoutError, ValueError) as e:
+            raise ExperimentError(f"--scheduler {scheduler}: cannot reach the Dask scheduler: {e}") from None
+        try:
+            with client.get_executor() as pool:
+                yield pool
+        finally:
+            client.close()
+        return
+    n = os.cpu_count() or 1 if workers is None else workers
+    if n < 1:
+        raise ExperimentError(f"--workers must be at least 1, got {n}")
+    with ThreadPoolExecutor(1) if n == 1 else ProcessPoolExecutor(n) as pool:
+        yield pool
+
+
+def run_all(todo: list[Run], pool: Executor) -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+    for part in pool.map(run_run, todo):
+        rows.extend(part)
+    return rows
+
+
+# output -------------------------------------------------------------------------------------
+
+
+def public(row: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in row.items() if not k.startswith("_")}
+
+
+def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
+    cols: list[str] = []
+    for row in rows:
+        cols.extend(k for k in public(row) if k not in cols)
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        for row in rows:
+            w.writerow({k: _cell(v) for k, v in public(row).items()})
+
+
+def _cell(v: Any) -> Any:
+    if isinstance(v, bool):
+        return int(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+    return v
+
+
+def jsonable(v: Any) -> Any:
+    """Numbers as JSON takes them (non-finite as strings), numpy scalars as Python ones."""
+    if isinstance(v, dict):
+        return {str(k): jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [jsonable(x) for x in v]
+    if hasattr(v, "item") and not isinstance(v, (str, bytes)):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    return v
+
+
+@dataclass
+class Result:
+    name: str
+    rows: list[dict[str, Any]]
+    summary: dict[str, Any]
+    files: list[Path]
+    seconds: float
+
+
+def experiment(name: str, out: Path, seeds: int | None = None, quick: bool = False, workers: int | None = None,
+               scheduler: str | None = None, sweep: dict[str, list[Any]] | None = None,
+               record: bool = True) -> Result:
+    """Run experiment `name` into out/NAME/: NAME.csv (one row per run, or per sample), NAME.json
+    (the summary and the setting), NAME.png, and NAME.rrd (a representative run, unless record is
+    False). The output folder is made and checked before anything runs."""
+    mod = module(name)
+    todo = runs(name, seeds, quick, sweep or {})
+    where = out / name
+    try:
+        where.mkdir(parents=True, exist_ok=True)
+        probe = where / f".{name}.writable"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise ExperimentError(f"cannot write to {where}: {e.strerror}") from None
+    start = time.monotonic()
+    with executor(workers, scheduler) as pool:
+        rows = run_all(todo, pool)
+    summary = mod.summarise(rows)
+    paths = {kind: where / f"{name}.{kind}" for kind in ("csv", "json", "png", "rrd")}
+    write_csv(rows, paths["csv"])
+    mod.plot(rows, summary, paths["png"])
+    files = [paths["csv"], paths["json"], paths["png"]]
+    if record:
+        mod.record(paths["rrd"], quick)
+        files.append(paths["rrd"])
+    seconds = time.monotonic() - start
+    doc = {"experiment": name, "title": mod.TITLE, "claim": mod.CLAIM, "quick": quick,
+           "seeds": len({r.seed for r in todo}), "runs": len(todo), "variants": list(mod.VARIANTS),
+           "sweep": sweep or {}, "params": mod.PARAMS, "setting": setting.SWARMBOT,
+           "seconds": round(seconds, 2), **summary}
+    paths["json"].write_text(json.dumps(jsonable(doc), indent=1) + "\n", encoding="utf-8")
+    return Result(name, rows, summary, files, seconds)
