@@ -52,7 +52,8 @@ def test_the_same_runs_on_a_dask_cluster_give_the_same_table(tmp_path):
         remote = runner.experiment("fig7", tmp_path / "dask", seeds=1, quick=True, scheduler=c.scheduler_address,
                                    record=False)
     assert [runner.public(r) for r in remote.rows] == [runner.public(r) for r in local.rows]
-    assert (tmp_path / "dask" / "fig7" / "fig7.csv").read_text() == (tmp_path / "local" / "fig7" / "fig7.csv").read_text()
+    tables = [(tmp_path / where / "fig7" / "fig7.csv").read_text() for where in ("dask", "local")]
+    assert tables[0] == tables[1]
 
 
 @pytest.mark.parametrize(("argv", "message"), [

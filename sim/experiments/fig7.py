@@ -82,7 +82,7 @@ def plot(rows: list[dict[str, Any]], summary: dict[str, Any], path: Path) -> Non
     plots.world(left, setting.arena_40())
     if base:
         left.scatter(*base[0]["_start"].T, s=12, color="lightgrey", label="robots (seed 0)")
-    for k, r in enumerate(base[:PATHS]):
+    for r in base[:PATHS]:
         trail = r["_path"]
         line = left.plot(*trail.T, linewidth=1.2, label=f"seed {r['seed']}")[0]
         left.plot(*trail[0], "o", color=line.get_color(), markersize=4)
