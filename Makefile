@@ -9,7 +9,7 @@ BUILD_INPUTS := pyproject.toml bindings/ffi_build.py bindings/build_backend.py \
 	$(wildcard vm/*.c vm/*.h vm/*.def hal/*.h sim/*.c sim/*.h)
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: setup system test demo bench clean
+.PHONY: setup system test demo bench experiments clean
 
 setup: system $(STAMP)
 
@@ -49,6 +49,13 @@ demo: setup
 bench: setup
 	mkdir -p out
 	{ $(PY) benchmarks/bench_sim.py && $(PY) benchmarks/bench_vm.py; } 2>&1 | tee out/bench.txt
+
+# The paper's experiments, one per figure and behaviour (docs/experiments.md): out/experiments/NAME/
+# NAME.png, .csv, .json and .rrd each. EXPERIMENT=fig7 runs one; EXPERIMENT_FLAGS="--quick" the
+# tests' small form, "--scheduler HOST:8786" on a Dask cluster.
+EXPERIMENT ?= all
+experiments: setup
+	.venv/bin/psc experiment $(EXPERIMENT) --out out/experiments $(EXPERIMENT_FLAGS)
 
 # Firmware images (ELF, raw binary, Intel HEX) of a program for both targets, with flash and RAM
 # use printed (firmware_port/README.md). FIRMWARE_SRC picks the program.

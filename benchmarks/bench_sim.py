@@ -12,6 +12,10 @@ disperse runs with max_speed 0: the program computes its velocity goal and actua
 round, but robots stay put, so the neighbour lists stay cached as for the other two (a moving
 world rebuilds its grid every tick: that cost is movement's, not the round's).
 
+Then robots that move and compute, (2nd (tup (mov (brownian 0.5)) (distance-to (= (id) 0)))),
+as points and as disks of 5 cm that slide and never overlap (motion.c's contact, read from the
+neighbour grid): the rates of each and what contact costs.
+
 It ends with the MIT Proto comparison: Proto's simulator runs distance-to at about 13,600
 device-rounds/s with 10,000 devices of ~31 neighbours (16,000 with 1,000 of ~50) on this kind
 of machine; the line gives our multiple of it. No thresholds: it measures.
@@ -155,6 +159,29 @@ def measure(program: str, source: str, n: int, threads: int, pos: np.ndarray, ar
             "world_b": mem["world"], "build": build, "failed": swarm.failed}
 
 
+MOVING = "(2nd (tup (mov (brownian 0.5)) (distance-to (= (id) 0))))"  # moving robots: a grid every tick
+
+
+def measure_contact(n: int, threads: int, pos: np.ndarray, args: argparse.Namespace) -> dict:
+    """Robots that move, as points (radius 0) and as disks that slide and never overlap (radius
+    0.05 m): rates of each, timed interleaved, and what contact costs."""
+    swarms = {}
+    for radius in (0.0, 0.05):
+        world = World(layout=pos, sync=True, comm_range=comm_range(NEIGHBOURS), max_speed=0.5, radius=radius,
+                      threads=threads)
+        swarms[radius] = Swarm(protoswarm.compile(MOVING), world, seed=1)
+        swarms[radius].run(rounds=2)
+    rounds = {r: calibrate(lambda k, s=s: s.run(rounds=k), n, args.seconds) for r, s in swarms.items()}
+    times: dict[float, list[float]] = {0.0: [], 0.05: []}
+    for _ in range(args.reps):
+        for r, s in swarms.items():
+            times[r].append(timed(lambda k, s=s: s.run(rounds=k), rounds[r]) / rounds[r])
+    ratios = [c / p for c, p in zip(times[0.05], times[0.0])]
+    return {"robots": n, "threads": swarms[0.0].threads, "points": n / statistics.median(times[0.0]),
+            "disks": n / statistics.median(times[0.05]), "ratio": statistics.median(ratios),
+            "lo": min(ratios), "hi": max(ratios), "bumped": float(np.mean(swarms[0.05].bump))}
+
+
 HEADER = (f"{'program':<5} {'robots':>9} {'thr':>3} {'nbrs':>5} {'robot-rounds/s':>15} {'ns/rr':>7} "
           f"{'C loop rr/s':>13} {'x loop':>6} {'(range)':>11} {'B/robot':>8} {'vm':>4} {'radio':>5} "
           f"{'nbr':>5} {'build s':>7}")
@@ -178,6 +205,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--reps", type=int, help="interleaved timed runs per row (default 5; quick 3)")
     ap.add_argument("--no-check", dest="check", action="store_false",
                     help="skip checking the VM's distance-to against the loop's (done up to 100,000 robots)")
+    ap.add_argument("--no-contact", dest="contact", action="store_false",
+                    help="skip the moving robots' table (points against disks that touch)")
     args = ap.parse_args(argv)
     cores = os.cpu_count() or 1
     if args.sizes:
@@ -212,6 +241,20 @@ def main(argv: list[str]) -> int:
         r = measure(protoswarm.compile(PROGRAMS["dist"]), "dist50", 1_000, 1, pos, args, neighbours=50)
         results.append(r)
         print(row(r), flush=True)
+
+    if args.contact:
+        print()
+        print(f"moving robots: {MOVING} (max_speed 0.5), sync, ~{NEIGHBOURS} neighbours; points (radius 0) "
+              "against disks (radius 0.05 m: contact, sliding), interleaved")
+        print(f"{'robots':>9} {'thr':>3} {'points rr/s':>13} {'disks rr/s':>13} {'x points':>8} {'(range)':>11} "
+              f"{'bumped':>7}")
+        for n in sizes:
+            pos = layouts.random(n, seed=1)
+            for t in threads:
+                c = measure_contact(n, t, pos, args)
+                print(f"{c['robots']:>9,} {c['threads']:>3} {c['points']:>13,.0f} {c['disks']:>13,.0f} "
+                      f"{c['ratio']:>8.2f} {'(' + format(c['lo'], '.2f') + '-' + format(c['hi'], '.2f') + ')':>11} "
+                      f"{c['bumped']:>7.3f}", flush=True)
 
     print()
     for r in results:
