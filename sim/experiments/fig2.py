@@ -1,0 +1,291 @@
+"""Figure 2 (section III-A): `(green (dilate (is-light) 0.5))` on 100 and 1,000 standing robots
+among lit disks. A robot lights green where its distance-to the lit robots, measured along the
+neighbour graph, is under 0.5 m. The green set is compared with two truths: Dijkstra over the
+neighbour graph from the lit robots, which is what dilate computes (equal up to float ties over a
+perfect radio, and outside the noise's reach of the threshold over the SwarmBot's), and the ideal
+region, within 0.5 m of a lit disk, which the graph's distance misses where it overestimates; and
+how many rounds the green set takes to settle, and to settle again after failures."""
+
+from __future__ import annotations
+
+import heapq
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import layouts
+from ..world import World
+from . import plots, setting
+from .runner import Run
+
+TITLE = "Figure 2: dilation of lit regions on 100 and 1,000 robots"
+CLAIM = ("(green (dilate (is-light) 0.5)) lights the robots within 0.5 m of the lit regions: \"Dilation "
+         "simulation example with 100 and 1000 robots, where the orange disks represent lit regions.\"")
+RAD = 0.5
+PROGRAM = f"(green (dilate (is-light) {RAD}))"
+VARIANTS = ("swarmbot", "loss", "noise", "failures")
+SEEDS, QUICK_SEEDS = 20, 2
+# seconds run; when the failures variant fails a fifth of the robots (the green set has long
+# settled by then: it takes a few rounds)
+PARAMS: dict[str, Any] = {"robots": 100, "seconds": 5.0, "fail_at": 2.5}
+# The density of Figures 5-7 (40 robots in the 3.5 m square, about 10 neighbours within the
+# SwarmBot's 1 m range): the paper gives no density for Figure 2, and the same robots at the same
+# density keep the 0.5 m dilation half a radio range wide, as on the robots (Figure 6's 0.8 m).
+DENSITY = 40 / setting.ARENA_40 ** 2
+CLAIM_IDEAL = ("\"The distance estimate will be an overestimate of the actual path\" (section V-A), so the dilated "
+               "region is smaller than the ideal one (V-B, Figure 6).")
+TIE = 1e-5       # metres: float32 sums of a few ranges against float64 Dijkstra
+NOISE_REACH = 4  # a noisy distance estimate strays up to about this many noise sigmas
+
+
+def points(quick: bool) -> list[dict[str, Any]]:
+    return [{"robots": 100}, {"robots": 1000}]
+
+
+def square(n: int) -> tuple[float, float, float, float]:
+    """The square n robots fill at DENSITY."""
+    side = math.sqrt(n / DENSITY)
+    return (0.0, 0.0, side, side)
+
+
+def placed(n: int, seed: int) -> np.ndarray:
+    """n robots at random in their square, disks not overlapping."""
+    r = setting.SWARMBOT["radius"]
+    return layouts.random(n, seed=seed, arena=square(n), margin=r, clearance=2 * r)
+
+
+def disks(n: int, seed: int) -> list[tuple[str, float, float, float]]:
+    """Lit disks for n robots, placed by the seed: about a tenth of the square lit whatever n (2
+    disks of 0.7 m for 100 robots, 6 of 1.24 m for 1,000), each with its whole 0.5 m ring inside
+    the square and apart from the others' rings, so every ring is an annulus of robots."""
+    k = max(1, round(2 * math.sqrt(n / 100)))
+    r = 0.7 * (n / 100) ** 0.25
+    side = square(n)[2]
+    lo, hi = r + RAD + 0.1, side - r - RAD - 0.1
+    rng = np.random.default_rng([seed, 2])  # a stream apart from the layout's
+    for _ in range(1000):  # a fresh set when the first disks leave no room for the rest
+        centres: list[np.ndarray] = []
+        for _ in range(100 * k):
+            c = rng.uniform(lo, hi, 2)
+            if all(math.hypot(*(c - o)) >= 2 * (r + RAD) + 0.2 for o in centres):
+                centres.append(c)
+                if len(centres) == k:
+                    return [("disk", float(x), float(y), r) for x, y in centres]
+    raise ValueError(f"no room for {k} lit disks of {r:.2f} m among {n} robots")
+
+
+def graph(pos: np.ndarray, r: float, alive: np.ndarray) -> tuple[list[list[int]], list[list[float]]]:
+    """The neighbour graph the radio sees among live robots: centres within r (float32 positions,
+    as the simulator holds them), each robot's neighbours and ranges. Chunked: no N x N matrix."""
+    p = np.asarray(pos, np.float32).astype(np.float64)
+    n = len(p)
+    nbrs: list[list[int]] = [[] for _ in range(n)]
+    ranges: list[list[float]] = [[] for _ in range(n)]
+    for lo in range(0, n, 1024):
+        d = np.hypot(p[lo:lo + 1024, None, 0] - p[None, :, 0], p[lo:lo + 1024, None, 1] - p[None, :, 1])
+        i, j = np.nonzero((d <= r) & alive[lo:lo + 1024, None] & alive[None, :])
+        keep = i + lo != j
+        i, j = i[keep], j[keep]
+        for a, b, w in zip((i + lo).tolist(), j.tolist(), d[i, j].tolist()):
+            nbrs[a].append(b)
+            ranges[a].append(w)
+    return nbrs, ranges
+
+
+def dijkstra(g: tuple[list[list[int]], list[list[float]]], sources: np.ndarray) -> np.ndarray:
+    """Shortest-path distance along the graph to the nearest source (inf where none is reachable)."""
+    nbrs, ranges = g
+    dist = [math.inf] * len(nbrs)
+    heap = [(0.0, int(s)) for s in np.flatnonzero(sources)]
+    for _, s in heap:
+        dist[s] = 0.0
+    heapq.heapify(heap)
+    while heap:
+        du, u = heapq.heappop(heap)
+        if du > dist[u]:
+            continue
+        for v, w in zip(nbrs[u], ranges[u]):
+            if du + w < dist[v]:
+                dist[v] = du + w
+                heapq.heappush(heap, (du + w, v))
+    return np.array(dist)
+
+
+def edge_distance(pos: np.ndarray, lights: list[tuple[str, float, float, float]]) -> np.ndarray:
+    """Euclidean distance from each robot to the nearest lit disk (0 inside one)."""
+    p = np.asarray(pos, np.float64)
+    return np.min([np.maximum(np.hypot(p[:, 0] - x, p[:, 1] - y) - r, 0.0) for _, x, y, r in lights], axis=0)
+
+
+def _watch(swarm: Any, seconds: float) -> tuple[np.ndarray, np.ndarray]:
+    """Run `swarm` for `seconds`, the time and who is green at every round boundary."""
+    times: list[float] = []
+    greens: list[np.ndarray] = []
+
+    def look(s: Any) -> None:
+        times.append(s.time)
+        greens.append(np.asarray(s.rgb)[:, 1] != 0)
+
+    swarm.run(seconds=seconds, every=float(swarm.world.period), callback=look)
+    return np.array(times), np.array(greens)
+
+
+def _first(times: np.ndarray, wrong: np.ndarray, t0: float, t1: float, period: float) -> float:
+    """Rounds from t0 to the first sample in [t0, t1) with nothing wrong (nan if none)."""
+    at = np.flatnonzero((times >= t0 - 1e-9) & (times < t1 - 1e-9) & ~wrong.any(axis=1))
+    return round((times[at[0]] - t0) / period) if len(at) else math.nan
+
+
+def run(run: Run) -> list[dict[str, Any]]:
+    n, seconds, fail_at = int(run.params["robots"]), float(run.params["seconds"]), float(run.params["fail_at"])
+    lights = disks(n, run.seed)
+    world = World(layout=placed(n, run.seed), arena=square(n), lights=lights,
+                  **{**setting.SWARMBOT, **run.overrides(fail_at)})
+    swarm = setting.swarm(PROGRAM, world, run.seed)
+    times, greens = _watch(swarm, seconds)
+    # the same robots, failures and seed in lockstep rounds over a perfect radio: dilate exactly
+    twin = setting.swarm(PROGRAM, world.replace(sync=True), run.seed)
+    twin_times, twin_greens = _watch(twin, seconds)
+    pos = np.asarray(swarm.positions)
+    lit = np.asarray(swarm.light) > 0.5
+    alive = np.asarray(swarm.alive, bool)
+    assert np.array_equal(alive, np.asarray(twin.alive, bool))
+    failures = run.variant == "failures"
+    # a robot within `band` of the threshold may flicker with the noise: the variant settles when
+    # every robot beyond it agrees with the truth; the perfect radio, when every robot does
+    period, band = float(world.period), max(TIE, NOISE_REACH * float(world.noise))
+    d = dijkstra(graph(pos, world.comm_range, alive), lit & alive)
+
+    def wrong(g: np.ndarray, dist: np.ndarray, live: np.ndarray, margin: float) -> np.ndarray:
+        return (g != (dist < RAD)) & live & (np.abs(dist - RAD) > margin)
+
+    # the phases the green set settles in, each against its truth: from the start, over everyone
+    # (before the failure) or the survivors, and (failures) from the failure, over the survivors
+    phases = [(0.0, math.inf, alive, d)]
+    if failures:
+        everyone = np.ones(n, bool)
+        phases = [(0.0, fail_at, everyone, dijkstra(graph(pos, world.comm_range, everyone), lit)),
+                  (fail_at, math.inf, alive, d)]
+    rounds = [_first(times, wrong(greens, dist, live, band), t0, t1, period) for t0, t1, live, dist in phases]
+    exact = [_first(twin_times, wrong(twin_greens, dist, live, TIE), t0, t1, period) for t0, t1, live, dist in phases]
+    # settled: from the round the green set last converged to the end
+    t_settled = phases[-1][0] + rounds[-1] * period
+    settled = times >= t_settled - 1e-9 if math.isfinite(t_settled) else np.zeros(len(times), bool)
+    miss = wrong(greens[settled], d, alive, 0.0)
+    margins = np.abs(d - RAD)[np.nonzero(miss)[1]]
+    green, twin_green = greens[-1], twin_greens[-1]
+    truth = d < RAD
+    e = edge_distance(pos, lights)
+    ideal = (e < RAD) & alive
+    near = ideal & np.isfinite(d)
+    # distance-to starts at the lit robots, which stand inside the disks: the gap to the nearest
+    # one is where the graph's distance overestimates (within 0.5 m of a lit robot, one hop is the
+    # shortest path, as the range is 1 m)
+    lit_pos = pos[lit & alive].astype(np.float64)
+    e_lit = np.min(np.hypot(pos[:, None, 0] - lit_pos[None, :, 0], pos[:, None, 1] - lit_pos[None, :, 1]), axis=1) \
+        if len(lit_pos) else np.full(n, math.inf)
+    return [{
+        "disks": len(lights), "disk_radius": lights[0][3], "side": square(n)[2], "alive": int(alive.sum()),
+        "lit": int((lit & alive).sum()), "reachable": int((np.isfinite(d) & alive).sum()),
+        "degree": float(np.mean([len(x) for x, live in zip(graph(pos, world.comm_range, alive)[0], alive) if live])),
+        "green": int((green & alive).sum()), "graph_true": int((truth & alive).sum()),
+        "graph_accuracy": float((green == truth)[alive].mean()),
+        "graph_wrong": int(wrong(green, d, alive, TIE).sum()),
+        "graph_wrong_clear": int(wrong(green, d, alive, band).sum()), "band": band,
+        "wrong_per_round": float(miss.sum(axis=1).mean()) if settled.any() else math.nan,
+        "wrong_fraction": float(miss.sum(axis=1).mean() / max(1, (truth & alive).sum())) if settled.any() else math.nan,
+        "wrong_margin_max": float(margins.max()) if len(margins) else 0.0,
+        "rounds": rounds[0], "rounds_after_failure": rounds[1] if failures else math.nan,
+        "exact_accuracy": float((twin_green == truth)[alive].mean()),
+        "exact_wrong": int(wrong(twin_green, d, alive, TIE).sum()),
+        "exact_ties": int(((twin_green != truth) & alive & (np.abs(d - RAD) <= TIE)).sum()),
+        "exact_rounds": exact[0], "exact_rounds_after_failure": exact[1] if failures else math.nan,
+        "ideal_true": int(ideal.sum()), "ideal_accuracy": float((green == (e < RAD))[alive].mean()),
+        "ideal_missed": int((ideal & ~green).sum()), "ideal_extra": int((green & ~(e < RAD) & alive).sum()),
+        "ideal_missed_by_graph": int((ideal & ~truth).sum()),
+        "ideal_no_lit_robot_near": int((ideal & (e_lit >= RAD)).sum()),
+        # how much farther the graph puts the ideal region's robots than they are from a disk, and
+        # how much of that is the gap from the disk's edge to the nearest lit robot
+        "overestimate_mean": float((d - e)[near].mean()) if near.any() else math.nan,
+        "gap_mean": float((e_lit - e)[near].mean()) if near.any() else math.nan,
+        "_pos": pos.copy(), "_green": green & alive, "_alive": alive, "_lights": lights}]
+
+
+def _stats(values: list[float]) -> dict[str, float]:
+    a = np.array([v for v in values if math.isfinite(v)], np.float64)
+    if not a.size:
+        return {"mean": math.nan, "min": math.nan, "max": math.nan}
+    return {"mean": float(a.mean()), "min": float(a.min()), "max": float(a.max())}
+
+
+def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    by: dict[str, Any] = {}
+    for variant in VARIANTS:
+        for n in sorted({r["robots"] for r in rows}):
+            rs = [r for r in rows if r["variant"] == variant and r["robots"] == n]
+            if not rs:
+                continue
+            s: dict[str, Any] = {"runs": len(rs)}
+            for key in ("graph_accuracy", "exact_accuracy", "ideal_accuracy", "rounds", "exact_rounds",
+                        "rounds_after_failure", "exact_rounds_after_failure", "wrong_per_round", "wrong_fraction",
+                        "wrong_margin_max", "overestimate_mean", "gap_mean", "degree"):
+                s[key] = _stats([r[key] for r in rs])
+            for key in ("graph_wrong", "graph_wrong_clear", "exact_wrong", "exact_ties", "ideal_extra"):
+                s[key + "_max"] = max(r[key] for r in rs)
+            for key in ("lit", "green", "graph_true", "ideal_true", "ideal_missed", "ideal_missed_by_graph",
+                        "ideal_no_lit_robot_near"):
+                s[key + "_mean"] = float(np.mean([r[key] for r in rs]))
+            s["band"] = rs[0]["band"]
+            by.setdefault(variant, {})[str(n)] = s
+    claims = []
+    for variant, sizes in by.items():
+        # dilate is exact over a perfect radio, and over this variant's radio errs, at the end, only
+        # within the noise's reach of the threshold (a round may also err where a lit neighbour's
+        # messages were lost three times running: wrong_per_round counts those)
+        exact = all(s["exact_wrong_max"] == 0 for s in sizes.values())
+        near = all(s["graph_wrong_clear_max"] == 0 for s in sizes.values())
+        parts = [f"{n} robots: perfect radio {s['exact_wrong_max']} wrong in {s['runs']} runs; {variant} "
+                 f"{s['wrong_per_round']['mean']:.1f} of {s['graph_true_mean']:.1f} wrong per round, settled in "
+                 f"{s['rounds']['mean']:.1f} rounds" for n, s in sizes.items()]
+        claims.append({"claim": CLAIM, "variant": variant, "ours": f"{variant}: " + "; ".join(parts),
+                       "holds": exact and near})
+    for variant, sizes in by.items():
+        parts = [f"{n} robots: {s['ideal_missed_mean']:.1f} of {s['ideal_true_mean']:.1f} in the ideal region not "
+                 f"green, at most {s['ideal_extra_max']} green outside it, distance overestimated by "
+                 f"{s['overestimate_mean']['mean']:.2f} m there (the gap to the nearest lit robot "
+                 f"{s['gap_mean']['mean']:.2f} m)" for n, s in sizes.items()]
+        claims.append({"claim": CLAIM_IDEAL, "variant": variant, "ours": f"{variant}: " + "; ".join(parts),
+                       "holds": all(s["ideal_missed_mean"] > s["ideal_extra_max"] for s in sizes.values())})
+    return {"variants_summary": by, "claims": claims}
+
+
+def plot(rows: list[dict[str, Any]], summary: dict[str, Any], path: Path) -> None:
+    sizes = sorted({r["robots"] for r in rows})
+    fig, axes = plots.figure(len(sizes), width=5.5, height=5.5)
+    from matplotlib.patches import Circle
+
+    for ax, n in zip(axes if len(sizes) > 1 else [axes], sizes):
+        rs = [r for r in rows if r["variant"] == "swarmbot" and r["robots"] == n] or \
+             [r for r in rows if r["robots"] == n]
+        r = rs[0]
+        plots.world(ax, square(n), r["_lights"])
+        for _, x, y, rad in r["_lights"]:
+            ax.add_patch(Circle((x, y), rad + RAD, fill=False, linestyle="--", edgecolor="darkorange", linewidth=1))
+        pos, green, alive = r["_pos"], r["_green"], r["_alive"]
+        size = 16 if n <= 200 else 4
+        ax.scatter(*pos[alive & ~green].T, s=size, color="lightgrey")
+        ax.scatter(*pos[green].T, s=size, color="tab:green")
+        if (~alive).any():
+            ax.scatter(*pos[~alive].T, s=size, marker="x", color="black", linewidth=0.6)
+        ax.set_title(f"{n} robots ({r['variant']}, seed {r['seed']}): {r['green']} green; "
+                     f"{r['graph_wrong']} differ from the graph's truth,\n{r['ideal_missed']} of {r['ideal_true']} "
+                     f"in the ideal 0.5 m region (dashed) not green", fontsize=8)
+    plots.save(fig, path, TITLE)
+
+
+def record(path: Path, quick: bool) -> None:
+    n = 100
+    world = World(layout=placed(n, 0), arena=square(n), lights=disks(n, 0), **setting.SWARMBOT)
+    setting.record(setting.swarm(PROGRAM, world, 0), path, seconds=3.0 if quick else PARAMS["seconds"])
