@@ -192,6 +192,12 @@ float ps_motion_propose(ps_world *w, uint32_t lo, uint32_t hi) {
         wx = cs * vx - sn * vy;
         wy = sn * vx + cs * vy;
         speed = sqrtf(wx * wx + wy * wy);
+        if (!isfinite(speed)) {  /* too fast to square in float: its direction, at top speed */
+            const float m = fabsf(wx) > fabsf(wy) ? fabsf(wx) : fabsf(wy);
+            wx /= m;
+            wy /= m;
+            speed = sqrtf(wx * wx + wy * wy);
+        }
         if (speed > w->max_speed) {
             const float s = w->max_speed / speed;
             wx *= s;

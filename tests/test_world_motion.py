@@ -290,3 +290,9 @@ def test_walls_alone_never_turn_a_robot_aside():
     s = swarm("(mov (tup 0.5 0))", [[1.0, 1.0]], arena=(0, 0, 2, 2), radius=0.1)
     s.run(seconds=5.0)
     assert float(s.positions[0, 1]) == 1.0 and 1.9 - 0.5 * TICK <= float(s.positions[0, 0]) <= 1.9
+
+
+def test_a_goal_too_fast_to_square_moves_at_top_speed():
+    s = swarm("(mov (tup 1e20 -1e20))", [[0.0, 0.0]], max_speed=0.5)
+    s.run(seconds=1.0)  # moving from the first tick (the goal is set at t = 0)
+    np.testing.assert_allclose(s.positions[0], [0.5 / math.sqrt(2), -0.5 / math.sqrt(2)], atol=1e-4)

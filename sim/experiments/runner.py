@@ -184,6 +184,8 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
 
 
 def _cell(v: Any) -> Any:
+    if hasattr(v, "item") and not isinstance(v, (str, bytes)):  # a numpy scalar: its Python value
+        v = v.item()
     if isinstance(v, bool):
         return int(v)
     if isinstance(v, float):
