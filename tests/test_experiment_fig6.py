@@ -1,0 +1,98 @@
+"""psc experiment fig6 in --quick form: dilate around a leader driven round a loop; P(inside)
+near 1 close to the leader and near 0 far from it, the transition at the 0.8 m radius (within
+range of the leader the estimate is the measured range, so a perfect radio makes it a step),
+the leader on its script, failures only among the standing robots; and the loop, the script
+and the crossings themselves."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_experiments import read
+
+from protoswarm.compiler.psc import main as psc
+from protoswarm.sim.experiments import fig6, setting
+from protoswarm.sim.experiments.runner import Run
+
+VARIANTS = {"swarmbot", "loss", "noise", "failures", "emulated"}
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fig6")
+    assert psc(["experiment", "fig6", "--quick", "--out", str(out), "--workers", "2"]) == 0
+    return out, *read(out, "fig6")
+
+
+def f(row: dict[str, str], key: str) -> float:
+    return float(row[key])
+
+
+def test_fig6_quick_transition_at_the_radius(quick):
+    out, rows, doc = quick
+    for kind in ("csv", "json", "png", "rrd"):
+        assert (out / "fig6" / f"fig6.{kind}").stat().st_size > 100
+    assert {r["variant"] for r in rows} == VARIANTS and len(rows) == doc["runs"] == 10
+    assert {r["backend"] for r in rows if r["variant"] == "emulated"} == {"emulated"}
+    for r in rows:
+        assert f(r, "track_max") < 0.01            # the leader keeps to its script: nothing blocks it
+        assert f(r, "samples") > 2000 and f(r, "excluded") <= 0.02 * f(r, "samples")
+        assert f(r, "p_near") > 0.98 and f(r, "p_far") < 0.01
+        # measured 0.80; a perfect radio at the same places 0.80 (a step, found to within the bins
+        # either side, and a sparse bin is left out)
+        assert 0.75 <= f(r, "r50") <= 0.85 and abs(f(r, "graph_r50") - fig6.RADIUS) <= 0.03
+        assert f(r, "r90") < f(r, "r50") < f(r, "r10")
+        # a transition, not a step: the noise and the leader's motion (0.05 to 0.16 m measured)
+        assert f(r, "graph_width") <= f(r, "width") <= 0.25
+        assert f(r, "agree_ideal") > 0.97 and f(r, "failed") == (8 if r["variant"] == "failures" else 0)
+    width = {r["variant"]: f(r, "width") for r in rows if r["seed"] == "0"}
+    assert width["noise"] > width["swarmbot"] + 0.04 and width["emulated"] < width["swarmbot"]
+
+
+def test_fig6_quick_summary_curves(quick):
+    _, _, doc = quick
+    label = "speed 0.2 m/s, range 1 m"
+    for v in VARIANTS:
+        s = doc["variants_summary"][v][label]
+        d, p = np.array(s["curve"]["distance"]), np.array(s["curve"]["p_inside"])
+        n = np.array(s["curve"]["samples"])
+        assert (p[(d < 0.7) & (n >= 20)] > 0.95).all() and (p[(d > 0.95) & (n >= 20)] < 0.05).all(), v
+        assert 0.75 <= s["r50"] <= 0.85 and s["p_near"] > 0.98 and s["p_far"] < 0.01, v
+    assert len(doc["claims"]) == 2 * len(VARIANTS)
+    # within one hop the estimate is the range: no shift and no voids at a 1 m range (unlike the paper)
+    assert not any(c["holds"] for c in doc["claims"])
+
+
+def test_fig6_failures_spare_the_leader():
+    rows = fig6.run(Run("fig6", "failures", 3, True, {**fig6.PARAMS, "drive": 8.0, "fail_at": 6.0}))
+    snap = rows[0]["_snap"]
+    assert rows[0]["failed"] == 8 and snap["alive"][0] and (~snap["alive"]).sum() == 8
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_loop_clears_the_robots_and_the_script_keeps_the_speed(seed):
+    world = setting.world_40(seed)
+    _, pts, way = fig6.driven(world, 0.25, 5.0, 30.0)
+    standing = np.asarray(world.layout)[1:]
+    gap = np.hypot(*(pts[:, None] - standing[None]).transpose(2, 0, 1)).min()
+    assert gap >= 2 * world.radius + 0.02 - 1e-9
+    assert np.hypot(*np.diff(pts, axis=0).T).max() < 0.1                  # no jumps
+    assert (way[1, 1:] == way[0, 1:]).all() and way[1, 0] == 5.0          # standing until settle
+    speed = np.hypot(*np.diff(way[1:, 1:], axis=0).T) / np.diff(way[1:, 0])
+    np.testing.assert_allclose(speed, 0.25)
+    assert way[-1, 0] >= 35.0
+
+
+def test_crossings_of_a_known_curve():
+    n = np.full(len(fig6.MIDS), 100)
+    p = 1 / (1 + np.exp((fig6.MIDS - 0.7) / 0.02))       # r50 0.7, 10-90% width 2 * 0.02 * ln 9
+    c = fig6.curve(n, np.round(p * n).astype(int))
+    assert c["r50"] == pytest.approx(0.7, abs=0.005)
+    assert c["width"] == pytest.approx(2 * 0.02 * np.log(9), abs=fig6.BIN / 2)
+    assert np.isnan(fig6.crossing(np.ones(len(n)), n, 0.5))
+
+
+def test_fig6_catches_a_wrong_radius(monkeypatch):
+    monkeypatch.setattr(fig6, "PROGRAM", "(dilate (elect-leader (id)) 0.5)")
+    (row,) = fig6.run(Run("fig6", "swarmbot", 0, True, {**fig6.PARAMS, "drive": 8.0}))
+    assert not 0.75 <= row["r50"] <= 0.85 and row["agree_ideal"] < 0.97
