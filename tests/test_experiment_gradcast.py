@@ -1,0 +1,60 @@
+"""psc experiment gradcast --quick: every reachable robot holds its nearest source's id (all of
+them in lockstep, those whose nearest source wins clearly in the SwarmBot setting), where the
+paper's literal code puts some on a farther source; and the graph ground truth the experiments
+share (sim/experiments/gradcast.py) against the O(N²) one of tests/test_library.py."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_experiments import read
+from test_library import geometry, hops, owner
+
+import protoswarm
+from protoswarm.compiler.psc import main as psc
+from protoswarm.sim.experiments import gradcast as gc
+
+
+def test_gradcast_quick_holds_the_nearest_sources_id(tmp_path):
+    assert psc(["experiment", "gradcast", "--quick", "--out", str(tmp_path), "--workers", "2"]) == 0
+    rows, doc = read(tmp_path, "gradcast")
+    for kind in ("csv", "json", "png", "rrd"):
+        assert (tmp_path / "gradcast" / f"gradcast.{kind}").stat().st_size > 100
+    assert {(r["variant"], r["mode"]) for r in rows} == {("swarmbot", "sync"), ("swarmbot", "async"),
+                                                       ("loss", "async"), ("noise", "async"), ("failures", "async")}
+    assert len(rows) == 2 * 5 and all(r["robots"] == "1000" for r in rows)
+    for r in rows:
+        reach, clear = int(r["reachable"]), int(r["clear"])
+        assert reach > 900 * int(r["alive"]) / 1000 and clear > 0.8 * reach
+        assert r["wrong_clear"] == "0"      # every robot whose nearest source wins clearly holds its id
+        assert float(r["right"]) > 0.98     # and the near-ties mostly too
+    for r in (r for r in rows if r["mode"] == "sync"):
+        assert r["wrong"] == "0" and r["near_ties"] == "0" and float(r["right"]) == 1.0
+        assert int(r["paper_wrong"]) > 0    # the paper's literal code puts some on a farther source
+    for r in (r for r in rows if r["mode"] == "async"):
+        assert int(r["wrong_clear_any"]) <= 2   # in each of the last seconds too: a flip is rare
+    assert sum(int(r["paper_wrong_clear"]) for r in rows if r["variant"] == "swarmbot" and r["mode"] == "async") > 0
+    failed = [r for r in rows if r["variant"] == "failures"]
+    assert all(int(r["alive"]) == 800 and int(r["reachable"]) <= 800 for r in failed)
+    assert all(c["holds"] for c in doc["claims"]) and len(doc["claims"]) == 5
+
+
+@pytest.mark.parametrize(("n", "seed", "r"), [(300, 3, 2.0), (200, 4, 1.3)])
+def test_the_shared_ground_truth_is_the_quadratic_one(n: int, seed: int, r: float) -> None:
+    pos = protoswarm.layouts.random(n, seed=seed)
+    nbrs, d = geometry(pos, r)
+    g = gc.neighbour_graph(pos, r)
+    for i in range(n):
+        js = g.nbr[g.indptr[i]:g.indptr[i + 1]]
+        np.testing.assert_array_equal(js, nbrs[i])
+        np.testing.assert_allclose(g.w[g.indptr[i]:g.indptr[i + 1]], d[i, js], rtol=1e-12)
+    srcs = np.array([0, n // 2, n - 1])
+    dist, own, _ = gc.dijkstra(g, srcs)
+    want_dist, want_own = owner(nbrs, d, srcs)
+    np.testing.assert_allclose(dist, want_dist, rtol=1e-12)
+    np.testing.assert_array_equal(own, want_own)
+    assert gc.hop_diameter(g) == hops(nbrs)
+    # the simulator hears the same neighbours
+    s = protoswarm.Swarm(protoswarm.compile("(distance-to (= (id) 0))"), pos, comm_range=r)
+    for i in (0, n // 3, n - 1):
+        np.testing.assert_array_equal(s.neighbours(i)[0], nbrs[i])
