@@ -113,14 +113,16 @@ def runs(name: str, seeds: int | None, quick: bool, sweep: dict[str, list[Any]])
     grid: list[dict[str, Any]] = [{}]
     for key, values in sweep.items():
         grid = [{**g, key: v} for g in grid for v in values]
-    out = []
+    out: list[Run] = []
     for point in mod.points(quick):
         for g in grid:
             params = {**mod.PARAMS, **point, **{k: v for k, v in g.items() if k in mod.PARAMS}}
             world = {k: v for k, v in g.items() if k not in mod.PARAMS}
             for variant in mod.VARIANTS:
                 for seed in range(n):
-                    out.append(Run(name, variant, seed, quick, params, world))
+                    run = Run(name, variant, seed, quick, params, world)
+                    if run not in out:  # a swept value that one of the points also sets
+                        out.append(run)
     return out
 
 
@@ -245,7 +247,7 @@ def experiment(name: str, out: Path, seeds: int | None = None, quick: bool = Fal
     seconds = time.monotonic() - start
     doc = {"experiment": name, "title": mod.TITLE, "claim": mod.CLAIM, "quick": quick,
            "seeds": len({r.seed for r in todo}), "runs": len(todo), "variants": list(mod.VARIANTS),
-           "sweep": sweep or {}, "params": mod.PARAMS, "setting": setting.SWARMBOT,
+           "sweep": sweep or {}, "params": mod.PARAMS, "points": mod.points(quick), "setting": setting.SWARMBOT,
            "seconds": round(seconds, 2), **summary}
     paths["json"].write_text(json.dumps(jsonable(doc), indent=1) + "\n", encoding="utf-8")
     return Result(name, rows, summary, files, seconds)
