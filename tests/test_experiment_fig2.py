@@ -6,11 +6,8 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 from test_experiments import read
-from test_library import dijkstra as dijkstra_dense
-from test_library import geometry
 
 from protoswarm.compiler.psc import main as psc
 from protoswarm.sim.experiments import fig2
@@ -59,17 +56,6 @@ def test_fig2_catches_a_wrong_dilation(monkeypatch, program):
     monkeypatch.setattr(fig2, "PROGRAM", program)
     (row,) = fig2.run(Run("fig2", "swarmbot", 0, True, {**fig2.PARAMS, "robots": 1000}))
     assert row["exact_wrong"] > 5 and row["graph_wrong"] > 5
-
-
-def test_the_truth_is_dijkstra_over_the_radio_graph():
-    pos = fig2.placed(300, 3)
-    lit = np.hypot(*(pos - pos.mean(axis=0)).T) < 1.5
-    alive = np.ones(300, bool)
-    alive[::5] = False
-    nbrs, d = geometry(pos, 1.0)
-    nbrs = [x[alive[x]] if alive[i] else x[:0] for i, x in enumerate(nbrs)]
-    np.testing.assert_allclose(fig2.dijkstra(fig2.graph(pos, 1.0, alive), lit & alive),
-                               dijkstra_dense(nbrs, d, lit & alive))
 
 
 @pytest.mark.parametrize("n", [100, 1000])

@@ -1,18 +1,13 @@
 """psc experiment gradcast --quick: every reachable robot holds its nearest source's id (all of
 them in lockstep, those whose nearest source wins clearly in the SwarmBot setting), where the
-paper's literal code puts some on a farther source; and the graph ground truth the experiments
-share (sim/experiments/gradcast.py) against the O(N²) one of tests/test_library.py."""
+paper's literal code puts some on a farther source. The ground truth it measures against
+(sim/experiments/truth.py) is tests/test_experiment_truth.py's."""
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
 from test_experiments import read
-from test_library import geometry, hops, owner
 
-import protoswarm
 from protoswarm.compiler.psc import main as psc
-from protoswarm.sim.experiments import gradcast as gc
 
 
 def test_gradcast_quick_holds_the_nearest_sources_id(tmp_path):
@@ -37,24 +32,3 @@ def test_gradcast_quick_holds_the_nearest_sources_id(tmp_path):
     failed = [r for r in rows if r["variant"] == "failures"]
     assert all(int(r["alive"]) == 800 and int(r["reachable"]) <= 800 for r in failed)
     assert all(c["holds"] for c in doc["claims"]) and len(doc["claims"]) == 5
-
-
-@pytest.mark.parametrize(("n", "seed", "r"), [(300, 3, 2.0), (200, 4, 1.3)])
-def test_the_shared_ground_truth_is_the_quadratic_one(n: int, seed: int, r: float) -> None:
-    pos = protoswarm.layouts.random(n, seed=seed)
-    nbrs, d = geometry(pos, r)
-    g = gc.neighbour_graph(pos, r)
-    for i in range(n):
-        js = g.nbr[g.indptr[i]:g.indptr[i + 1]]
-        np.testing.assert_array_equal(js, nbrs[i])
-        np.testing.assert_allclose(g.w[g.indptr[i]:g.indptr[i + 1]], d[i, js], rtol=1e-12)
-    srcs = np.array([0, n // 2, n - 1])
-    dist, own, _ = gc.dijkstra(g, srcs)
-    want_dist, want_own = owner(nbrs, d, srcs)
-    np.testing.assert_allclose(dist, want_dist, rtol=1e-12)
-    np.testing.assert_array_equal(own, want_own)
-    assert gc.hop_diameter(g) == hops(nbrs)
-    # the simulator hears the same neighbours
-    s = protoswarm.Swarm(protoswarm.compile("(distance-to (= (id) 0))"), pos, comm_range=r)
-    for i in (0, n // 3, n - 1):
-        np.testing.assert_array_equal(s.neighbours(i)[0], nbrs[i])

@@ -18,8 +18,8 @@ import numpy as np
 from .. import layouts
 from ..world import World
 from . import plots, setting
-from .gradcast import components, neighbour_graph
 from .runner import Run
+from .truth import components, nearest, neighbour_graph
 
 TITLE = "Section III-B: disperse spreads a packed swarm into a uniform lattice"
 CLAIM = "Regions can be dispersed by creating virtual springs ... This eventually results a uniform dispersion."
@@ -72,12 +72,6 @@ def packed(n: int, density: float, seed: int, clearance: float) -> np.ndarray:
     raise ValueError(f"no room for {n} robots {clearance} m apart at {density} per m²")
 
 
-def nearest(p: np.ndarray) -> np.ndarray:
-    d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
-    np.fill_diagonal(d, np.inf)
-    return d.min(axis=1)
-
-
 def spread(p: np.ndarray) -> float:
     """The root mean square distance from the centroid."""
     return float(np.sqrt(((p - p.mean(axis=0)) ** 2).sum(axis=1).mean()))
@@ -127,14 +121,10 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
                 if not rs:
                     continue
                 key = f"{variant} n={n} rest={rest:g}"
-
-                def stat(k: str, rs: list[dict[str, Any]] = rs) -> dict[str, float]:
-                    v = np.array([r[k] for r in rs], np.float64)
-                    return {"mean": float(v.mean()), "min": float(v.min()), "max": float(v.max())}
-
                 s = {"runs": len(rs), "robots": n, "rest": rest, "variant": variant, "seconds": rs[0]["t"],
-                     **{k: stat(k) for k in ("spread_ratio", "spread", "nn_ratio", "nn_mean", "nn_over_range",
-                                             "nn_cv", "nn_min", "components", "gap_min", "alive")},
+                     **{k: setting.stats(r[k] for r in rs) for k in ("spread_ratio", "spread", "nn_ratio", "nn_mean",
+                                                                     "nn_over_range", "nn_cv", "nn_min", "components",
+                                                                     "gap_min", "alive")},
                      "connected_runs": sum(r["components"] == 1 for r in rs)}
                 by[key] = s
                 if math.isclose(rest, DEFAULT_REST):

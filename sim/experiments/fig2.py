@@ -8,17 +8,16 @@ how many rounds the green set takes to settle, and to settle again after failure
 
 from __future__ import annotations
 
-import heapq
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .. import layouts
 from ..world import World
 from . import plots, setting
 from .runner import Run
+from .truth import dijkstra, distance_to_disks, nearest, neighbour_graph
 
 TITLE = "Figure 2: dilation of lit regions on 100 and 1,000 robots"
 CLAIM = ("(green (dilate (is-light) 0.5)) lights the robots within 0.5 m of the lit regions: \"Dilation "
@@ -50,12 +49,6 @@ def square(n: int) -> tuple[float, float, float, float]:
     return (0.0, 0.0, side, side)
 
 
-def placed(n: int, seed: int) -> np.ndarray:
-    """n robots at random in their square, disks not overlapping."""
-    r = setting.SWARMBOT["radius"]
-    return layouts.random(n, seed=seed, arena=square(n), margin=r, clearance=2 * r)
-
-
 def disks(n: int, seed: int) -> list[tuple[str, float, float, float]]:
     """Lit disks for n robots, placed by the seed: about a tenth of the square lit whatever n (2
     disks of 0.7 m for 100 robots, 6 of 1.24 m for 1,000), each with its whole 0.5 m ring inside
@@ -74,49 +67,6 @@ def disks(n: int, seed: int) -> list[tuple[str, float, float, float]]:
                 if len(centres) == k:
                     return [("disk", float(x), float(y), r) for x, y in centres]
     raise ValueError(f"no room for {k} lit disks of {r:.2f} m among {n} robots")
-
-
-def graph(pos: np.ndarray, r: float, alive: np.ndarray) -> tuple[list[list[int]], list[list[float]]]:
-    """The neighbour graph the radio sees among live robots: centres within r (float32 positions,
-    as the simulator holds them), each robot's neighbours and ranges. Chunked: no N x N matrix."""
-    p = np.asarray(pos, np.float32).astype(np.float64)
-    n = len(p)
-    nbrs: list[list[int]] = [[] for _ in range(n)]
-    ranges: list[list[float]] = [[] for _ in range(n)]
-    for lo in range(0, n, 1024):
-        d = np.hypot(p[lo:lo + 1024, None, 0] - p[None, :, 0], p[lo:lo + 1024, None, 1] - p[None, :, 1])
-        i, j = np.nonzero((d <= r) & alive[lo:lo + 1024, None] & alive[None, :])
-        keep = i + lo != j
-        i, j = i[keep], j[keep]
-        for a, b, w in zip((i + lo).tolist(), j.tolist(), d[i, j].tolist()):
-            nbrs[a].append(b)
-            ranges[a].append(w)
-    return nbrs, ranges
-
-
-def dijkstra(g: tuple[list[list[int]], list[list[float]]], sources: np.ndarray) -> np.ndarray:
-    """Shortest-path distance along the graph to the nearest source (inf where none is reachable)."""
-    nbrs, ranges = g
-    dist = [math.inf] * len(nbrs)
-    heap = [(0.0, int(s)) for s in np.flatnonzero(sources)]
-    for _, s in heap:
-        dist[s] = 0.0
-    heapq.heapify(heap)
-    while heap:
-        du, u = heapq.heappop(heap)
-        if du > dist[u]:
-            continue
-        for v, w in zip(nbrs[u], ranges[u]):
-            if du + w < dist[v]:
-                dist[v] = du + w
-                heapq.heappush(heap, (du + w, v))
-    return np.array(dist)
-
-
-def edge_distance(pos: np.ndarray, lights: list[tuple[str, float, float, float]]) -> np.ndarray:
-    """Euclidean distance from each robot to the nearest lit disk (0 inside one)."""
-    p = np.asarray(pos, np.float64)
-    return np.min([np.maximum(np.hypot(p[:, 0] - x, p[:, 1] - y) - r, 0.0) for _, x, y, r in lights], axis=0)
 
 
 def _watch(swarm: Any, seconds: float) -> tuple[np.ndarray, np.ndarray]:
@@ -141,7 +91,7 @@ def _first(times: np.ndarray, wrong: np.ndarray, t0: float, t1: float, period: f
 def run(run: Run) -> list[dict[str, Any]]:
     n, seconds, fail_at = int(run.params["robots"]), float(run.params["seconds"]), float(run.params["fail_at"])
     lights = disks(n, run.seed)
-    world = World(layout=placed(n, run.seed), arena=square(n), lights=lights,
+    world = World(layout=setting.scattered(n, run.seed, square(n)), arena=square(n), lights=lights,
                   **{**setting.SWARMBOT, **run.overrides(fail_at)})
     swarm = setting.swarm(PROGRAM, world, run.seed)
     times, greens = _watch(swarm, seconds)
@@ -156,7 +106,8 @@ def run(run: Run) -> list[dict[str, Any]]:
     # a robot within `band` of the threshold may flicker with the noise: the variant settles when
     # every robot beyond it agrees with the truth; the perfect radio, when every robot does
     period, band = float(world.period), max(TIE, NOISE_REACH * float(world.noise))
-    d = dijkstra(graph(pos, world.comm_range, alive), lit & alive)
+    graph = neighbour_graph(pos, world.comm_range, alive)
+    d = dijkstra(graph, lit & alive).dist
 
     def wrong(g: np.ndarray, dist: np.ndarray, live: np.ndarray, margin: float) -> np.ndarray:
         return (g != (dist < RAD)) & live & (np.abs(dist - RAD) > margin)
@@ -166,7 +117,7 @@ def run(run: Run) -> list[dict[str, Any]]:
     phases = [(0.0, math.inf, alive, d)]
     if failures:
         everyone = np.ones(n, bool)
-        phases = [(0.0, fail_at, everyone, dijkstra(graph(pos, world.comm_range, everyone), lit)),
+        phases = [(0.0, fail_at, everyone, dijkstra(neighbour_graph(pos, world.comm_range), lit).dist),
                   (fail_at, math.inf, alive, d)]
     rounds = [_first(times, wrong(greens, dist, live, band), t0, t1, period) for t0, t1, live, dist in phases]
     exact = [_first(twin_times, wrong(twin_greens, dist, live, TIE), t0, t1, period) for t0, t1, live, dist in phases]
@@ -177,19 +128,17 @@ def run(run: Run) -> list[dict[str, Any]]:
     margins = np.abs(d - RAD)[np.nonzero(miss)[1]]
     green, twin_green = greens[-1], twin_greens[-1]
     truth = d < RAD
-    e = edge_distance(pos, lights)
+    e = distance_to_disks(pos, lights)
     ideal = (e < RAD) & alive
     near = ideal & np.isfinite(d)
     # distance-to starts at the lit robots, which stand inside the disks: the gap to the nearest
     # one is where the graph's distance overestimates (within 0.5 m of a lit robot, one hop is the
     # shortest path, as the range is 1 m)
-    lit_pos = pos[lit & alive].astype(np.float64)
-    e_lit = np.min(np.hypot(pos[:, None, 0] - lit_pos[None, :, 0], pos[:, None, 1] - lit_pos[None, :, 1]), axis=1) \
-        if len(lit_pos) else np.full(n, math.inf)
+    e_lit = nearest(pos, pos[lit & alive])
     return [{
         "disks": len(lights), "disk_radius": lights[0][3], "side": square(n)[2], "alive": int(alive.sum()),
         "lit": int((lit & alive).sum()), "reachable": int((np.isfinite(d) & alive).sum()),
-        "degree": float(np.mean([len(x) for x, live in zip(graph(pos, world.comm_range, alive)[0], alive) if live])),
+        "degree": float(np.mean(graph.degrees()[alive])),
         "green": int((green & alive).sum()), "graph_true": int((truth & alive).sum()),
         "graph_accuracy": float((green == truth)[alive].mean()),
         "graph_wrong": int(wrong(green, d, alive, TIE).sum()),
@@ -213,13 +162,6 @@ def run(run: Run) -> list[dict[str, Any]]:
         "_pos": pos.copy(), "_green": green & alive, "_alive": alive, "_lights": lights}]
 
 
-def _stats(values: list[float]) -> dict[str, float]:
-    a = np.array([v for v in values if math.isfinite(v)], np.float64)
-    if not a.size:
-        return {"mean": math.nan, "min": math.nan, "max": math.nan}
-    return {"mean": float(a.mean()), "min": float(a.min()), "max": float(a.max())}
-
-
 def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     by: dict[str, Any] = {}
     for variant in VARIANTS:
@@ -231,7 +173,7 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
             for key in ("graph_accuracy", "exact_accuracy", "ideal_accuracy", "rounds", "exact_rounds",
                         "rounds_after_failure", "exact_rounds_after_failure", "wrong_per_round", "wrong_fraction",
                         "wrong_margin_max", "overestimate_mean", "gap_mean", "degree"):
-                s[key] = _stats([r[key] for r in rs])
+                s[key] = setting.stats(r[key] for r in rs)
             for key in ("graph_wrong", "graph_wrong_clear", "exact_wrong", "exact_ties", "ideal_extra"):
                 s[key + "_max"] = max(r[key] for r in rs)
             for key in ("lit", "green", "graph_true", "ideal_true", "ideal_missed", "ideal_missed_by_graph",
@@ -287,5 +229,5 @@ def plot(rows: list[dict[str, Any]], summary: dict[str, Any], path: Path) -> Non
 
 def record(path: Path, quick: bool) -> None:
     n = 100
-    world = World(layout=placed(n, 0), arena=square(n), lights=disks(n, 0), **setting.SWARMBOT)
+    world = World(layout=setting.scattered(n, 0, square(n)), arena=square(n), lights=disks(n, 0), **setting.SWARMBOT)
     setting.record(setting.swarm(PROGRAM, world, 0), path, seconds=3.0 if quick else PARAMS["seconds"])

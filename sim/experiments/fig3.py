@@ -16,8 +16,9 @@ import numpy as np
 
 from ..world import World
 from . import plots, setting
-from .fig2 import dijkstra, graph, placed, square
+from .fig2 import square
 from .runner import Run
+from .truth import dijkstra, neighbour_graph
 
 TITLE = "Figure 3: cluster-to and contour-field vector fields on 500 robots"
 CLAIM = ("\"The left picture of Figure 3 shows the vector field produced by (cluster-to (is-light)) where the "
@@ -119,7 +120,7 @@ def run(run: Run) -> list[dict[str, Any]]:
     n = int(run.params["robots"])
     lamp = light(n)
     centre = np.array(lamp[1:3])
-    world = World(layout=placed(n, run.seed), arena=square(n), lights=[lamp],
+    world = World(layout=setting.scattered(n, run.seed, square(n)), arena=square(n), lights=[lamp],
                   **{**setting.SWARMBOT, **run.overrides(float(run.params["fail_at"]))})
     rows = []
     for field, program in FIELDS.items():
@@ -132,7 +133,7 @@ def run(run: Run) -> list[dict[str, Any]]:
         pos = np.array(swarm.positions, np.float64)
         alive = np.asarray(swarm.alive, bool)
         lit = (np.asarray(swarm.light) > 0.5) & alive
-        d = dijkstra(graph(pos, world.comm_range, alive), lit)
+        d = dijkstra(neighbour_graph(pos, world.comm_range, alive), lit).dist
         reach = np.isfinite(d) & alive
         r = np.hypot(*(pos - centre).T)
         radial = (pos - centre) / np.where(r > 0, r, 1.0)[:, None]  # outward: away from the nearest lit point
@@ -152,13 +153,6 @@ def run(run: Run) -> list[dict[str, Any]]:
     return rows
 
 
-def _stat(rows: list[dict[str, Any]], key: str) -> dict[str, float]:
-    a = np.array([r[key] for r in rows if isinstance(r.get(key), (int, float)) and math.isfinite(r[key])], float)
-    if not a.size:
-        return {"mean": math.nan, "min": math.nan, "max": math.nan}
-    return {"mean": float(a.mean()), "min": float(a.min()), "max": float(a.max())}
-
-
 KEYS = {"cluster-to": ("measured", "towards", "cos_mean", "cos_median", "zero"),
         "contour-field": ("measured", "inside", "outside", "near", "out_inside", "in_outside", "radial_inside",
                           "radial_outside", "radial_near", "tangent_near", "anticlockwise_near", "zero_unlit"),
@@ -172,7 +166,7 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
         rs = [r for r in rows if r["variant"] == variant]
         if rs:
             by[variant] = {f: {"runs": sum(r["field"] == f for r in rs),
-                               **{k: _stat([r for r in rs if r["field"] == f], k) for k in keys}}
+                               **{k: setting.stats(r[k] for r in rs if r["field"] == f) for k in keys}}
                            for f, keys in KEYS.items()}
     claims = []
     seconds = rows[0]["orbit_seconds"] if rows else PARAMS["orbit_seconds"]
@@ -223,6 +217,6 @@ def plot(rows: list[dict[str, Any]], summary: dict[str, Any], path: Path) -> Non
 
 def record(path: Path, quick: bool) -> None:
     n = PARAMS["robots"]
-    world = World(layout=placed(n, 0), arena=square(n), lights=[light(n)], **setting.SWARMBOT)
+    world = World(layout=setting.scattered(n, 0, square(n)), arena=square(n), lights=[light(n)], **setting.SWARMBOT)
     swarm = setting.swarm(FIELDS["orbit"], world, 0)
     setting.record(swarm, path, seconds=10.0 if quick else PARAMS["orbit_seconds"], every=5)  # every half second

@@ -2,9 +2,9 @@
 estimate of its distance to the leader against the true (straight-line) distance, against the
 shortest path over the neighbour graph (Dijkstra), and the longest path in hops.
 
-Ground truth is computed here from the positions, independently of the library: the neighbour
-graph (robots within comm_range, by the simulator's float32 rule), Dijkstra over it from each
-connected group's leader (its least live id), BFS hops and the hops of Dijkstra's tree. The
+Ground truth is computed from the positions, independently of the library (sim/experiments/truth.py):
+the neighbour graph (robots within comm_range, by the simulator's float32 rule), Dijkstra over it
+from each connected group's leader (its least live id), BFS hops and the hops of Dijkstra's tree. The
 estimate may fall below the true distance only by the position noise: with sigma per axis a
 measured range is |v + n| >= r + n_par, n_par ~ N(0, sigma^2), so along a path of h hops the
 estimate is at least its true length (itself >= the straight line) plus a sum of h such draws,
@@ -15,7 +15,6 @@ bound asserted; the largest k measured is reported beside it.
 
 from __future__ import annotations
 
-import heapq
 import math
 from pathlib import Path
 from typing import Any
@@ -24,6 +23,7 @@ import numpy as np
 
 from . import plots, setting
 from .runner import Run
+from .truth import bfs_hops, components, dijkstra, neighbour_graph
 
 TITLE = "Figure 5: elect-leader then distance-to: estimated against actual distance"
 CLAIM = ("The distance estimate is accurate over the entire workspace. Because the paths for messages are "
@@ -48,106 +48,20 @@ def points(quick: bool) -> list[dict[str, Any]]:
 # ground truth --------------------------------------------------------------------------------
 
 
-def neighbour_graph(pos: np.ndarray, comm_range: float, alive: np.ndarray | None = None) -> list[np.ndarray]:
-    """Each robot's neighbours: within comm_range by float32 squared distance (the simulator's
-    and the firmware's rule), live robots only."""
-    p = np.asarray(pos, np.float32)
-    dx = p[None, :, 0] - p[:, None, 0]
-    dy = p[None, :, 1] - p[:, None, 1]
-    r = np.float32(comm_range)
-    adj = (dx * dx + dy * dy <= r * r) & ~np.eye(len(p), dtype=bool)
-    if alive is not None:
-        adj &= alive[:, None] & alive[None, :]
-    return [np.flatnonzero(row) for row in adj]
-
-
-def ranges32(pos: np.ndarray) -> np.ndarray:
-    """Pairwise ranges as the robots measure them without noise: sqrtf(dx*dx + dy*dy) in float32."""
-    p = np.asarray(pos, np.float32)
-    dx = p[None, :, 0] - p[:, None, 0]
-    dy = p[None, :, 1] - p[:, None, 1]
-    return np.sqrt(dx * dx + dy * dy)
-
-
-def components(nbrs: list[np.ndarray], alive: np.ndarray) -> np.ndarray:
-    """The leader of each live robot's connected group (its least id), -1 for failed robots."""
-    lead = np.full(len(nbrs), -1)
-    for start in np.flatnonzero(alive):  # ascending: the first robot reached is the group's least id
-        if lead[start] >= 0:
-            continue
-        lead[start] = start
-        stack = [int(start)]
-        while stack:
-            u = stack.pop()
-            for v in nbrs[u]:
-                if lead[v] < 0:
-                    lead[v] = start
-                    stack.append(int(v))
-    return lead
-
-
-def dijkstra(nbrs: list[np.ndarray], w: np.ndarray, sources: np.ndarray,
-             dtype: Any = np.float64) -> tuple[np.ndarray, np.ndarray]:
-    """Shortest paths from the sources over edge weights w, summed in dtype (float32: as the VM
-    adds, so the fixpoint distance-to reaches on a perfect radio); distances and predecessors."""
-    dist = np.full(len(nbrs), np.inf, dtype)
-    pred = np.full(len(nbrs), -1)
-    heap = [(dtype(0), int(s)) for s in sources]
-    for _, s in heap:
-        dist[s] = 0
-    heapq.heapify(heap)
-    while heap:
-        du, u = heapq.heappop(heap)
-        if du > dist[u]:
-            continue
-        for v in nbrs[u]:
-            alt = dtype(du + dtype(w[u, v]))
-            if alt < dist[v]:
-                dist[v], pred[v] = alt, u
-                heapq.heappush(heap, (alt, int(v)))
-    return dist, pred
-
-
-def bfs_hops(nbrs: list[np.ndarray], sources: np.ndarray) -> np.ndarray:
-    """The fewest hops from a source (-1: unreachable)."""
-    h = np.full(len(nbrs), -1)
-    h[sources] = 0
-    frontier = list(sources)
-    while frontier:
-        nxt = []
-        for u in frontier:
-            for v in nbrs[u]:
-                if h[v] < 0:
-                    h[v] = h[u] + 1
-                    nxt.append(int(v))
-        frontier = nxt
-    return h
-
-
-def tree_hops(pred: np.ndarray) -> np.ndarray:
-    """The hops of each robot's path in a shortest-path tree (0 at its root)."""
-    out = np.zeros(len(pred), int)
-    for i in range(len(pred)):
-        k = i
-        while pred[k] >= 0:
-            out[i] += 1
-            k = pred[k]
-    return out
-
-
 def truth(pos: np.ndarray, alive: np.ndarray, comm_range: float) -> dict[str, np.ndarray]:
     """Per robot: its group's leader, the straight-line and graph distances to it (float64 and the
     robots' float32 sums), its BFS and shortest-path-tree hops, its tree predecessor."""
-    nbrs = neighbour_graph(pos, comm_range, alive)
-    lead = components(nbrs, alive)
+    g = neighbour_graph(pos, comm_range, alive)
+    lead = components(g)
     leaders = np.unique(lead[lead >= 0])
+    # this figure's float64 distances are sqrt(dx² + dy²), which differs from the graph's hypot
+    # in the last bit for a few pairs in a hundred: kept, so that its numbers stay as they were
     p = np.asarray(pos, np.float32).astype(np.float64)
-    d64 = np.sqrt(((p[:, None, :] - p[None, :, :]) ** 2).sum(-1))
-    graph, pred = dijkstra(nbrs, d64, leaders)
-    graph32, _ = dijkstra(nbrs, ranges32(pos), leaders, np.float32)
-    true = np.where(lead >= 0, d64[np.arange(len(p)), np.maximum(lead, 0)], np.nan)
-    return {"leader": lead, "true": true, "graph": graph, "graph32": graph32, "pred": pred,
-            "bfs": bfs_hops(nbrs, leaders), "tree": tree_hops(pred)}
+    i, j = g.edges()
+    tree = dijkstra(g, leaders, w=np.sqrt(((p[i] - p[j]) ** 2).sum(-1)))
+    true = np.where(lead >= 0, np.sqrt(((p - p[np.maximum(lead, 0)]) ** 2).sum(-1)), np.nan)
+    return {"leader": lead, "true": true, "graph": tree.dist, "graph32": dijkstra(g, leaders, w=g.w32).dist,
+            "pred": tree.pred, "bfs": bfs_hops(g, leaders), "tree": tree.hops}
 
 
 # the runs ------------------------------------------------------------------------------------

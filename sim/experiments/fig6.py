@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from . import plots, setting
-from .fig5 import components, dijkstra, neighbour_graph
 from .runner import WORLD_FIELDS, Run
+from .truth import components, dijkstra, neighbour_graph
 
 TITLE = "Figure 6: dilate around the leader as it is driven around"
 CLAIM = ("The black line shows the probability of a neighboring robot considering itself part of the dilation "
@@ -154,12 +154,12 @@ def run(run: Run) -> list[dict[str, Any]]:
         t = swarm.time
         aim = np.array([np.interp(t, way[:, 0], way[:, 1]), np.interp(t, way[:, 0], way[:, 2])])
         track = max(track, float(np.hypot(*(pos[0] - aim))))
-        nbrs = neighbour_graph(pos, world.comm_range, alive)
-        group = components(nbrs, alive) == 0
+        g = neighbour_graph(pos, world.comm_range, alive)
+        group = components(g) == 0
         group[0] = False
         excluded += int(alive.sum()) - 1 - int(group.sum())
         d = np.hypot(*(pos - pos[0]).T)
-        graph, _ = dijkstra(nbrs, np.hypot(*(pos[:, None] - pos[None]).transpose(2, 0, 1)), np.array([0]))
+        graph = dijkstra(g, [0]).dist
         b = np.minimum(np.digitize(d[group], BINS) - 1, n_bins - 1)
         np.add.at(counts["n"], b, 1)
         np.add.at(counts["in"], b, inside[group])

@@ -3,24 +3,21 @@ sources". 1,000 SwarmBots at random (one per m², a 2 m range), five of them sou
 seed, each broadcasting its id: which robots hold the id of their nearest source along the
 neighbour graph (Dijkstra from every source at once), for the library's gradcast and for the
 paper's literal code run beside it in the same swarm. The figure: robots coloured by the source
-they hold, the wrong ones marked, and the fraction right per variant.
-
-Also the graph ground truth the other experiments share (disperse, scaling): the neighbour graph
-as the simulator builds it, Dijkstra with each robot's owner and hop count, BFS hops, components.
+they hold, the wrong ones marked, and the fraction right per variant. The ground truth is
+sim/experiments/truth.py's.
 """
 
 from __future__ import annotations
 
-import heapq
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
-from .. import layouts
 from ..world import World
 from . import plots, setting
 from .runner import Run
+from .truth import dijkstra, neighbour_graph, second_nearest
 
 TITLE = "Section III-A: gradcast gives each robot its nearest source's value"
 CLAIM = "Points receive values from nearest sources."
@@ -44,141 +41,15 @@ def points(quick: bool) -> list[dict[str, Any]]:
     return [{"seconds": 25.0, "fail_at": 5.0}] if quick else [{}]
 
 
-# ground truth over the neighbour graph ---------------------------------------------------------
-
-
-class Graph(NamedTuple):
-    """The neighbour graph in CSR form: robot i's neighbours nbr[indptr[i]:indptr[i+1]] (ids
-    ascending) at distances w (float64 of the float32 positions the simulator holds)."""
-    indptr: np.ndarray
-    nbr: np.ndarray
-    w: np.ndarray
-
-    @property
-    def n(self) -> int:
-        return len(self.indptr) - 1
-
-
-def neighbour_graph(pos: np.ndarray, r: float) -> Graph:
-    """Who hears whom: centres within r, tested in float32 as sim/neighbours.c does, found through
-    a grid of r-sized cells (numpy, O(N): 100,000 robots in under a second)."""
-    p = np.asarray(pos, np.float32)
-    n = len(p)
-    cell = np.floor(p.astype(np.float64) / r).astype(np.int64)
-    cell -= cell.min(axis=0)
-    cols, rows = int(cell[:, 0].max()) + 2, int(cell[:, 1].max()) + 2   # a spare empty column and row
-    key = cell[:, 1] * cols + cell[:, 0]
-    order = np.argsort(key, kind="stable")
-    start = np.searchsorted(key[order], np.arange(cols * rows + 1))
-    r2 = np.float32(r) * np.float32(r)
-    ii, jj = [], []
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            cx, cy = cell[:, 0] + dx, cell[:, 1] + dy
-            k = np.where((cx >= 0) & (cy >= 0), cy * cols + cx, cols * rows - 1)  # off the grid: the empty cell
-            lo, count = start[k], start[k + 1] - start[k]
-            i = np.repeat(np.arange(n), count)
-            j = order[np.repeat(lo - (np.cumsum(count) - count), count) + np.arange(len(i))]
-            d = p[j] - p[i]
-            keep = (i != j) & (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= r2)
-            ii.append(i[keep])
-            jj.append(j[keep])
-    i, j = np.concatenate(ii), np.concatenate(jj)
-    o = np.lexsort((j, i))
-    i, j = i[o], j[o]
-    q = p.astype(np.float64)
-    return Graph(np.searchsorted(i, np.arange(n + 1)), j, np.hypot(*(q[j] - q[i]).T))
-
-
-def subgraph(pos: np.ndarray, r: float, alive: np.ndarray) -> tuple[Graph, np.ndarray]:
-    """The graph of the live robots only, and their ids (graph index k is robot ids[k])."""
-    ids = np.flatnonzero(alive)
-    return neighbour_graph(np.asarray(pos)[ids], r), ids
-
-
-def dijkstra(g: Graph, sources: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Shortest paths from every source at once: each robot's distance (inf: unreachable), its
-    owner (the source whose path reaches it; -1: none) and the hops of that path."""
-    ip, nb, ww = g.indptr.tolist(), g.nbr.tolist(), g.w.tolist()   # lists: heapq loops run faster
-    n = g.n
-    dist, own, hops = [float("inf")] * n, [-1] * n, [-1] * n
-    heap = []
-    for s in sources:
-        s = int(s)
-        dist[s], own[s], hops[s] = 0.0, s, 0
-        heap.append((0.0, s))
-    heapq.heapify(heap)
-    done = [False] * n
-    while heap:
-        du, u = heapq.heappop(heap)
-        if done[u]:
-            continue
-        done[u] = True
-        ou, hu = own[u], hops[u] + 1
-        for k in range(ip[u], ip[u + 1]):
-            v = nb[k]
-            alt = du + ww[k]
-            if alt < dist[v]:
-                dist[v], own[v], hops[v] = alt, ou, hu
-                heapq.heappush(heap, (alt, v))
-    return np.array(dist), np.array(own), np.array(hops)
-
-
-def bfs(g: Graph, sources: Any) -> np.ndarray:
-    """Hops from the nearest source (-1: unreachable)."""
-    h = np.full(g.n, -1)
-    front = np.unique(np.asarray(sources, np.int64))
-    h[front] = 0
-    k = 0
-    while len(front):
-        k += 1
-        lo, hi = g.indptr[front], g.indptr[front + 1]
-        cand = np.concatenate([g.nbr[a:b] for a, b in zip(lo, hi)])
-        cand = np.unique(cand)
-        front = cand[h[cand] < 0]
-        h[front] = k
-    return h
-
-
-def components(g: Graph) -> np.ndarray:
-    """Each robot's component, named by its least id."""
-    comp = np.full(g.n, -1)
-    for s in range(g.n):
-        if comp[s] < 0:
-            comp[bfs(g, [s]) >= 0] = s
-    return comp
-
-
-def hop_diameter(g: Graph, sweeps: int = 3) -> int:
-    """The largest hop distance in the graph, by repeated double sweeps (BFS from the farthest
-    robot of the last BFS) within each component: a lower bound (the all-pairs answer on the
-    graphs tests/test_experiment_gradcast.py checks; BFS from every robot is O(N²))."""
-    comp = components(g)
-    best = 0
-    for c in np.unique(comp):
-        start = int(c)
-        for _ in range(sweeps):
-            h = bfs(g, [start])
-            far = int(np.argmax(h))
-            best = max(best, int(h[far]))
-            start = far
-    return best
+# the experiment --------------------------------------------------------------------------------
 
 
 def source_expr(ids: Any) -> str:
     return "(or " + " ".join(f"(= (id) {int(k)})" for k in ids) + ")"
 
 
-# the experiment --------------------------------------------------------------------------------
-
-
 def sources(n: int, k: int, seed: int) -> np.ndarray:
     return np.sort(np.random.default_rng(seed).choice(n, k, replace=False))
-
-
-def layout(n: int, seed: int) -> np.ndarray:
-    """One robot per m² at random, no two SwarmBots overlapping."""
-    return layouts.random(n, seed=seed, clearance=2 * setting.SWARMBOT["radius"])
 
 
 def program(srcs: np.ndarray) -> str:
@@ -189,19 +60,11 @@ def program(srcs: np.ndarray) -> str:
 def truth(pos: np.ndarray, r: float, alive: np.ndarray, srcs: np.ndarray) -> dict[str, np.ndarray]:
     """Over the live robots and live sources, per robot (all robots; -1/inf where dead): the
     nearest source (owner), its distance, the hops of that path, and the next source's distance."""
-    g, ids = subgraph(pos, r, alive)
-    where = {int(i): k for k, i in enumerate(ids)}
-    live = [where[int(s)] for s in srcs if alive[s]]
-    dist, own, hops = dijkstra(g, live)
-    second = np.full(g.n, np.inf)
-    for s in live:
-        ds, _, _ = dijkstra(g, [s])
-        second = np.where(own == s, second, np.minimum(second, ds))
-    n = len(pos)
-    out = {"owner": np.full(n, -1), "dist": np.full(n, np.inf), "hops": np.full(n, -1), "second": np.full(n, np.inf)}
-    out["owner"][ids] = np.where(own >= 0, ids[np.maximum(own, 0)], -1)
-    out["dist"][ids], out["hops"][ids], out["second"][ids] = dist, hops, second
-    return out
+    g = neighbour_graph(pos, r, alive)
+    live = [int(s) for s in srcs if alive[s]]
+    paths = dijkstra(g, live)
+    return {"owner": paths.owner, "dist": paths.dist, "hops": paths.hops,
+            "second": second_nearest(g, live, paths.owner)}
 
 
 def margins(t: dict[str, np.ndarray], noise: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -237,7 +100,7 @@ def score(out: np.ndarray, t: dict[str, np.ndarray], noise: float) -> dict[str, 
 
 def run(run: Run) -> list[dict[str, Any]]:
     n, seed = int(run.params["robots"]), run.seed
-    pos = layout(n, seed)
+    pos = setting.scattered(n, seed)
     srcs = sources(n, int(run.params["sources"]), seed)
     world = World(layout=pos, **{**setting.SWARMBOT, "comm_range": RANGE,
                                  **run.overrides(run.params["fail_at"])})
@@ -377,5 +240,5 @@ def plot(rows: list[dict[str, Any]], summary: dict[str, Any], path: Path) -> Non
 def record(path: Path, quick: bool) -> None:
     n = PARAMS["robots"]
     srcs = sources(n, PARAMS["sources"], 0)
-    world = World(layout=layout(n, 0), **{**setting.SWARMBOT, "comm_range": RANGE})
+    world = World(layout=setting.scattered(n, 0), **{**setting.SWARMBOT, "comm_range": RANGE})
     setting.record(setting.swarm(program(srcs), world, 0), path, seconds=10.0 if quick else 20.0)

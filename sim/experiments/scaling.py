@@ -26,6 +26,7 @@ from ..world import World
 from . import gradcast as gc
 from . import plots, setting
 from .runner import Run
+from .truth import Graph, bfs_hops, components, dijkstra, hop_diameter, neighbour_graph, second_nearest
 
 TITLE = "Scaling: convergence rounds and the simulator's speed from 40 to 100,000 robots"
 CLAIM = ("We tested program fragments on 40 to 10000 in simulation ... the resulting behaviors were robust and "
@@ -62,27 +63,23 @@ def source(program: str, srcs: np.ndarray) -> str:
     return PROGRAMS[program]
 
 
-def truth(program: str, g: gc.Graph, srcs: np.ndarray) -> dict[str, Any]:
+def truth(program: str, g: Graph, srcs: np.ndarray) -> dict[str, Any]:
     """The program's right answer per robot, which robots count, and the hops that bound the
     convergence: the sources' hop eccentricity (the last robot's hops from its nearest source)
     and the hops of the longest shortest path (lockstep Bellman-Ford settles in that many)."""
     if program == "distance":
-        dist, _, hops = gc.dijkstra(g, [0])
-        return {"value": dist, "count": np.isfinite(dist), "ecc": int(gc.bfs(g, [0]).max()),
-                "depth": int(hops.max()), "sources": 1}
+        p = dijkstra(g, [0])
+        return {"value": p.dist, "count": np.isfinite(p.dist), "ecc": int(bfs_hops(g, [0]).max()),
+                "depth": int(p.hops.max()), "sources": 1}
     if program == "gradcast":
-        dist, own, hops = gc.dijkstra(g, srcs)
-        reach = np.isfinite(dist)
-        second = np.full(g.n, np.inf)
-        for s in srcs:
-            ds, _, _ = gc.dijkstra(g, [s])
-            second = np.where(own == s, second, np.minimum(second, ds))
-        return {"value": own.astype(np.float64), "count": reach, "ecc": int(gc.bfs(g, srcs)[reach].max()),
-                "depth": int(hops[reach].max()), "sources": len(srcs),
-                "t": {"owner": own, "dist": dist, "hops": hops, "second": second}}
-    comp = gc.components(g)
+        p = dijkstra(g, srcs)
+        reach = np.isfinite(p.dist)
+        return {"value": p.owner.astype(np.float64), "count": reach, "ecc": int(bfs_hops(g, srcs)[reach].max()),
+                "depth": int(p.hops[reach].max()), "sources": len(srcs),
+                "t": {"owner": p.owner, "dist": p.dist, "hops": p.hops, "second": second_nearest(g, srcs, p.owner)}}
+    comp = components(g)
     leaders = np.unique(comp)
-    ecc = int(gc.bfs(g, leaders).max())   # the least id's news settles the election: no other path
+    ecc = int(bfs_hops(g, leaders).max())   # the least id's news settles the election: no other path
     return {"value": (comp == np.arange(g.n)).astype(np.float64), "count": np.ones(g.n, bool),
             "ecc": ecc, "depth": ecc, "sources": len(leaders)}
 
@@ -105,14 +102,14 @@ def right(program: str, mode: str, out: np.ndarray, t: dict[str, Any], noise: fl
 
 def run(run: Run) -> list[dict[str, Any]]:
     n, seed, program, mode = int(run.params["robots"]), run.seed, run.params["program"], run.params["mode"]
-    pos = gc.layout(n, seed)
+    pos = setting.scattered(n, seed)
     srcs = gc.sources(n, int(run.params["sources"]), seed)
     world = World(layout=pos, **{**setting.SWARMBOT, "comm_range": RANGE, "sync": mode == "sync", "threads": 1,
                                  **run.overrides()})
     clock = time.perf_counter()
-    g = gc.neighbour_graph(pos, world.comm_range)
+    g = neighbour_graph(pos, world.comm_range)
     t = truth(program, g, srcs)
-    diameter = gc.hop_diameter(g)
+    diameter = hop_diameter(g)
     truth_seconds = time.perf_counter() - clock
     swarm = setting.swarm(source(program, srcs), world, seed)
     noise = 0.0 if mode == "sync" else float(world.noise)
@@ -255,5 +252,5 @@ def plot(rows: list[dict[str, Any]], summary: dict[str, Any], path: Path) -> Non
 
 def record(path: Path, quick: bool) -> None:
     n = 1000
-    world = World(layout=gc.layout(n, 0), **{**setting.SWARMBOT, "comm_range": RANGE})
+    world = World(layout=setting.scattered(n, 0), **{**setting.SWARMBOT, "comm_range": RANGE})
     setting.record(setting.swarm(PROGRAMS["distance"], world, 0), path, seconds=5.0 if quick else 10.0)

@@ -8,7 +8,11 @@ once.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable, Sequence
 from typing import Any
+
+import numpy as np
 
 from .. import layouts
 from ..world import World
@@ -46,6 +50,13 @@ def world_40(seed: int, **overrides: Any) -> World:
     return World(layout=pos, arena=arena_40(), **{**SWARMBOT, **overrides})
 
 
+def scattered(n: int, seed: int, arena: Sequence[float] | None = None) -> np.ndarray:
+    """n SwarmBots at random, no two overlapping (centres a diameter apart): one per m² in a square
+    from the origin, or in the walled rectangle arena = (x0, y0, x1, y1), a radius inside its walls."""
+    r = SWARMBOT["radius"]
+    return layouts.random(n, seed=seed, arena=arena, margin=r, clearance=2 * r)
+
+
 def variant(name: str, fail_at: float | None = None) -> dict[str, Any]:
     """The World overrides of a variant; `failures` fails FAIL_FRACTION of the robots at fail_at."""
     if name not in VARIANTS:
@@ -78,3 +89,12 @@ def record(swarm: Any, path: Any, seconds: float, every: int = 1) -> None:
 
     rounds = max(1, round(seconds / float(swarm.world.period)))
     record_rounds(swarm, path, rounds=rounds, every=every)
+
+
+def stats(values: Iterable[float]) -> dict[str, float]:
+    """The mean, least and greatest of the finite values, for a summary over runs (nan for each
+    when there are none)."""
+    a = np.array([v for v in values if math.isfinite(v)], np.float64)
+    if not a.size:
+        return {"mean": math.nan, "min": math.nan, "max": math.nan}
+    return {"mean": float(a.mean()), "min": float(a.min()), "max": float(a.max())}
