@@ -1,8 +1,8 @@
 """`psc experiment NAME|all`: run the paper's experiments (docs/experiments.md).
 
 compiler/psc.py owns the parser; it calls add_arguments(parser) and run(args). Each experiment
-writes DIR/NAME/NAME.{csv,json,png,rrd}; a line per experiment on stdout says where and what
-its claims came to. Errors are one line on stderr, exit status 1.
+writes DIR/NAME/NAME.{csv,json,png,rrd}; a line per experiment on stdout says where and how many
+of its claims hold, then each that does not. Errors are one line on stderr, exit status 1.
 """
 
 from __future__ import annotations
@@ -37,9 +37,13 @@ def run(args: argparse.Namespace) -> int:
         for name in names:
             res = runner.experiment(name, Path(args.out), seeds=args.seeds, quick=args.quick, workers=args.workers,
                                     scheduler=args.scheduler, sweep=sweep, record=args.record)
-            claims = "; ".join(f"{c['ours']} ({'holds' if c['holds'] else 'does NOT hold'})"
-                               for c in res.summary.get("claims", []))
-            print(f"{name}: {len(res.rows)} rows in {res.seconds:.1f} s -> {res.files[0].parent}/  {claims}")
+            claims = res.summary.get("claims", [])
+            held = sum(bool(c["holds"]) for c in claims)
+            print(f"{name}: {len(res.rows)} rows in {res.seconds:.1f} s -> {res.files[0].parent}/: "
+                  f"{held} of {len(claims)} claims hold (the JSON has each)")
+            for c in claims:
+                if not c["holds"]:
+                    print(f"  does not hold: {c['ours']}")
         return 0
     except runner.ExperimentError as e:
         print(f"psc: error: {e}", file=sys.stderr)

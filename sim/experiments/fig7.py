@@ -19,6 +19,7 @@ VARIANTS = ("swarmbot", "loss", "noise", "failures", "emulated")
 SEEDS, QUICK_SEEDS = 20, 3
 PARAMS: dict[str, Any] = {"limit": 40.0, "fail_at": 2.0}  # seconds to reach contact; when failures fail
 PATHS = 5  # drawn in the figure
+TOUCH = 0.01  # m: "in contact" is within this of touching (a move stops within a step of it)
 
 
 def points(quick: bool) -> list[dict[str, Any]]:
@@ -45,14 +46,15 @@ def run(run: Run) -> list[dict[str, Any]]:
         p = np.array(swarm.positions, np.float64)
         leader, anti = _live(np.asarray(swarm.alive, bool))
         path.append(p[anti].copy())
-        if np.hypot(*(p[anti] - p[leader])) <= contact + 0.01:
+        if np.hypot(*(p[anti] - p[leader])) <= contact + TOUCH:
             reached = swarm.time
             break
     trail = np.array(path)
     length = float(np.hypot(*np.diff(trail, axis=0).T).sum())
-    shortest = max(float(np.hypot(*(start[anti] - start[leader]))) - contact, 0.0)
+    start_distance = float(np.hypot(*(start[anti] - start[leader])))
+    shortest = max(start_distance - contact - TOUCH, 0.0)  # straight to where contact counts
     return [{"converged": reached is not None, "seconds": reached if reached is not None else float("nan"),
-             "start_distance": shortest + contact, "shortest": shortest, "path_length": length,
+             "start_distance": start_distance, "shortest": shortest, "path_length": length,
              "efficiency": shortest / length if reached is not None and length > 0 else float("nan"),
              "leader": leader, "anti_leader": anti, "_path": trail, "_start": start}]
 
