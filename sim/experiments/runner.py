@@ -7,6 +7,7 @@ Each experiment is a module of this package (NAMES) with:
     SEEDS, QUICK_SEEDS  how many seeds by default, and with --quick
     PARAMS              its own parameters and their defaults (--sweep may vary them)
     points(quick)       the grid it always runs (e.g. [{"robots": 100}, {"robots": 1000}])
+    applies(params, variant)    (optional) whether a variant runs at a point (default: all do)
     run(run: Run)       one run -> a list of rows (dicts of numbers and strings; keys starting
                         with "_" carry data for the plot and stay out of the CSV and JSON)
     summarise(rows)     the numbers of the JSON, by variant, and "claims": [{claim, ours, holds}]
@@ -119,6 +120,8 @@ def runs(name: str, seeds: int | None, quick: bool, sweep: dict[str, list[Any]])
             params = {**mod.PARAMS, **point, **{k: v for k, v in g.items() if k in mod.PARAMS}}
             world = {k: v for k, v in g.items() if k not in mod.PARAMS}
             for variant in mod.VARIANTS:
+                if not getattr(mod, "applies", lambda p, v: True)(params, variant):
+                    continue
                 for seed in range(n):
                     run = Run(name, variant, seed, quick, params, world)
                     if run not in out:  # a swept value that one of the points also sets
