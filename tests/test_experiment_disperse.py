@@ -4,16 +4,11 @@ of half the range contract them until they touch."""
 
 from __future__ import annotations
 
-from test_experiments import read
-
-from protoswarm.compiler.psc import main as psc
+from test_experiments import run_quick
 
 
 def test_disperse_quick_spreads_connected_and_uniform_and_half_the_range_contracts(tmp_path):
-    assert psc(["experiment", "disperse", "--quick", "--out", str(tmp_path), "--workers", "2"]) == 0
-    rows, doc = read(tmp_path, "disperse")
-    for kind in ("csv", "json", "png", "rrd"):
-        assert (tmp_path / "disperse" / f"disperse.{kind}").stat().st_size > 100
+    rows, doc = run_quick(tmp_path, "disperse")
     final = [r for r in rows if r["final"] == "1"]
     assert {r["variant"] for r in final} == {"swarmbot", "loss", "noise", "failures"}
     assert len(final) == 3 * 4 * 2

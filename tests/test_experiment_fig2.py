@@ -7,22 +7,14 @@ from __future__ import annotations
 import math
 
 import pytest
-from test_experiments import read
+from test_experiments import num, run_quick
 
-from protoswarm.compiler.psc import main as psc
 from protoswarm.sim.experiments import fig2
 from protoswarm.sim.experiments.runner import Run
 
 
-def num(row: dict[str, str], key: str) -> float:
-    return float(row[key])
-
-
 def test_fig2_quick_dilates_along_the_graph_and_short_of_the_ideal(tmp_path):
-    assert psc(["experiment", "fig2", "--quick", "--out", str(tmp_path), "--workers", "2"]) == 0
-    rows, doc = read(tmp_path, "fig2")
-    for kind in ("csv", "json", "png", "rrd"):
-        assert (tmp_path / "fig2" / f"fig2.{kind}").stat().st_size > 100
+    rows, doc = run_quick(tmp_path, "fig2")
     assert {r["variant"] for r in rows} == {"swarmbot", "loss", "noise", "failures"}
     assert {r["robots"] for r in rows} == {"100", "1000"} and len(rows) == doc["runs"] == 16
     for r in rows:

@@ -5,22 +5,14 @@ mov gather about the contour and circle it."""
 from __future__ import annotations
 
 import pytest
-from test_experiments import read
+from test_experiments import num, run_quick
 
-from protoswarm.compiler.psc import main as psc
 from protoswarm.sim.experiments import fig3
 from protoswarm.sim.experiments.runner import Run
 
 
-def num(row: dict[str, str], key: str) -> float:
-    return float(row[key])
-
-
 def test_fig3_quick_fields_point_at_and_around_the_light(tmp_path):
-    assert psc(["experiment", "fig3", "--quick", "--out", str(tmp_path), "--workers", "2"]) == 0
-    rows, doc = read(tmp_path, "fig3")
-    for kind in ("csv", "json", "png", "rrd"):
-        assert (tmp_path / "fig3" / f"fig3.{kind}").stat().st_size > 100
+    rows, doc = run_quick(tmp_path, "fig3")
     assert {r["variant"] for r in rows} == {"swarmbot", "loss", "noise", "failures"}
     assert len(rows) == 3 * doc["runs"] == 24 and {r["robots"] for r in rows} == {"500"}
     for r in rows:

@@ -9,9 +9,8 @@ import math
 
 import numpy as np
 import pytest
-from test_experiments import read
+from test_experiments import num, run_quick
 
-from protoswarm.compiler.psc import main as psc
 from protoswarm.sim.experiments import fig5, setting
 from protoswarm.sim.experiments.runner import Run
 
@@ -21,18 +20,11 @@ SIGMA = {"swarmbot": 0.02, "loss": 0.02, "failures": 0.02, "noise": 0.05, "emula
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("fig5")
-    assert psc(["experiment", "fig5", "--quick", "--out", str(out), "--workers", "2"]) == 0
-    return out, *read(out, "fig5")
-
-
-def f(row: dict[str, str], key: str) -> float:
-    return float(row[key])
+    return out, *run_quick(out, "fig5")
 
 
 def test_fig5_quick_outputs_and_variants(quick):
     out, rows, doc = quick
-    for kind in ("csv", "json", "png", "rrd"):
-        assert (out / "fig5" / f"fig5.{kind}").stat().st_size > 100
     assert {r["variant"] for r in rows} == set(SIGMA) and doc["runs"] == 10
     assert {r["backend"] for r in rows if r["variant"] == "emulated"} == {"emulated"}
     assert doc["setting"]["noise"] == SIGMA["swarmbot"] and setting.VARIANTS["noise"]["noise"] == SIGMA["noise"]
@@ -45,13 +37,13 @@ def test_fig5_never_underestimates_beyond_the_noise_and_overestimates_a_little(q
     for r in rows:
         sigma, h = SIGMA[r["variant"]], int(r["hops_tree"])
         assert 1 <= int(r["hops_bfs"]) <= h
-        assert f(r, "graph") >= f(r, "true") - 1e-9          # the graph's path is never shorter
+        assert num(r, "graph") >= num(r, "true") - 1e-9          # the graph's path is never shorter
         # below the straight line only by the noise: 5 sigma sqrt(hops) (measured: up to 4.3)
-        assert f(r, "true") - f(r, "est_min") <= 5 * sigma * math.sqrt(h) + 1e-5
-        assert int(r["unreached"]) == 0 and math.isfinite(f(r, "est_max"))
+        assert num(r, "true") - num(r, "est_min") <= 5 * sigma * math.sqrt(h) + 1e-5
+        assert int(r["unreached"]) == 0 and math.isfinite(num(r, "est_max"))
         # close to the graph distance on average (the noise pulls it down a little; a lost
         # neighbour pushes it up a moment)
-        assert abs(f(r, "est_mean") - f(r, "graph")) <= 0.05 + 0.05 * f(r, "graph")
+        assert abs(num(r, "est_mean") - num(r, "graph")) <= 0.05 + 0.05 * num(r, "graph")
     for v, s in doc["variants_summary"].items():
         assert 1.0 < s["graph_ratio_mean"] < 1.1 and 1.0 < s["ratio_mean"] < 1.1, v
         assert abs(s["vs_graph_mean"]) < 0.03 and s["under_within_bound"], v
@@ -69,9 +61,9 @@ def test_fig5_emulated_is_dijkstra_bit_for_bit_and_the_native_simulator(quick):
     _, rows, doc = quick
     emulated = [r for r in rows if r["variant"] == "emulated"]
     assert all(r["exact"] == "1" and r["native_equal"] == "1" for r in emulated)
-    assert all(f(r, "est_min") == f(r, "est_max") for r in emulated)      # settled: one value
-    assert all(abs(f(r, "est_mean") - f(r, "graph")) < 1e-5 for r in emulated)
-    assert all(0.5 <= f(r, "converged_at") <= 2.0 for r in emulated)
+    assert all(num(r, "est_min") == num(r, "est_max") for r in emulated)      # settled: one value
+    assert all(abs(num(r, "est_mean") - num(r, "graph")) < 1e-5 for r in emulated)
+    assert all(0.5 <= num(r, "converged_at") <= 2.0 for r in emulated)
     assert all(c["holds"] for c in doc["checks"])
     assert all(r["exact"] == "" for r in rows if r["variant"] != "emulated")
 

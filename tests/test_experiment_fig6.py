@@ -8,9 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_experiments import read
+from test_experiments import num, run_quick
 
-from protoswarm.compiler.psc import main as psc
 from protoswarm.sim.experiments import fig6, setting
 from protoswarm.sim.experiments.runner import Run
 
@@ -20,32 +19,25 @@ VARIANTS = {"swarmbot", "loss", "noise", "failures", "emulated"}
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("fig6")
-    assert psc(["experiment", "fig6", "--quick", "--out", str(out), "--workers", "2"]) == 0
-    return out, *read(out, "fig6")
-
-
-def f(row: dict[str, str], key: str) -> float:
-    return float(row[key])
+    return out, *run_quick(out, "fig6")
 
 
 def test_fig6_quick_transition_at_the_radius(quick):
     out, rows, doc = quick
-    for kind in ("csv", "json", "png", "rrd"):
-        assert (out / "fig6" / f"fig6.{kind}").stat().st_size > 100
     assert {r["variant"] for r in rows} == VARIANTS and len(rows) == doc["runs"] == 10
     assert {r["backend"] for r in rows if r["variant"] == "emulated"} == {"emulated"}
     for r in rows:
-        assert f(r, "track_max") < 0.01            # the leader keeps to its script: nothing blocks it
-        assert f(r, "samples") > 2000 and f(r, "excluded") <= 0.02 * f(r, "samples")
-        assert f(r, "p_near") > 0.98 and f(r, "p_far") < 0.01
+        assert num(r, "track_max") < 0.01            # the leader keeps to its script: nothing blocks it
+        assert num(r, "samples") > 2000 and num(r, "excluded") <= 0.02 * num(r, "samples")
+        assert num(r, "p_near") > 0.98 and num(r, "p_far") < 0.01
         # measured 0.80; a perfect radio at the same places 0.80 (a step, found to within the bins
         # either side, and a sparse bin is left out)
-        assert 0.75 <= f(r, "r50") <= 0.85 and abs(f(r, "graph_r50") - fig6.RADIUS) <= 0.03
-        assert f(r, "r90") < f(r, "r50") < f(r, "r10")
+        assert 0.75 <= num(r, "r50") <= 0.85 and abs(num(r, "graph_r50") - fig6.RADIUS) <= 0.03
+        assert num(r, "r90") < num(r, "r50") < num(r, "r10")
         # a transition, not a step: the noise and the leader's motion (0.05 to 0.16 m measured)
-        assert f(r, "graph_width") <= f(r, "width") <= 0.25
-        assert f(r, "agree_ideal") > 0.97 and f(r, "failed") == (8 if r["variant"] == "failures" else 0)
-    width = {r["variant"]: f(r, "width") for r in rows if r["seed"] == "0"}
+        assert num(r, "graph_width") <= num(r, "width") <= 0.25
+        assert num(r, "agree_ideal") > 0.97 and num(r, "failed") == (8 if r["variant"] == "failures" else 0)
+    width = {r["variant"]: num(r, "width") for r in rows if r["seed"] == "0"}
     assert width["noise"] > width["swarmbot"] + 0.04 and width["emulated"] < width["swarmbot"]
 
 

@@ -5,16 +5,11 @@ paper's literal code puts some on a farther source. The ground truth it measures
 
 from __future__ import annotations
 
-from test_experiments import read
-
-from protoswarm.compiler.psc import main as psc
+from test_experiments import run_quick
 
 
 def test_gradcast_quick_holds_the_nearest_sources_id(tmp_path):
-    assert psc(["experiment", "gradcast", "--quick", "--out", str(tmp_path), "--workers", "2"]) == 0
-    rows, doc = read(tmp_path, "gradcast")
-    for kind in ("csv", "json", "png", "rrd"):
-        assert (tmp_path / "gradcast" / f"gradcast.{kind}").stat().st_size > 100
+    rows, doc = run_quick(tmp_path, "gradcast")
     assert {(r["variant"], r["mode"]) for r in rows} == {("swarmbot", "sync"), ("swarmbot", "async"),
                                                        ("loss", "async"), ("noise", "async"), ("failures", "async")}
     assert len(rows) == 2 * 5 and all(r["robots"] == "1000" for r in rows)

@@ -19,12 +19,21 @@ def read(out: Path, name: str) -> tuple[list[dict[str, str]], dict]:
     return rows, json.loads((out / name / f"{name}.json").read_text())
 
 
-def test_fig7_quick_converges_in_every_run_of_every_variant(tmp_path, capsys):
-    assert psc(["experiment", "fig7", "--quick", "--out", str(tmp_path), "--workers", "2"]) == 0
-    assert "fig7:" in capsys.readouterr().out
-    rows, doc = read(tmp_path, "fig7")
+def run_quick(out: Path, name: str) -> tuple[list[dict[str, str]], dict]:
+    """psc experiment NAME --quick into out: its four files written; its table and its summary."""
+    assert psc(["experiment", name, "--quick", "--out", str(out), "--workers", "2"]) == 0
     for kind in ("csv", "json", "png", "rrd"):
-        assert (tmp_path / "fig7" / f"fig7.{kind}").stat().st_size > 100
+        assert (out / name / f"{name}.{kind}").stat().st_size > 100
+    return read(out, name)
+
+
+def num(row: dict[str, str], key: str) -> float:
+    return float(row[key])
+
+
+def test_fig7_quick_converges_in_every_run_of_every_variant(tmp_path, capsys):
+    rows, doc = run_quick(tmp_path, "fig7")
+    assert "fig7:" in capsys.readouterr().out
     assert {r["variant"] for r in rows} == {"swarmbot", "loss", "noise", "failures", "emulated"}
     assert {r["backend"] for r in rows if r["variant"] == "emulated"} == {"emulated"}
     assert all(r["converged"] == "1" for r in rows)
