@@ -83,3 +83,10 @@ def test_an_unwritable_output_folder_fails_before_running(tmp_path, capsys):
     blocker.write_text("")
     assert psc(["experiment", "fig7", "--quick", "--out", str(blocker / "sub")]) == 1
     assert "cannot write to" in capsys.readouterr().err
+
+
+def test_a_swept_value_the_simulator_refuses_names_the_run(tmp_path, capsys):
+    argv = ["experiment", "fig7", "--quick", "--seeds", "1", "--no-record", "--out", str(tmp_path)]
+    assert psc([*argv, "--sweep", "radius=-1", "--workers", "2"]) == 1
+    err = capsys.readouterr().err
+    assert "fig7, swarmbot, seed 0" in err and "radius" in err and "Traceback" not in err and err.count("\n") == 1

@@ -130,8 +130,14 @@ def runs(name: str, seeds: int | None, quick: bool, sweep: dict[str, list[Any]])
 
 
 def run_run(run: Run) -> list[dict[str, Any]]:
-    """One run's rows, each labelled with the run (a top-level function: executors pickle it)."""
-    rows = module(run.experiment).run(run)
+    """One run's rows, each labelled with the run (a top-level function: executors pickle it). A
+    world the simulator refuses (a swept value out of range, say) is an ExperimentError naming the
+    run."""
+    try:
+        rows = module(run.experiment).run(run)
+    except ValueError as e:
+        point = ", ".join(f"{k}={v}" for k, v in {**run.params, **run.world}.items())
+        raise ExperimentError(f"{run.experiment}, {run.variant}, seed {run.seed} ({point}): {e}") from None
     label = {"experiment": run.experiment, "variant": run.variant, "backend": run.backend, "seed": run.seed,
              **run.params, **run.world}
     return [{**label, **row} for row in rows]
