@@ -1,13 +1,21 @@
 """psc experiment scaling --quick (40 and 1,000 robots): in lockstep every program's output
 settles on the ground truth (Dijkstra's distance and owner, the least id of each component)
-within the hops of the longest shortest path; the asynchronous SwarmBot setting converges too.
-Speeds and memory are reported, never asserted."""
+within the hops of the longest shortest path; the asynchronous SwarmBot setting converges too,
+and so it does with 10% loss and with 5 cm noise. With failures (20% of the robots, once
+converged) every run settles again on the survivors' ground truth within the bound the
+experiment derives: the hops of the survivors' shortest paths plus the rise of the distances
+over the shortest edge (distance-to, gradcast), elect-leader's timeout plus the new leader's
+hops, and no sooner than the timeout (its leader fails). Speeds and memory are reported,
+never asserted."""
 
 from __future__ import annotations
 
-from test_experiments import read
+from test_experiments import num, read
 
 from protoswarm.compiler.psc import main as psc
+from protoswarm.sim.experiments import scaling
+
+PROGRAMS = ("distance", "gradcast", "leader", "leader-60s")
 
 
 def test_scaling_quick_converges_to_the_ground_truth_in_about_the_hops(tmp_path):
@@ -15,20 +23,56 @@ def test_scaling_quick_converges_to_the_ground_truth_in_about_the_hops(tmp_path)
     rows, doc = read(tmp_path, "scaling")
     for kind in ("csv", "json", "png", "rrd"):
         assert (tmp_path / "scaling" / f"scaling.{kind}").stat().st_size > 100
-    assert {(r["robots"], r["program"], r["mode"]) for r in rows} == {
-        (n, p, m) for n in ("40", "1000") for p in ("distance", "gradcast", "leader", "leader-60s")
-        for m in ("sync", "async")}
+    # the radio variants asynchronously only (a lockstep radio is perfect); failures in both modes
+    grid = {(n, p, m) for n in ("40", "1000") for p in PROGRAMS for m in ("sync", "async")}
+    want = {(*point, v) for point in grid for v in ("swarmbot", "failures")}
+    want |= {(*point, v) for point in grid if point[2] == "async" for v in ("loss", "noise")}
+    assert {(r["robots"], r["program"], r["mode"], r["variant"]) for r in rows} == want
+    assert len(rows) == 2 * len(want)   # two seeds
     for r in rows:
-        assert r["converged"] == "1", r
-        assert float(r["robot_rounds_per_s"]) > 0 and float(r["bytes_per_robot"]) > 0
+        assert r["converged"] == "1", r   # failures: both before and after them
+        assert num(r, "bytes_per_robot") > 0
+        assert (r["variant"] == "swarmbot") == (r["robot_rounds_per_s"] != "")   # timed in swarmbot only
+        if r["variant"] == "swarmbot":
+            assert num(r, "robot_rounds_per_s") > 0
         if r["program"].startswith("leader"):
             assert r["leaders"] == r["sources_truth"]   # one leader per component
     for r in (r for r in rows if r["mode"] == "sync"):
-        rounds, ecc, path, diameter = (int(float(r[k])) for k in ("rounds", "hop_ecc", "path_hops", "hop_diameter"))
-        assert r["right_end"] == "1.0" and r["wrong_end"] == "0"   # every output equals the ground truth
+        rounds, ecc, path, diameter = (int(num(r, k)) for k in ("rounds", "hop_ecc", "path_hops", "hop_diameter"))
+        before = "_before" if r["variant"] == "failures" else ""
+        assert r[f"right_end{before}"] == "1.0" and r[f"wrong_end{before}"] == "0"   # every output the truth
         assert rounds <= path + 1 <= diameter + 3                  # about the hops
         if not r["program"].startswith("leader"):
             assert ecc <= rounds                                     # a value travels a hop a round
     for r in (r for r in rows if r["mode"] == "async"):
-        assert float(r["right_after"]) >= 0.99 and float(r["right_end"]) >= 0.99
-    assert all(c["holds"] for c in doc["claims"]) and len(doc["claims"]) == 16
+        assert num(r, "right_after") >= 0.99
+        if r["variant"] != "failures":
+            assert num(r, "right_end") >= 0.99
+    # failures: once converged, the same as without them up to the failure (the same seed)
+    base = {(r["robots"], r["program"], r["mode"], r["seed"]): r for r in rows if r["variant"] == "swarmbot"}
+    failed = [r for r in rows if r["variant"] == "failures"]
+    for r in failed:
+        b = base[(r["robots"], r["program"], r["mode"], r["seed"])]
+        assert r["converged_before"] == "1" and r["rounds"] == b["rounds"]
+        assert int(num(r, "fail_round")) == int(num(r, "path_hops")) + 1 + 2 * scaling.QUIET
+        assert int(num(r, "alive_after")) == round(0.8 * int(r["robots"]))
+        after, low, bound = (num(r, k) for k in ("rounds_after_failure", "bound_low", "bound_after"))
+        assert r["converged_after"] == "1" and low <= after <= bound, r
+        if r["mode"] == "sync":   # the survivors' truth exactly: Dijkstra, its owner, the least ids
+            assert r["right_end"] == "1.0" and r["wrong_end"] == "0", r
+        else:
+            assert num(r, "right_after_failure") >= 0.99 and num(r, "right_end") >= 0.99, r
+        if r["program"].startswith("leader"):
+            # the leader fails: every survivor re-elects, one leader per survivors' component,
+            # no sooner than the timeout (5 s, 60 s: 50, 600 rounds) less a round (two async)
+            assert int(r["reelect"]) > 0 and r["leaders_after"] == r["sources_truth_after"], r
+            timeout = {"leader": 50, "leader-60s": 600}[r["program"]]
+            assert after >= timeout - (1 if r["mode"] == "sync" else 2 + timeout / 100), r
+            assert after <= timeout + int(r["hop_ecc_after"]) + (1 if r["mode"] == "sync" else 3 + timeout / 100), r
+        else:
+            assert r["live_sources"] == ("1" if r["program"] == "distance" else r["sources_truth_after"])
+            assert num(r, "edge_min") >= 0.13 - 1e-6   # robots are 13 cm disks, no two overlapping
+    claims = doc["claims"]
+    assert all(c["holds"] for c in claims), [c for c in claims if not c["holds"]]
+    assert len(claims) == len(want) and {c["variant"] for c in claims} == {
+        f"{v} {m} {p} n={n}" for n, p, m, v in want}
