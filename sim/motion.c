@@ -148,8 +148,8 @@ static float aim(ps_world *w, uint32_t i, float dx, float dy, int *stuck) {
 }
 
 /* The SwarmBot's low-level obstacle avoidance: a robot that other robots stop dead turns aside,
- * moving at an angle the seed picks between right angles and straight back from its velocity
- * goal, to either side, for the next 4 radius of travel, then goes on as its program says;
+ * moving at an angle the seed picks between 135 and 180 degrees from its velocity goal (mostly
+ * backing off), to either side, for the next 4 radius of travel, then goes on as its program says;
  * stopped while aside, it goes on at once. avoid[2i] is the distance still to go aside (0: none),
  * avoid[2i + 1] the angle. */
 static float turn_aside(ps_world *w, uint32_t i, float dx, float dy) {

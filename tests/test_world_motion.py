@@ -179,7 +179,10 @@ def test_cluster_gathers_robots_until_they_touch_and_never_overlaps():
         assert pair_gaps(s.positions).min() >= 0.1 - 1e-6
     nn = np.sort(np.hypot(*(s.positions[:, None] - s.positions[None]).transpose(2, 0, 1)), axis=1)[:, 1]
     assert np.median(nn) < 0.1 + 0.05  # packed: most robots touch a neighbour
-    assert s.bump.sum() > 0 or np.median(nn) < 0.11
+    # as points (radius 0) the same robots collapse onto each other: contact is what keeps them apart
+    points = swarm("(mov (cluster))", pos, radius=0.0, max_speed=0.5, phase="random", jitter=0.1)
+    points.run(seconds=20.0)
+    assert pair_gaps(points.positions).min() < 0.01
 
 
 def test_robots_placed_overlapping_may_part_but_never_close_in():
