@@ -6,7 +6,7 @@ PY := .venv/bin/python
 STAMP := .venv/.installed
 # Reinstall (rebuilding protoswarm._native) whenever the C or the build description changes.
 BUILD_INPUTS := pyproject.toml bindings/ffi_build.py bindings/build_backend.py \
-	$(wildcard vm/*.c vm/*.h vm/*.def hal/*.h sim/*.c sim/*.h)
+	$(wildcard vm/*.c vm/*.h vm/*.def hal/*.h sim/*.c sim/*.h firmware_port/*.h firmware_port/emulator/*.c firmware_port/emulator/*.h)
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 .PHONY: setup system test demo bench experiments clean

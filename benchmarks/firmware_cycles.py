@@ -2,11 +2,12 @@
 
 Each examples/*.proto runs on a 40-robot sync world (random layout, comm range 2 m, a lit disk so
 the light programs have work, seed 1) twice: on the native VM and on emulated SwarmBots
-(sim/emulated.py, the firmware image under unicorn), checked equal every round (outputs, LEDs,
+(sim/emulated.py: the firmware image under unicorn, firmware_port/emulator/), checked equal every round (outputs, LEDs,
 velocity goals, positions) bit for bit, NaNs included (the VM gives every NaN it lets out the
 bits 0x7FC00000, where x86 would make 0xFFC00000 and ARM's soft-float 0x7FC00000). The
 emulated instructions per robot per round come from the emulator's own counting
-(EmulatedSwarm(count=True): every executed basic block's instructions).
+(EmulatedSwarm(count=True): every executed basic block's instructions). The cycle model hooks
+the same engines through unicorn's own C API (its Python package's library), as a tool may.
 The round time at 40 MHz is given two ways:
 
   1 IPC     instructions / 40e6: one instruction a cycle, a lower bound for the ARM7TDMI;
@@ -31,6 +32,7 @@ figure. Cortex-M0 (--target cortex-m0) gets instructions only.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import multiprocessing
 import os
 import platform
@@ -42,9 +44,11 @@ import numpy as np
 from elftools.elf.elffile import ELFFile
 from unicorn import UC_HOOK_BLOCK, UC_HOOK_CODE
 from unicorn.arm_const import UC_ARM_REG_CPSR, UC_ARM_REG_R0
+from unicorn.unicorn_const import UC_CTL_IO_WRITE, UC_CTL_TB_FLUSH
 
 import protoswarm
 from protoswarm.compiler import compile_source
+from protoswarm.native import ffi
 from protoswarm.sim.emulated import EmulatedSwarm
 from protoswarm.sim.world import World
 
@@ -148,6 +152,37 @@ def arm_cost(insn: int) -> tuple[int, int | None, int]:
     return 1, None, 0
 
 
+class _Engine:
+    """What the cycle model needs of one robot's unicorn engine (made by the C emulator): hooks,
+    register reads and code bytes, through the unicorn package's own ctypes bindings."""
+
+    def __init__(self, handle: int, flash: np.ndarray, flash_base: int) -> None:
+        from unicorn.unicorn_py3.unicorn import uclib
+
+        self.lib, self.h, self.flash, self.base = uclib, ctypes.c_void_p(handle), flash, flash_base
+        self.keep: list = []                           # the ctypes callbacks, alive while the engine is
+
+    def hook_add(self, kind: int, fn, begin: int = 1, end: int = 0) -> None:  # noqa: ANN001
+        from unicorn.unicorn_py3.unicorn import HOOK_CODE_CFUNC
+
+        cb = HOOK_CODE_CFUNC(lambda uc, addr, size, ud: fn(self, addr, size, ud))
+        self.keep.append(cb)
+        hh = ctypes.c_size_t()
+        assert self.lib.uc_hook_add(self.h, ctypes.byref(hh), kind, ctypes.cast(cb, ctypes.c_void_p), None,
+                                    begin, end) == 0
+
+    def reg_read(self, reg: int) -> int:
+        v = ctypes.c_uint64()
+        self.lib.uc_reg_read(self.h, reg, ctypes.byref(v))
+        return v.value & 0xFFFFFFFF
+
+    def mem_read(self, addr: int, size: int) -> bytes:
+        return self.flash[addr - self.base:addr - self.base + size].tobytes()
+
+    def flush_tb(self) -> None:
+        self.lib.uc_ctl(self.h, UC_CTL_TB_FLUSH | (UC_CTL_IO_WRITE << 30))
+
+
 class Arm7Cycles:
     """Counts every robot's ARM7TDMI cycles (the model above) with its own emulator hooks."""
 
@@ -160,12 +195,15 @@ class Arm7Cycles:
         self.insns = [0] * swarm.n
         self._blocks: dict[tuple[int, int], tuple[int, int, bool]] = {}
         self._arm: dict[int, tuple[int, int, int | None, int]] = {}
-        for i, robot in enumerate(swarm.robots):
+        m = swarm.machines
+        self.engines = [_Engine(int(ffi.cast("uintptr_t", m.c[i].uc)), m.image.flash, m.image.board["flash"])
+                        for i in range(swarm.n)]
+        for i, uc in enumerate(self.engines):
             pending = [0]                                # the end address of a block closing in B<cond>
-            robot.uc.hook_add(UC_HOOK_BLOCK, self._on_block(i, pending))
+            uc.hook_add(UC_HOOK_BLOCK, self._on_block(i, pending))
             for lo, hi in arm:
-                robot.uc.hook_add(UC_HOOK_CODE, self._on_arm(i, pending), begin=lo, end=hi - 1)
-            robot.uc.ctl_flush_tb()                      # code translated at boot gets the hooks too
+                uc.hook_add(UC_HOOK_CODE, self._on_arm(i, pending), begin=lo, end=hi - 1)
+            uc.flush_tb()                                # code translated at boot gets the hooks too
 
     def _thumb_block(self, uc, addr: int, size: int) -> tuple[int, int, bool]:
         key = (addr, size)
@@ -242,18 +280,19 @@ def measure(path: Path, robots: int, rounds: int, seed: int, target: str) -> dic
     emu = EmulatedSwarm.from_world(data, w, seed=seed, target=target, count=True)
     nat = protoswarm.Swarm(data, w, seed=seed)
     model = Arm7Cycles(emu) if target == "swarmbot" else None
-    equal, cycles, model_insns, degree = True, [], [], []
+    equal, cycles, model_insns, degree, per_round = True, [], [], [], []
     for _ in range(rounds):
         degree.append(np.mean([len(nat.neighbours(i)[0]) for i in range(nat.n)]))
         nat.run(1)
         emu.run(1)
+        per_round.append(emu.instructions()["latest"])
         for what in ("outputs", "rgb", "velocity", "positions"):
             equal = equal and same(getattr(emu, what), getattr(nat, what))
         if model is not None:
             c, n = model.take()
             cycles.append(c)
             model_insns.append(n)
-    insns = emu.instructions_per_round()                 # (robots, rounds)
+    insns = np.array(per_round).T                        # (robots, rounds)
     out = {"program": path.stem, "mean": float(insns.mean()), "max": int(insns.max()), "equal": equal,
            "neighbours": float(np.mean(degree))}
     if model is not None:

@@ -11,6 +11,7 @@ wrapper cffi generates gets the compiler's defaults (it would not pass -pedantic
 
 from __future__ import annotations
 
+import importlib.util
 import re
 from pathlib import Path
 
@@ -19,10 +20,11 @@ from cffi import FFI
 ROOT = Path(__file__).resolve().parent.parent
 STRICT_CFLAGS = ["-std=c99", "-O3", "-fvisibility=hidden", "-ffp-contract=off",
                  "-Wall", "-Wextra", "-Werror", "-pedantic"]
-SOURCE_DIRS = ("vm", "sim")
-INCLUDE_DIRS = ("vm", "hal", "sim")
+SOURCE_DIRS = ("vm", "sim", "firmware_port/emulator")
+INCLUDE_DIRS = ("vm", "hal", "sim", "firmware_port", "firmware_port/emulator")
 # Headers whose declarations become the cdef, in dependency order.
-CDEF_HEADERS = ("hal/hal.h", "vm/ps_vm.h", "sim/neighbours.h", "sim/pool.h", "sim/world.h", "sim/baseline.h")
+CDEF_HEADERS = ("hal/hal.h", "vm/ps_vm.h", "sim/neighbours.h", "sim/pool.h", "sim/world.h", "sim/baseline.h",
+                "firmware_port/stats.h", "firmware_port/emulator/emulator.h")
 CONFIG_HEADER = "vm/ps_config.h"  # only its integer constants
 
 _COMMENT = re.compile(r"/\*.*?\*/|//[^\n]*", re.S)
@@ -82,6 +84,15 @@ def strict_sources(root: Path = ROOT) -> list[str]:
     return sorted(str(p.relative_to(root)) for d in SOURCE_DIRS for p in (root / d).glob("*.c"))
 
 
+def unicorn_include() -> str:
+    """unicorn's C headers, from the unicorn package (a build requirement): the emulator is
+    built against the header of the library it loads at run time (firmware_port/emulator/)."""
+    spec = importlib.util.find_spec("unicorn")
+    if spec is None or not spec.submodule_search_locations:
+        raise RuntimeError("building protoswarm needs the unicorn package (pip install unicorn)")
+    return str(Path(list(spec.submodule_search_locations)[0]) / "include")
+
+
 def headers(root: Path = ROOT) -> list[str]:
     return sorted(str(p.relative_to(root)) for d in INCLUDE_DIRS for p in (root / d).glob("*.h"))
 
@@ -90,11 +101,11 @@ ffibuilder = FFI()
 ffibuilder.cdef(cdef())
 ffibuilder.set_source(
     "protoswarm._native",
-    '#include "ps_vm.h"\n#include "world.h"\n#include "baseline.h"\n',
+    '#include "ps_vm.h"\n#include "world.h"\n#include "baseline.h"\n#include "stats.h"\n#include "emulator.h"\n',
     sources=strict_sources(),
-    include_dirs=list(INCLUDE_DIRS),
+    include_dirs=[*INCLUDE_DIRS, unicorn_include()],
     depends=headers(),
     extra_compile_args=["-ffp-contract=off"],
-    extra_link_args=["-pthread"],
+    extra_link_args=["-pthread", "-ldl"],
 )
 

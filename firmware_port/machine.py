@@ -1,31 +1,25 @@
-"""One emulated SwarmBot: a firmware ELF running under unicorn, its register map a model.
+"""Emulated SwarmBots: a firmware ELF running under unicorn, its register map a model.
 
-The image itself runs (not a host build): the ELF's load segments are written into emulated
-flash, the core starts at its reset vector, and the peripheral block of regs.h is ordinary
-emulated memory that this model fills before a round (tick, sensors, the receive ring) and
-reads after it (motors, LED, the transmit ring). The debug UART and SYS_HALT are write hooks.
-
-A round: the firmware sleeps in fw_wait_tick (wait.S); the model stops the core at the entry
-of fw_wait_tick, runs it to fw_woke (the SYS_SLEEP store executes), advances the registers one
-tick and resumes it at fw_woke until it calls fw_wait_tick again.
+The image itself runs (not a host build): the ELF's load segments make the emulated flash, each
+core starts at its reset vector, and the peripheral block of regs.h is ordinary memory. The
+model is C (firmware_port/emulator/emulator.c: one unicorn engine per robot, hooks only on the
+debug UART and SYS_HALT, translated blocks kept); this module reads the ELF, gives the robots
+their memory (numpy arrays, so counters, LEDs and RAM are read here without a call) and shows
+what they did. Machines is a fleet of robots running one image (what EmulatedSwarm runs in the
+world); Machine is one robot, for tests and tools.
 """
 
 from __future__ import annotations
 
 import re
-import struct
+import weakref
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from elftools.elf.elffile import ELFFile
-from unicorn import UC_ARCH_ARM, UC_HOOK_BLOCK, UC_HOOK_MEM_WRITE, UC_MODE_ARM, UC_MODE_MCLASS, UC_MODE_THUMB, Uc
-from unicorn.arm_const import (
-    UC_ARM_REG_CPSR,
-    UC_ARM_REG_PC,
-    UC_ARM_REG_SP,
-    UC_CPU_ARM_CORTEX_M0,
-    UC_CPU_ARM_TI925T,
-)
+
+from ..native import ffi, lib
 
 HERE = Path(__file__).resolve().parent
 
@@ -39,11 +33,15 @@ def _regs() -> dict[str, int]:
 
 
 R = _regs()
-STATS_FIELDS = ("magic halt load_status load_offset ram_vm ram_scratch ram_table ram_arena nbr_capacity rounds "
-                "round_status round_pc output out_width rx_accepted rx_corrupt rx_foreign rx_table_full "
-                "rx_overrun tx_sent tx_dropped").split()
+PERIPH_SIZE = R["PERIPH_SIZE"]
+STATS_FIELDS = tuple(name for name, _ in ffi.typeof("fw_stats").fields)   # stats.h, through cffi
 STACK_PAINT = 0x5AC5AC5A
-PERIPH_SIZE = 0x4000
+UART_BYTES = 4096                # of each robot's debug UART kept
+CORES = {"swarmbot": lib.PS_EMU_ARM7TDMI, "cortex-m0": lib.PS_EMU_CORTEX_M0}
+
+
+class FirmwareHalted(RuntimeError):
+    pass
 
 
 def board(target: str) -> dict[str, int]:
@@ -58,196 +56,193 @@ def board(target: str) -> dict[str, int]:
     return out
 
 
-class FirmwareHalted(RuntimeError):
-    pass
+_unicorn_loaded = False
+
+
+def _load_unicorn() -> None:
+    """The C emulator calls the unicorn package's own library (one copy in the process)."""
+    global _unicorn_loaded
+    if _unicorn_loaded:
+        return
+    import unicorn
+
+    loaded = getattr(getattr(getattr(unicorn, "unicorn_py3", None), "unicorn", None), "uclib", None)
+    if loaded is None:                                   # unicorn 2.0's layout
+        loaded = getattr(getattr(unicorn, "unicorn", None), "_uc", None)
+    path = getattr(loaded, "_name", None) or str(Path(unicorn.__file__).parent / "lib" / "libunicorn.so.2")
+    err = lib.ps_emu_open(path.encode())
+    if err != ffi.NULL:
+        raise FirmwareHalted(f"cannot load unicorn from {path}: {ffi.string(err).decode(errors='replace')}")
+    _unicorn_loaded = True
 
 
 class Image:
-    """An ELF's load segments and symbols, read once and shared by every robot running it."""
+    """An ELF's flash contents and symbols, read once and mapped by every robot running it."""
 
     def __init__(self, elf: str | Path, target: str) -> None:
         self.target = target
-        self.board = board(target)
+        self.board = b = board(target)
+        self.elf = Path(elf)
+        self.flash = np.zeros(b["flash_size"], np.uint8)
         with open(elf, "rb") as f:
             e = ELFFile(f)
-            self.segments = [(s["p_paddr"], s.data()) for s in e.iter_segments()
-                             if s["p_type"] == "PT_LOAD" and s["p_filesz"]]
+            for s in e.iter_segments():
+                if s["p_type"] != "PT_LOAD" or not s["p_filesz"]:
+                    continue
+                at, data = s["p_paddr"] - b["flash"], s.data()
+                if not 0 <= at <= len(self.flash) - len(data):
+                    raise FirmwareHalted(f"{elf}: a load segment at {s['p_paddr']:#x} is outside flash")
+                self.flash[at:at + len(data)] = np.frombuffer(data, np.uint8)
             self.symbols = {s.name: s["st_value"] for s in e.get_section_by_name(".symtab").iter_symbols()
                             if s.name}
-        self.entry = self.symbols["fw_wait_tick"] & ~1
-        self.woke = self.symbols["fw_woke"] & ~1
-        self.stats_addr = self.symbols["ps_fw_stats"]
-        self._insns: dict[tuple[int, int], int] = {}
+        self.stats_offset = self.symbols["ps_fw_stats"] - b["ram"]
+        c = self.c = ffi.new("ps_emu_image *")
+        c.core = CORES[target]
+        c.flash_base, c.flash_size = b["flash"], b["flash_size"]
+        c.flash = ffi.cast("uint8_t *", self.flash.ctypes.data)
+        c.ram_base, c.ram_size = b["ram"], b["ram_size"]
+        c.periph_base = b["periph"]
+        c.sleep = self.symbols["fw_sleep"] & ~1
+        c.woke = self.symbols["fw_woke"] & ~1
 
-    def insns(self, uc: Uc, addr: int, size: int) -> int:
-        """Instructions in the basic block at addr (Thumb: 16- or 32-bit; ARM: 32-bit)."""
-        key = (addr, size)
-        n = self._insns.get(key)
-        if n is None:
-            if uc.reg_read(UC_ARM_REG_CPSR) & 0x20 or self.target == "cortex-m0":
-                code, n, k = uc.mem_read(addr, size), 0, 0
-                while k < size:
-                    hw = code[k] | code[k + 1] << 8 if k + 1 < size else 0
-                    k += 4 if (hw >> 11) in (0b11101, 0b11110, 0b11111) else 2
-                    n += 1
-            else:
-                n = size // 4
-            self._insns[key] = n
-        return n
+
+def _close(robots: Any, n: int, *memory: Any) -> None:
+    for i in range(n):
+        lib.ps_emu_close(robots + i)
+
+
+class Machines:
+    """n robots, each an engine running `image`, their RAM, register blocks and UARTs one
+    array each (robot i's are row i). count: count the instructions each executes."""
+
+    def __init__(self, image: Image, n: int, count: bool = False) -> None:
+        _load_unicorn()
+        self.image, self.n = image, n
+        ram_size = image.board["ram_size"]
+        self.ram = np.zeros((n, ram_size), np.uint8)
+        self.periph = np.zeros((n, PERIPH_SIZE // 4), np.uint32).view(np.uint8)
+        self._uart = np.zeros((n, UART_BYTES), np.uint8)
+        self.c = ffi.new("ps_emu_robot[]", n)
+        weakref.finalize(self, _close, self.c, n, image, self.ram, self.periph, self._uart)
+        for i in range(n):
+            r = self.c[i]
+            r.ram = ffi.cast("uint8_t *", self.ram[i].ctypes.data)
+            r.periph = ffi.cast("uint8_t *", self.periph[i].ctypes.data)
+            r.uart = ffi.cast("char *", self._uart[i].ctypes.data)
+            r.uart_cap = UART_BYTES
+            r.counting = int(count)
+            err = lib.ps_emu_init(self.c + i, image.c)
+            if err:
+                raise FirmwareHalted(f"unicorn cannot make robot {i}'s core: "
+                                     f"{ffi.string(lib.ps_emu_strerror(err)).decode()}")
+        off = image.stats_offset
+        self._stats = self.ram[:, off:off + 4 * len(STATS_FIELDS)].view("<u4")
+
+    # the registers and RAM as numbers
+
+    def reg(self, off: int, count: int = 1, kind: str = "<u4") -> np.ndarray:
+        """Every robot's `count` registers from offset `off` (n x count)."""
+        return self.periph[:, off:off + 4 * count].view(kind)
+
+    def stats(self, i: int) -> dict[str, int]:
+        """Robot i's ps_fw_stats; halt as the emulator saw it written to SYS_HALT."""
+        st = dict(zip(STATS_FIELDS, (int(v) for v in self._stats[i])))
+        st["halt"] = int(self.c[i].halted) or st["halt"]
+        return st
+
+    def stats_all(self, field: str) -> np.ndarray:
+        """One ps_fw_stats field of every robot."""
+        return self._stats[:, STATS_FIELDS.index(field)]
+
+    def uart(self, i: int) -> str:
+        return bytes(self._uart[i, :int(self.c[i].uart_len)]).decode("latin-1")
+
+    def output(self, i: int, st: dict[str, int] | None = None) -> np.ndarray:
+        st = st or self.stats(i)
+        at = st["output"] - self.image.board["ram"]
+        return self.ram[i, at:at + 4 * st["out_width"]].view("<f4")
+
+    def stack_peak(self, i: int) -> int:
+        """Bytes of stack robot i ever used (the startup painted it)."""
+        ram = self.image.board["ram"]
+        lo, hi = self.image.symbols["__stack_limit"] - ram, self.image.symbols["__stack_top"] - ram
+        used = np.nonzero(self.ram[i, lo:hi].view("<u4") != STACK_PAINT)[0]
+        return 0 if used.size == 0 else (hi - lo) - 4 * int(used[0])
+
+    def halted_message(self, i: int) -> str:
+        """Why robot i stopped, as it said on its UART."""
+        lines = self.uart(i).strip().splitlines()
+        return lines[-1] if lines else f"no message (halt code {int(self.c[i].halted)})"
 
 
 class Machine:
-    """One robot: the image in its own emulated core and memory."""
+    """One robot: the image in its own emulated core and memory (robot 0 of a Machines)."""
 
     def __init__(self, image: Image | str | Path, target: str = "swarmbot", robot_id: int = 0, seed: int = 0,
-                 period_us: int = 100_000, comm_range: float = 2.0, count: bool = False) -> None:
+                 period_us: int = 100_000, comm_range: float = 2.0, count: bool = False, budget: int = 0) -> None:
         self.image = image if isinstance(image, Image) else Image(image, target)
-        self.target = target = self.image.target
-        b = self.board = self.image.board
-        if target == "cortex-m0":
-            self.uc = Uc(UC_ARCH_ARM, UC_MODE_THUMB | UC_MODE_MCLASS, UC_CPU_ARM_CORTEX_M0)
-        else:
-            self.uc = Uc(UC_ARCH_ARM, UC_MODE_ARM, UC_CPU_ARM_TI925T)
-        uc = self.uc
-        uc.mem_map(b["flash"], b["flash_size"])
-        uc.mem_map(b["ram"], b["ram_size"])
-        uc.mem_map(b["periph"], PERIPH_SIZE)
-        for addr, data in self.image.segments:
-            uc.mem_write(addr, data)
-        self.p = b["periph"]
-        self.uart = ""
-        self.halted = 0
-        self.instructions = 0          # counted since the last reset_count, if count
-        self.rx_written = 0
-        self.tx_read = 0
-        self.booted = False
-        self._w32(R["R_SYS_MAGIC"], R["SYS_MAGIC_VALUE"])
-        self._w32(R["R_SYS_ROBOT_ID"], robot_id)
-        self._w32(R["R_SYS_SEED"], seed & 0xFFFFFFFF)
-        self._w32(R["R_TICK_PERIOD_US"], period_us)
-        self._wf(R["R_TICK_PERIOD_S"], period_us * 1e-6)
-        self._wf(R["R_RADIO_RANGE"], comm_range)
-        self._w32(R["R_UART_STATUS"], 1)
-        uc.hook_add(UC_HOOK_MEM_WRITE, self._on_uart, begin=self.p + R["R_UART_DATA"],
-                    end=self.p + R["R_UART_DATA"] + 3)
-        uc.hook_add(UC_HOOK_MEM_WRITE, self._on_halt, begin=self.p + R["R_SYS_HALT"],
-                    end=self.p + R["R_SYS_HALT"] + 3)
-        if count:
-            uc.hook_add(UC_HOOK_BLOCK, self._on_block)
-
-    # the model's side of the registers
-
-    def _w32(self, off: int, v: int) -> None:
-        self.uc.mem_write(self.p + off, struct.pack("<I", v & 0xFFFFFFFF))
-
-    def _wf(self, off: int, v: float) -> None:
-        self.uc.mem_write(self.p + off, np.float32(v).tobytes())
-
-    def _r32(self, off: int) -> int:
-        return struct.unpack("<I", self.uc.mem_read(self.p + off, 4))[0]
-
-    def _rf(self, off: int, n: int = 1) -> np.ndarray:
-        return np.frombuffer(bytes(self.uc.mem_read(self.p + off, 4 * n)), "<f4")
-
-    def _on_uart(self, uc, access, addr, size, value, ud) -> None:  # noqa: ANN001
-        self.uart += chr(value & 0xFF)
-
-    def _on_halt(self, uc, access, addr, size, value, ud) -> None:  # noqa: ANN001
-        self.halted = value or -1
-        uc.emu_stop()
-
-    def _on_block(self, uc, addr, size, ud) -> None:  # noqa: ANN001
-        self.instructions += self.image.insns(uc, addr, size)
-
-    def _run(self, begin: int, until: int) -> None:
-        self.uc.emu_start(begin | 1 if begin != 0 or self.target == "cortex-m0" else begin, until,
-                          timeout=20_000_000)
-        pc = self.uc.reg_read(UC_ARM_REG_PC)
-        if self.halted:
-            raise FirmwareHalted(f"the firmware halted (code {self.halted}): {self.uart.strip()}")
-        if pc != until:
-            raise FirmwareHalted(f"the firmware stopped at pc {pc:#x}, not at {until:#x}")
-
-    # life
+        self.target = self.image.target
+        self.fleet = Machines(self.image, 1, count)
+        self._r = self.fleet.c + 0
+        self._commission = (robot_id, seed & 0xFFFFFFFF, period_us, comm_range, budget)
 
     def boot(self) -> dict[str, int]:
         """Reset and run until the firmware first waits for a tick; its counters then."""
-        b = self.board
-        if self.target == "cortex-m0":
-            sp, reset = struct.unpack("<II", self.uc.mem_read(b["flash"], 8))
-            self.uc.reg_write(UC_ARM_REG_SP, sp)
-            begin = reset
-        else:
-            begin = b["flash"]                     # ARM state, the reset vector
-        try:
-            self._run(begin, self.image.entry)
-        except FirmwareHalted:
-            return self.stats()
-        self.booted = True
+        lib.ps_emu_boot(self._r, *self._commission)
         return self.stats()
 
-    def deliver(self, payload: bytes, rx_tick: int, range_: float, bearing: float, x: float, y: float) -> bool:
-        """The receiver gets one packet; False if its ring was full (counted in RX_OVERRUN)."""
-        head, tail = self.rx_written, self._r32(R["R_RX_TAIL"])
-        if head - tail >= R["RX_SLOTS"]:
-            self._w32(R["R_RX_OVERRUN"], self._r32(R["R_RX_OVERRUN"]) + 1)
-            return False
-        e = R["R_RX_RING"] + (head % R["RX_SLOTS"]) * R["RADIO_ENTRY"]
-        data = bytes(payload[:R["RADIO_ENTRY"] - R["RADIO_PAYLOAD"]])
-        hdr = struct.pack("<II", len(payload), rx_tick) + np.array([range_, bearing, x, y], "<f4").tobytes()
-        self.uc.mem_write(self.p + e, hdr + data)
-        self.rx_written = head + 1
-        self._w32(R["R_RX_HEAD"], self.rx_written)
-        return True
+    @property
+    def booted(self) -> bool:
+        return bool(self._r.booted)
+
+    def deliver(self, payload: bytes, range_: float, bearing: float, x: float, y: float, age: float = 0.0) -> bool:
+        """A packet the radio reports at the next tick; False if the ring was full (counted in
+        RX_OVERRUN)."""
+        return bool(lib.ps_emu_deliver(self._r, ffi.from_buffer("uint8_t[]", payload), len(payload), range_, bearing,
+                                       x, y, age))
 
     def set_sensors(self, light: float = 0.0, button: float = 0.0, bump: float = 0.0,
                     track: tuple[float, float] = (0.0, 0.0)) -> None:
-        self._wf(R["R_SENSE_LIGHT"], light)
-        self._w32(R["R_SENSE_BUTTON"], 1 if button else 0)
-        self._w32(R["R_SENSE_BUMP"], 1 if bump else 0)
-        self._wf(R["R_TRACK_X"], track[0])
-        self._wf(R["R_TRACK_Y"], track[1])
+        lib.ps_emu_sense(self._r, light, button, bump, track[0], track[1])
 
-    def round(self, tick: int, stamp_us: int) -> list[bytes]:
-        """Advance the timer to `tick` and run the round; the packets it transmitted."""
-        if not self.booted:
+    def round(self, stamp_us: int) -> list[bytes]:
+        """The next tick (its clock latched at stamp_us) and the round it runs; the packets it
+        transmitted."""
+        if not self._r.booted:
             raise FirmwareHalted(f"the firmware did not boot: {self.uart.strip()}")
-        self._run(self.image.entry, self.image.woke)
-        self._w32(R["R_TICK_STAMP_US"], stamp_us)
-        self._w32(R["R_TICK_COUNT"], tick)
-        self._run(self.image.woke, self.image.entry)
-        sent = []
-        head = self._r32(R["R_TX_HEAD"])
-        while self.tx_read != head:
-            e = R["R_TX_RING"] + (self.tx_read % R["TX_SLOTS"]) * R["RADIO_ENTRY"]
-            n = self._r32(e)
-            sent.append(bytes(self.uc.mem_read(self.p + e + R["RADIO_PAYLOAD"], n)))
-            self.tx_read += 1
-        self._w32(R["R_TX_TAIL"], self.tx_read)
+        st = lib.ps_emu_round(self._r, stamp_us & 0xFFFFFFFF)
+        if st:
+            raise FirmwareHalted(f"the firmware stopped (code {st}) at pc {int(self._r.stop_pc):#x}: "
+                                 f"{self.uart.strip()}")
+        sent, n = [], ffi.new("uint32_t *")
+        while (p := lib.ps_emu_take_sent(self._r, n)) != ffi.NULL:
+            sent.append(bytes(ffi.buffer(p, n[0])))
         return sent
 
-    # what the robot shows
+    @property
+    def instructions(self) -> int:
+        """Instructions its rounds executed (with count=True)."""
+        return int(self._r.instructions)
+
+    @property
+    def round_instructions(self) -> int:
+        return int(self._r.round_instructions)
+
+    @property
+    def uart(self) -> str:
+        return self.fleet.uart(0)
 
     def stats(self) -> dict[str, int]:
-        """ps_fw_stats; halt as the model saw it written to SYS_HALT."""
-        raw = self.uc.mem_read(self.image.stats_addr, 4 * len(STATS_FIELDS))
-        st = dict(zip(STATS_FIELDS, struct.unpack(f"<{len(STATS_FIELDS)}I", raw)))
-        st["halt"] = self.halted & 0xFFFFFFFF or st["halt"]
-        return st
+        return self.fleet.stats(0)
 
     def output(self, st: dict[str, int] | None = None) -> np.ndarray:
-        st = st or self.stats()
-        return np.frombuffer(bytes(self.uc.mem_read(st["output"], 4 * st["out_width"])), "<f4")
+        return self.fleet.output(0, st)
 
     def velocity(self) -> np.ndarray:
-        return self._rf(R["R_MOTOR_VX"], 2)
+        return self.fleet.reg(R["R_MOTOR_VX"], 2, "<f4")[0]
 
     def rgb(self) -> np.ndarray:
-        return self._rf(R["R_LED_R"], 3)
+        return self.fleet.reg(R["R_LED_R"], 3, "<f4")[0]
 
     def stack_peak(self) -> int:
-        """Bytes of stack ever used (the startup painted it)."""
-        lo, hi = self.image.symbols["__stack_limit"], self.image.symbols["__stack_top"]
-        words = np.frombuffer(bytes(self.uc.mem_read(lo, hi - lo)), "<u4")
-        used = np.nonzero(words != STACK_PAINT)[0]
-        return 0 if used.size == 0 else (hi - lo) - 4 * int(used[0])
+        return self.fleet.stack_peak(0)

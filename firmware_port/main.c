@@ -38,7 +38,7 @@ int main(void)
     ps_vm *vm;
     ps_scratch *scratch;
     uint8_t *at = __arena_start;
-    uint32_t arena = (uint32_t)(__arena_end - __arena_start), need, tick = 0;
+    uint32_t arena = (uint32_t)(__arena_end - __arena_start), need, tick = 0, budget;
     uint32_t len = (uint32_t)(ps_fw_program_end - ps_fw_program);
     ps_status st;
 
@@ -81,7 +81,8 @@ int main(void)
     for (;;) {
         tick = fw_wait_tick(tick);
         fw_radio_receive(&nbrs, tick);
-        st = ps_vm_round(vm, scratch, &fw_hal, &nbrs, PS_DEFAULT_BUDGET);
+        budget = PS_REG(PS_R_SYS_BUDGET);
+        st = ps_vm_round(vm, scratch, &fw_hal, &nbrs, budget ? budget : PS_DEFAULT_BUDGET);
         ps_fw_stats.round_status = (uint32_t)ps_vm_status(vm, &ps_fw_stats.round_pc);
         ps_fw_stats.rounds++;
         (void)st;

@@ -1,11 +1,13 @@
-/* radio.c: the neighbour table, kept from the infra-red receive ring with a timeout.
+/* radio.c: the neighbour table, kept from the infra-red receive ring.
  *
- * Each received entry is one packet (vm/packet.c) with the sender's range and position as the
- * localisation measured them. A packet that ps_packet_decode refuses (corrupt, malformed,
- * another program's) is counted and dropped. The table is kept in increasing id, so the VM
- * reads its arrays as they are: timed-out entries leave at the start of a round; an accepted
- * packet replaces its sender's entry or inserts one, and when the table is full the largest id
- * leaves if the sender's is smaller: the table keeps the lowest ids, as the simulator does.
+ * Each received entry is one packet (vm/packet.c) with the sender's range, position and the
+ * packet's age as the radio co-processor reports them at a tick (regs.h): a round's table is
+ * the entries reported for its own tick. A packet that ps_packet_decode refuses (corrupt,
+ * malformed, another program's) is counted and dropped. The table is kept in increasing id, so
+ * the VM reads its arrays as they are: entries of earlier ticks leave at the start of a round;
+ * an accepted packet replaces its sender's entry or inserts one, and when the table is full the
+ * largest id leaves if the sender's is smaller: the table keeps the lowest ids, as the
+ * simulator does.
  */
 #include <string.h>
 #include "fw.h"
@@ -59,7 +61,6 @@ void fw_nbrs_init(fw_nbrs *t, void *mem, const ps_program *prog, uint32_t cap, u
     t->self = self;
     t->now = 0;
     t->seq = 0;
-    t->period_s = PS_REGF(PS_R_TICK_PERIOD_S);
     t->id = carve(&at, 4u * cap);
     t->tick = carve(&at, 4u * cap);
     t->range = carve(&at, 4u * cap);
@@ -80,15 +81,16 @@ static void move_entry(fw_nbrs *t, uint32_t k, uint32_t j)
     t->range[k] = t->range[j];
     t->vx[k] = t->vx[j];
     t->vy[k] = t->vy[j];
+    t->lag[k] = t->lag[j];
     memcpy(t->exports + k * t->prog->nexport, t->exports + j * t->prog->nexport, 4u * t->prog->nexport);
 }
 
-/* drop the entries whose newest packet is older than the timeout, keeping the order */
+/* drop the entries of earlier ticks, keeping the order */
 static void expire(fw_nbrs *t)
 {
     uint32_t k, m = 0;
     for (k = 0; k < t->count; k++) {
-        if (t->now - t->tick[k] > FW_TIMEOUT_TICKS) continue;
+        if (t->tick[k] != t->now) continue;
         if (m != k) move_entry(t, m, k);
         m++;
     }
@@ -137,11 +139,11 @@ void fw_radio_receive(fw_nbrs *t, uint32_t now)
             ps_fw_stats.rx_table_full++;
             continue;
         }
-        t->tick[k] = rd32(e + PS_RX_TICK);
-        if (t->tick[k] == 0u || now - t->tick[k] > FW_TIMEOUT_TICKS) t->tick[k] = now;   /* unstamped */
+        t->tick[k] = now;   /* reported now, whatever its stamp */
         t->range[k] = rdf(e + PS_RX_RANGE);
         t->vx[k] = rdf(e + PS_RX_X);
         t->vy[k] = rdf(e + PS_RX_Y);
+        t->lag[k] = rdf(e + PS_RX_AGE);
         memcpy(t->exports + k * prog->nexport, t->decoded, 4u * prog->nexport);
         ps_fw_stats.rx_accepted++;
     }
@@ -151,8 +153,6 @@ void fw_radio_receive(fw_nbrs *t, uint32_t now)
 
 void fw_nbrs_table(fw_nbrs *t, ps_nbr_table *table)
 {
-    uint32_t k;
-    for (k = 0; k < t->count; k++) t->lag[k] = (float)(t->now - t->tick[k]) * t->period_s;
     table->count = t->count;
     table->range = t->range;
     table->vec_x = t->vx;

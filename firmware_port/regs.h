@@ -10,6 +10,7 @@
  *   0x008   SYS_SEED          r  u32  the run seed for the VM's random generator
  *   0x00C   SYS_SLEEP         w  u32  write 1: sleep until the next timer tick
  *   0x010   SYS_HALT          w  u32  write a code: stop the processor (fatal error)
+ *   0x014   SYS_BUDGET        r  u32  VM instructions a round may run (0: PS_DEFAULT_BUDGET)
  *   0x020   TICK_COUNT        r  u32  timer ticks since reset; one tick per round
  *   0x024   TICK_PERIOD_US    r  u32  microseconds per tick
  *   0x028   TICK_STAMP_US     r  u32  the microsecond clock latched at the latest tick (wraps)
@@ -34,19 +35,24 @@
  *   0x0A4   UART_STATUS       r  u32  bit 0: ready for a byte
  *   0x1000  TX ring           w       PS_TX_SLOTS entries of PS_RADIO_ENTRY bytes
  *   0x2000  RX ring           r       PS_RX_SLOTS entries of PS_RADIO_ENTRY bytes
+ *   (the block is PS_PERIPH_SIZE bytes)
  *
  * Rings are indexed by count mod slots: the firmware writes TX entry TX_HEAD % PS_TX_SLOTS and
  * then increments TX_HEAD; it reads RX entry RX_TAIL % PS_RX_SLOTS while RX_TAIL != RX_HEAD.
- * A radio entry: u32 length (payload bytes), then for RX: u32 rx_tick (TICK_COUNT when it
- * arrived), f32 range (m), f32 bearing (rad, counter-clockwise from the robot's heading),
- * f32 x, f32 y (the same position in the robot's frame, as the localisation co-processor
- * reports it), then the payload from PS_RADIO_PAYLOAD. TX entries use length and payload only.
+ * A radio entry: u32 length (payload bytes), then for RX: u32 rx_tick (TICK_COUNT of the tick
+ * it is reported for), f32 range (m), f32 bearing (rad, counter-clockwise from the robot's
+ * heading), f32 x, f32 y (the same position in the robot's frame), f32 age (seconds since the
+ * packet arrived, on the robot's clock), then the payload from PS_RADIO_PAYLOAD. TX entries use
+ * length and payload only.
+ *
+ * The radio and localisation co-processor keeps the newest packet it heard from each neighbour
+ * and, at every tick, reports each neighbour it still hears (within its timeout) with the
+ * neighbour's position measured then: so a round's table is the entries of its own tick.
  */
 #ifndef PS_FW_REGS_H
 #define PS_FW_REGS_H
 
-#include "board.h"
-
+/* PS_PERIPH_BASE comes from the board's board.h, included first. */
 #ifndef __ASSEMBLER__
 #include <stdint.h>
 
@@ -59,6 +65,7 @@
 #define PS_R_SYS_SEED 0x008
 #define PS_R_SYS_SLEEP 0x00C
 #define PS_R_SYS_HALT 0x010
+#define PS_R_SYS_BUDGET 0x014
 #define PS_R_TICK_COUNT 0x020
 #define PS_R_TICK_PERIOD_US 0x024
 #define PS_R_TICK_STAMP_US 0x028
@@ -85,11 +92,12 @@
 #define PS_R_RX_RING 0x2000
 
 #define PS_SYS_MAGIC_VALUE 0x31425753
-#define PS_RADIO_ENTRY 128      /* bytes per ring entry */
-#define PS_RADIO_PAYLOAD 24     /* payload offset inside an entry */
+#define PS_PERIPH_SIZE 0x10000  /* bytes of the register block, rings included */
+#define PS_RADIO_ENTRY 132      /* bytes per ring entry */
+#define PS_RADIO_PAYLOAD 28     /* payload offset inside an entry */
 #define PS_RADIO_MAX (PS_RADIO_ENTRY - PS_RADIO_PAYLOAD)   /* 104 bytes: 22 exports */
 #define PS_TX_SLOTS 4
-#define PS_RX_SLOTS 64
+#define PS_RX_SLOTS 256         /* entries the receiver reports in one tick, at most */
 
 /* RX entry fields (byte offsets) */
 #define PS_RX_LEN 0
@@ -98,6 +106,7 @@
 #define PS_RX_BEARING 12
 #define PS_RX_X 16
 #define PS_RX_Y 20
+#define PS_RX_AGE 24
 
 /* halt codes */
 #define PS_HALT_LOAD 1          /* the linked-in program failed to load or verify */

@@ -11,9 +11,9 @@ A scenario's metrics (or --metric's) are the recording.metric functions: the sum
 (--json), the CSV time series (--csv) and a rerun recording all report the values they return.
 
 --backend emulated runs the same world on emulated SwarmBots (sim/emulated.py: the firmware
-image for --target under unicorn) and writes the same JSON. What the emulated swarm cannot
-honour (asynchronous rounds, failures, another budget, a recording, ...) is a usage error:
-`psc: error: ...` on stderr and exit status 2, never silently ignored.
+image for --target under unicorn, inside the same C world) and writes the same JSON, the same
+recording: every world option applies to it. A neighbour capacity the board cannot hold is an
+error naming the board's limit.
 """
 
 from __future__ import annotations
@@ -134,7 +134,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     be = parser.add_argument_group("backend")
     be.add_argument("--backend", choices=BACKENDS, default="native",
                     help="native: the VM built for this machine (default); emulated: each robot the firmware "
-                    "image itself under an emulator (slow; --sync worlds; prints instructions per round)")
+                    "image itself under an emulator (about 10,000 robot-rounds a second; prints instructions "
+                    "per round)")
     be.add_argument("--target", choices=list(FIRMWARE_TARGETS), default=None,
                     help="the firmware target of --backend emulated (default swarmbot)")
 
@@ -348,53 +349,32 @@ def make_swarm(program: bytes, world: World, seed: int) -> tuple[Swarm, str]:
     return Swarm(program, world, seed=seed), "sync" if world.sync else "async"
 
 
-def _given(args: argparse.Namespace, name: str) -> bool:
-    """Whether the options (not the scenario file) set the field `name`."""
-    if name == "sync":
-        return getattr(args, "sync", None) is not None
-    return any(getattr(args, dest, None) is not None for dest, (field, _) in OPTIONS.items() if field == name)
-
-
-def check_emulated(args: argparse.Namespace) -> None:
-    """The options --backend emulated cannot honour that no World field says (UsageError)."""
-    for flag, given in (("--rerun", getattr(args, "rerun", None) is not None),
-                        ("--rerun-spawn", bool(getattr(args, "rerun_spawn", False)))):
-        if given:
-            raise UsageError(f"{flag}: --backend emulated does not record runs (yet); record the same world "
-                             "with the native backend, whose results it equals")
-
-
-def make_emulated(program: bytes, world: World, seed: int, args: argparse.Namespace,
-                  sc: scn.Scenario | None) -> Any:
+def make_emulated(program: bytes, world: World, seed: int, args: argparse.Namespace) -> tuple[Swarm, str]:
     """The EmulatedSwarm running `program` in `world` on args.target, counting instructions
-    unless --quiet. UsageError for what it cannot honour, CliError if the firmware cannot be
-    built or does not start."""
+    unless --quiet, and its mode; CliError if the firmware cannot be built or does not start."""
     from ..firmware.build import BuildError
-    from .emulated import EmulatedSwarm, FirmwareHalted, Unsupported
+    from .emulated import EmulatedSwarm, FirmwareHalted
 
     target = args.target or "swarmbot"
     try:
-        return EmulatedSwarm.from_world(program, world, seed=seed, target=target, count=not args.quiet)
-    except Unsupported as e:
-        if e.field == "sync":
-            raise UsageError(f"--backend emulated {e}: add --sync") from None
-        where = field_flag(e.field) if _given(args, e.field) or sc is None else f"{sc.path}: {e.field}"
-        raise UsageError(f"{where}: --backend emulated {e}") from None
+        swarm = EmulatedSwarm(program, world, seed=seed, target=target, count=not args.quiet)
     except (BuildError, FirmwareHalted) as e:
         raise CliError(f"--backend emulated, {target} firmware: {e}") from None
+    return swarm, "sync" if world.sync else "async"
 
 
 def instruction_report(swarm: Any) -> str | None:
     """Instructions per robot per round, and the round time they imply at the target's clock."""
-    n = swarm.instructions_per_round()
-    if not n.size:
+    n = swarm.instructions()
+    rounds = int(n["rounds"].sum())
+    if not rounds:
         return None
     hz, period_ms = swarm.cpu_hz, swarm.period_us / 1e3
-    mean, most = float(n.mean()), int(n.max())
-    i, k = np.unravel_index(int(n.argmax()), n.shape)
+    mean, i = float(n["total"].sum()) / rounds, int(n["most"].argmax())
+    most = int(n["most"][i])
     return (f"emulated {swarm.target}: {mean:,.0f} instructions per robot per round on average, {most:,} at most "
-            f"(robot {i}, round {k + 1}); at {hz / 1e6:g} MHz and one instruction a cycle that is "
-            f"{mean / hz * 1e3:.3g} ms and {most / hz * 1e3:.3g} ms of the {period_ms:g} ms round")
+            f"(robot {i}, its round {int(n['most_round'][i])}); at {hz / 1e6:g} MHz and one instruction a cycle "
+            f"that is {mean / hz * 1e3:.3g} ms and {most / hz * 1e3:.3g} ms of the {period_ms:g} ms round")
 
 
 # output -------------------------------------------------------------------------------------
@@ -609,14 +589,12 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
         emulated = getattr(args, "backend", "native") == "emulated"
         if not emulated and getattr(args, "target", None) is not None:
             raise UsageError("--target is the firmware target of --backend emulated; add --backend emulated")
-        if emulated:
-            check_emulated(args)
         try:
             world = world_of(fields)
         except scn.FieldError as e:
             raise CliError(str(e)) from None
         if emulated:
-            swarm, mode = make_emulated(program_bytes, world, seed, args, sc), "sync"
+            swarm, mode = make_emulated(program_bytes, world, seed, args)
         else:
             swarm, mode = make_swarm(program_bytes, world, seed)
         period = world.period if isinstance(world.period, (int, float)) else float(np.mean(world.period))

@@ -96,6 +96,21 @@ void ps_radio_send(void *ctx, const float *exports, uint32_t n) {
     if (w->traced && w->traced[i]) trace_put(w, c->wk, t_us, e[1], i, PS_TRACE_SEND, 0, v);
 }
 
+uint32_t ps_radio_seq(const float *values) {
+    return ((const uint32_t *)(const void *)values)[-1];  /* the entry's { sent_us, seq } precede them */
+}
+
+void ps_world_transmit(void *radio, const uint8_t *packet, uint32_t len) {
+    ps_sim_ctx *c = radio;
+    const ps_program *prog = c->w->prog;
+    uint32_t sender = PS_TRACE_SEND;
+    if (ps_packet_decode(prog, packet, len, &sender, NULL, c->wk->decoded) != PS_OK || sender != c->id) {
+        c->wk->refused++;
+        return;
+    }
+    ps_radio_send(c, c->wk->decoded, prog->nexport);
+}
+
 /* Commit robots lo .. hi-1 at the end of a tick (t_us): each pending message becomes the
  * ring's newest, and is mirrored, with its full send time, where the fast path reads it (pub,
  * pub_sent; the send time is within the tick that just ended). Returns the least pub_sent

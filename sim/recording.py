@@ -165,8 +165,8 @@ def _strips(segments: np.ndarray) -> Any:
 def _column(swarm: Any, name: str) -> np.ndarray:
     if name == "output":
         return np.asarray(swarm.outputs, np.float64)[:, 0]
-    names = getattr(swarm, "probe_names", None)
-    if names is None:  # the emulated swarm
+    names = swarm.probe_names
+    if name not in names and not names and swarm.program.probe_names():  # the emulated swarm
         raise RecordingError(f"probe {name!r}: the emulated backend reports no probes")
     if name not in names:
         raise RecordingError(f"no probe named {name!r} (the program's probes: {', '.join(names) or 'none'})")

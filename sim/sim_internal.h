@@ -66,6 +66,8 @@ void ps_radio_init(ps_world *w, uint32_t i);
 void ps_radio_send(void *ctx, const float *exports, uint32_t n);   /* the HAL's send; ctx a ps_sim_ctx */
 int64_t ps_radio_commit_chunk(ps_world *w, uint32_t lo, uint32_t hi, uint64_t t_us);  /* the least pub_sent */
 void ps_radio_gather(void *ctx, ps_nbr_table *table);   /* the HAL's neighbours; ctx a ps_sim_ctx */
+/* the seq of a message whose values the slow path's table points at (an entry of a ring) */
+uint32_t ps_radio_seq(const float *values);
 void ps_csr_count(ps_world *w, uint32_t lo, uint32_t hi);   /* csr_start[i + 1] = degree of i */
 void ps_csr_fill(ps_world *w, uint32_t lo, uint32_t hi);
 

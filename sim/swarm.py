@@ -436,10 +436,19 @@ class Swarm:
         self.stopped: Stopped | None = None
         self._breakpoint: Callable[[Swarm], Any] | None = None
         self._timeline = self._events(world)
+        self._attach(w)
         st = lib.ps_world_init(w)
         if st != lib.PS_OK:
-            raise MemoryError(f"the VM refused the swarm's memory: {status_name(st)}")
+            raise self._refused(st)
         self._apply_due()  # events at time 0, and the absent arrivals
+
+    def _attach(self, w: Any) -> None:
+        """The robots' machines, for a swarm whose robots are not native VMs (EmulatedSwarm):
+        set on the world (and its workers) before it starts. A native swarm has none."""
+
+    def _refused(self, status: int) -> Exception:
+        """The error for a world that did not start (ps_world_init's status)."""
+        return MemoryError(f"the VM refused the swarm's memory: {status_name(status)}")
 
     def _make_worker(self, wk: Any, cap: int) -> dict[str, np.ndarray]:
         size = self.program.scratch_size(cap)

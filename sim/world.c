@@ -16,6 +16,11 @@ ps_status ps_world_init(ps_world *w) {
         ps_radio_init(w, i);
         if (w->nlights) ps_motion_light(w, i);
     }
+    for (i = 0; w->machine && i < w->n; i++) {
+        const ps_status st = w->machine->reset(w->machine_host, i, w->seed);
+        if (st != PS_OK) return st;
+    }
+    w->refused = 0;
     w->now_us = 0;
     w->ticks = 0;
     w->grid_valid = 0;
@@ -38,6 +43,13 @@ void ps_world_reset_robot(ps_world *w, uint32_t i) {
     if (w->avoid) w->avoid[2 * (size_t)i] = 0.0f;
     w->rgb[3 * (size_t)i] = w->rgb[3 * (size_t)i + 1] = w->rgb[3 * (size_t)i + 2] = 0.0f;
     memset(w->outputs + (size_t)i * w->prog->out_width, 0, w->prog->out_width * sizeof(float));
+    if (w->machine) {
+        const ps_status st = w->machine->reset(w->machine_host, i, seed);
+        if (st != PS_OK) {  /* it does not start: every round fails as it did */
+            w->status[i] = (int32_t)st;
+            w->failed++;
+        }
+    }
 }
 
 /* A phase over every robot: on the pool's threads, or all its parts here for a small world. */
@@ -98,11 +110,70 @@ void ps_world_regrid(ps_world *w) {
     (void)regrid(w);
 }
 
+/* A machine's round: what its radio hears (the native round's table, as packets), its sensors;
+ * its rows are written by the machine. */
+static ps_status machine_round(ps_world *w, ps_worker *wk, ps_sim_ctx *ctx) {
+    const uint32_t i = ctx->id, len = ps_packet_size(w->prog);
+    ps_nbr_table table;
+    ps_round_io io;
+    uint32_t k;
+    ps_radio_gather(ctx, &table);  /* the slow path (no fast path with a machine): ring entries */
+    for (k = 0; k < table.count; k++)
+        (void)ps_packet_encode(w->prog, wk->nbr_index[k], (uint16_t)ps_radio_seq(table.exports[k]),
+                               table.exports[k], wk->packets + (size_t)k * len, len);
+    io.robot = i;
+    io.clock_us = ps_clock_us(w, i, ctx->t_us);
+    io.budget = w->budget;
+    io.light = w->light[i];
+    io.button = w->button[i];
+    io.bump = w->bump[i];
+    io.x = w->pos[2 * (size_t)i];
+    io.y = w->pos[2 * (size_t)i + 1];
+    io.comm_range = w->comm_range;
+    io.heard = table.count;
+    io.packet_len = len;
+    io.packets = wk->packets;
+    io.range = table.range;
+    io.vec_x = table.vec_x;
+    io.vec_y = table.vec_y;
+    io.lag = table.lag;
+    io.out_width = w->prog->out_width;
+    io.outputs = w->outputs + (size_t)i * w->prog->out_width;
+    io.velocity = w->velocity + 2 * (size_t)i;
+    io.rgb = w->rgb + 3 * (size_t)i;
+    io.pc = &w->pc[i];
+    io.radio = ctx;
+    return w->machine->round(w->machine_host, &io);
+}
+
+/* A native VM's round, its output copied to the robot's row. */
+static inline ps_status native_round(ps_world *w, ps_scratch *scratch, ps_sim_ctx *ctx, uint32_t budget) {
+    const uint32_t i = ctx->id, ow = w->prog->out_width;
+    ps_vm *vm = ps_vm_of(w, i);
+    const float *out;
+    float *row;
+    uint32_t k;
+    ps_status st;
+#if defined(__GNUC__)
+    /* the ring the round's send writes, fetched while the round computes */
+    __builtin_prefetch(w->msg + (size_t)i * w->msg_stride, 1);
+#endif
+    st = ps_vm_round(vm, scratch, &ps_sim_hal, ctx, budget);
+    (void)ps_vm_status(vm, &w->pc[i]);
+    out = ps_vm_output(vm);
+    row = w->outputs + (size_t)i * ow;
+    if (ow == 1)
+        row[0] = out[0];
+    else
+        for (k = 0; k < ow; k++) row[k] = out[k];
+    return st;
+}
+
 static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     ps_world *w = arg;
     ps_worker *wk = &w->workers[part];
     const uint64_t now = w->now_us, tick_end = now + w->tick_us, period_us = w->period_us;
-    const uint32_t ow = w->prog->out_width, budget = w->budget;
+    const uint32_t budget = w->budget;
     const uint8_t *alive = w->alive;
     uint64_t *next_us = w->next_us;
     ps_scratch *scratch = wk->scratch;
@@ -113,13 +184,10 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     chunk(w, part, parts, &lo, &hi);
     ctx.w = w;
     ctx.wk = wk;
+    wk->refused = 0;
     for (i = lo; i < hi; i++) {
         uint64_t t = next_us[i];
-        ps_vm *vm;
         ps_status st;
-        const float *out;
-        float *row;
-        uint32_t k;
         if (!alive[i] || t >= tick_end) {
             if (t > latest) latest = t;
             continue;
@@ -127,21 +195,9 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
         if (t < now) t = now;  /* a robot that fell behind runs at the tick's start */
         ctx.id = i;
         ctx.t_us = t;
-        vm = ps_vm_of(w, i);
-#if defined(__GNUC__)
-        /* the ring the round's send writes, fetched while the round computes */
-        __builtin_prefetch(w->msg + (size_t)i * w->msg_stride, 1);
-#endif
-        st = ps_vm_round(vm, scratch, &ps_sim_hal, &ctx, budget);
+        st = w->machine ? machine_round(w, wk, &ctx) : native_round(w, scratch, &ctx, budget);
         if ((w->status[i] != PS_OK) != (st != PS_OK)) failed_delta += st != PS_OK ? 1 : -1;
         w->status[i] = (int32_t)st;
-        (void)ps_vm_status(vm, &w->pc[i]);
-        out = ps_vm_output(vm);
-        row = w->outputs + (size_t)i * ow;
-        if (ow == 1)
-            row[0] = out[0];
-        else
-            for (k = 0; k < ow; k++) row[k] = out[k];
         w->bump[i] = 0.0f;  /* the round has read it */
         t = period_us ? t + period_us : ps_clock_next(w, i, t);
         next_us[i] = t;
@@ -237,7 +293,7 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
     for (t = 0; t < ticks; t++) {
         /* moving robots query the fresh grid; still ones get lists, built once */
         if (!regrid(w) && !w->csr_valid && w->csr_needed <= w->csr_cap) build_csr(w);
-        w->fast = w->perfect && w->csr_valid;
+        w->fast = w->perfect && w->csr_valid && !w->machine;
         /* the latest round of the tick is at tick_end - 1 at most, and at no robot's next
          * round time later than its start (a sync world: every round is at the start): if even
          * then the oldest message is fresh, every listed neighbour is heard */
@@ -248,6 +304,7 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
         w->latest_next = 0;
         for (k = 0; k < w->nworkers; k++) {
             w->failed = (uint32_t)((int64_t)w->failed + w->workers[k].failed_delta);
+            w->refused += w->workers[k].refused;
             if (w->workers[k].latest_next > w->latest_next) w->latest_next = w->workers[k].latest_next;
         }
         run_phase(w, phase_commit);

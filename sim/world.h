@@ -1,14 +1,15 @@
 /* world.h: the simulated world, stepped one tick at a time over arrays the host owns.
  *
  * The host (protoswarm.sim, over numpy) allocates every array and fills a ps_world; the C here
- * allocates nothing but the thread pool (pool.h). ps_world_tick advances the world by one tick
- * [now_us, now_us + tick_us) in four phases (docs/simulator.md has the model):
+ * allocates nothing but the thread pool (pool.h). ps_world_run advances the world tick by tick,
+ * each tick [now_us, now_us + tick_us) in four phases (docs/simulator.md has the model):
  *   1. neighbours: if any position changed since the grid was built, rebuild the grid (the
  *      robots that run this tick query it); if none changed since, build the neighbour lists
  *      once (CSR) and use them until a position changes;
- *   2. rounds: every alive robot whose next round time falls in the tick runs one VM round
- *      (sim_hal.c): it reads committed messages only, and writes its own rows and the pending
- *      slot of its own history ring;
+ *   2. rounds: every alive robot whose next round time falls in the tick runs one round: a
+ *      native VM round (sim_hal.c), or with a machine (ps_machine_ops below) one round of the
+ *      host's machine, which hears the same neighbours as packets. Either reads committed
+ *      messages only, and writes its own rows and the pending slot of its own history ring;
  *   3. commit and move: each robot's pending message becomes visible; alive robots move by
  *      their velocity goal (or their script) for one tick, stopped by walls, obstacles and each
  *      other (motion.c: a pass that proposes each move, then one that settles contacts); lights
@@ -50,6 +51,41 @@ typedef struct ps_trace_rec {
 #define PS_USES_VEC 2u
 #define PS_USES_LAG 4u
 
+/* The seam for robots that are not native VMs (the emulated SwarmBots, firmware_port/emulator/):
+ * for each due robot the world computes what its radio hears, exactly as for a native round
+ * (delay, loss, timeout, noise, capacity), and hands it to the host's machine as packets with
+ * their measurements; what the machine transmits comes back as bytes (ps_world_transmit). */
+typedef struct ps_round_io {
+    uint32_t robot;
+    uint32_t clock_us;          /* the robot's own clock at this round (what its HAL clock reads) */
+    uint32_t budget;            /* instructions per round */
+    float light, button, bump;  /* its sensors */
+    float x, y;                 /* its position (the overhead tracker's coord) */
+    float comm_range;
+    uint32_t heard;             /* neighbours heard this round, in increasing id */
+    uint32_t packet_len;        /* bytes of each packet */
+    const uint8_t *packets;     /* heard x packet_len: each neighbour's newest heard packet, as
+                                 * vm/packet.c encodes it */
+    const float *range;         /* heard each, as the localisation measured it (noise included) */
+    const float *vec_x;         /* its position in the robot's frame */
+    const float *vec_y;
+    const float *lag;           /* seconds since that packet arrived, on the robot's clock */
+    uint32_t out_width;
+    float *outputs;             /* the robot's rows, for its round to write (out_width floats) */
+    float *velocity;
+    float *rgb;
+    uint32_t *pc;               /* where its round stopped, on an error */
+    void *radio;                /* for ps_world_transmit */
+} ps_round_io;
+
+typedef struct ps_machine_ops {
+    /* Run robot io->robot's round; its status (PS_OK, or why the round failed). */
+    ps_status (*round)(void *host, ps_round_io *io);
+    /* (Re)start robot i with a fresh generator seed: at ps_world_init and at each reboot. PS_OK,
+     * or the status that kept it from starting (the robot then fails every round). */
+    ps_status (*reset)(void *host, uint32_t robot, uint32_t seed);
+} ps_machine_ops;
+
 /* What one thread needs: VM scratch, one neighbour table, its trace ring and its counters. */
 typedef struct ps_worker {
     ps_scratch *scratch;        /* from ps_scratch_init for the world's program and nbr_capacity */
@@ -60,6 +96,10 @@ typedef struct ps_worker {
     float *nbr_lag;
     const float **nbr_exports;
     float *nbr_d2;              /* nbr_capacity: squared distances while gathering */
+    uint8_t *packets;           /* with a machine: nbr_capacity x ps_packet_size bytes, the heard
+                                 * packets of a round */
+    float *decoded;             /* with a machine: nexport floats, a transmitted packet's values */
+    uint32_t refused;           /* packets a machine transmitted that did not decode as its own */
     ps_trace_rec *trace;        /* trace_cap records, or NULL */
     float *trace_values;        /* trace_cap x nexport */
     uint32_t trace_cap;
@@ -164,6 +204,11 @@ typedef struct ps_world {
     ps_pool *pool;              /* nworkers threads, or NULL: the caller runs every chunk */
     uint32_t failed;            /* robots whose latest round failed */
 
+    /* machines: NULL, every robot a native VM; else every robot is one of the host's machines */
+    const ps_machine_ops *machine;
+    void *machine_host;
+    uint64_t refused;           /* packets machines transmitted that the radio refused, so far */
+
     /* what ps_world_run derives for itself at each call and tick (the host leaves them be) */
     uint32_t perfect;           /* a perfect radio: no loss, delay, noise or tracing */
     uint32_t fast;              /* this tick: a perfect radio over valid lists (the fast path) */
@@ -176,8 +221,9 @@ typedef struct ps_world {
                                  * tick is later than it, or than the tick's start) */
 } ps_world;
 
-/* Lay out every robot's VM and ring, clear the run state, measure lights. PS_ERR_MEMORY when
- * vm_stride or msg_stride is too small or vm_mem misaligned. */
+/* Lay out every robot's VM and ring (with a machine: start each machine), clear the run state,
+ * measure lights. PS_ERR_MEMORY when vm_stride or msg_stride is too small or vm_mem misaligned;
+ * a machine's reset status when one does not start. */
 ps_status ps_world_init(ps_world *w);
 
 /* Advance `ticks` ticks (see above). Returns how many robots' latest round has failed. */
@@ -202,6 +248,10 @@ uint32_t ps_world_neighbours(ps_world *w, uint32_t i, uint32_t *idx, float *rang
 
 /* The largest and the total neighbour count (by position, uncapped). Calls ps_world_regrid. */
 uint32_t ps_world_max_degree(ps_world *w, uint64_t *total);
+
+/* A machine's transmission (ps_round_io.radio): a packet in vm/packet.c's format from the robot
+ * itself goes out as its round's message; anything else is counted in refused and dropped. */
+void ps_world_transmit(void *radio, const uint8_t *packet, uint32_t len);
 
 /* Robot i's VM, for the host's accessors (ps_vm_output, ps_vm_rounds, ...). */
 const ps_vm *ps_world_vm(const ps_world *w, uint32_t i);

@@ -1,8 +1,8 @@
 """`psc sim --backend emulated`: the same world on emulated SwarmBots, the same JSON as native.
 
-Runs go through psc's own entry point (protoswarm.compiler.psc.main). Worlds are small (the
-emulator runs about a thousand robot-rounds a second) and lockstep (--sync), where the emulated
-firmware must equal the native VM bit for bit: every robot's position, value and LED.
+Runs go through psc's own entry point (protoswarm.compiler.psc.main). In lockstep worlds and in
+asynchronous ones (own clocks, loss, noise, failures) the emulated firmware must equal the
+native VM bit for bit: every robot's position, value and LED.
 """
 
 from __future__ import annotations
@@ -81,7 +81,7 @@ def test_instruction_report(capsys):
     out = capsys.readouterr().out
     assert "6 robots, 3 rounds (sync)" in out
     m = re.search(r"emulated swarmbot: ([\d,]+) instructions per robot per round on average, ([\d,]+) at most "
-                  r"\(robot (\d+), round (\d+)\); at 40 MHz and one instruction a cycle that is ([\d.e-]+) ms "
+                  r"\(robot (\d+), its round (\d+)\); at 40 MHz and one instruction a cycle that is ([\d.e-]+) ms "
                   r"and ([\d.e-]+) ms of the 100 ms round", out)
     assert m, out
     mean, most = (int(m.group(k).replace(",", "")) for k in (1, 2))
@@ -112,28 +112,44 @@ def test_csv_and_metrics_equal_native(tmp_path, capsys):
     assert rc == 1 and err == "psc sim: metric 'x': probe 'd': the emulated backend reports no probes\n"
 
 
-@pytest.mark.parametrize("argv, message", [
-    ([], "--backend emulated runs lockstep rounds only (a sync world)"),        # the default is async
-    (["--async"], "add --sync"),
-    (["--sync", "--fail", "1:0"], "--fail/--revive/--arrive: --backend emulated has no failures"),
-    (["--sync", "--budget", "500"], "--budget: --backend emulated runs the firmware's budget of 100000"),
-    (["--sync", "--timeout", "0.05"], "--timeout: --backend emulated hears a neighbour's packet for one round"),
-    (["--sync", "--nbr-capacity", "65"], "--nbr-capacity: --backend emulated keeps 1 to 64 neighbours"),
-    (["--sync", "--rerun", "run.rrd"], "--rerun: --backend emulated does not record runs"),
-])
-def test_what_emulation_cannot_honour_is_a_usage_error(capsys, argv, message):
-    rc = psc_main(["sim", "-e", "(distance-to (= (id) 0))", "--robots", "4", "--rounds", "2",
-                   "--backend", "emulated", *argv])
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    assert err.startswith("psc: error: ") and message in err and "Traceback" not in err
-    assert len(err.strip().splitlines()) == 1
+@pytest.mark.parametrize("scenario", ["robot-experiment.json", "failures.json"])
+def test_paper_scenarios_equal_native(capsys, scenario):
+    """The paper's robot experiment (own clocks, jitter, drift, 5% loss, 2 cm noise) and the
+    failures example (a fifth of the robots fail at 10 s and reboot at 20 s) on emulated
+    SwarmBots: the same radio events reach both backends, so every snapshot is the same."""
+    argv = ["--scenario", str(ROOT / "examples" / scenario), "--every", "10"]
+    native = run_json(argv, capsys)
+    emulated = run_json([*argv, "--backend", "emulated", "--quiet"], capsys)
+    assert native["mode"] == "async" and native["snapshots"]
+    assert native == emulated
 
 
-def test_scenario_key_named_and_target_needs_emulated(capsys):
-    rc = psc_main(["sim", "--scenario", str(ROOT / "examples" / "failures.json"), "--sync", "--backend", "emulated"])
+def test_every_world_option_applies(capsys):
+    """Options the emulated backend used to refuse: a budget (here too small: rounds fail
+    on both, the same way), a timeout, failures, revivals and arrivals, more neighbours than 64."""
+    base = ["-e", "(distance-to (= (id) 0))", "--robots", "80", "--layout", "random", "--comm-range", "3",
+            "--rounds", "12", "--seed", "4", "--every", "4"]
+    plain = run_json(base, capsys)
+    for extra in (["--budget", "4"], ["--timeout", "0.3", "--loss", "0.2"], ["--fail", "0:0.3", "--revive", "0:0.7",
+                  "--arrive", "5:0.5"], ["--sync", "--nbr-capacity", "70"]):
+        native = run_json([*base, *extra], capsys)
+        emulated = run_json([*base, *extra, "--backend", "emulated", "--quiet"], capsys)
+        assert native == emulated, extra
+        assert native["snapshots"] != plain["snapshots"], f"{extra} changed nothing"
+
+
+def test_board_limits_are_errors_naming_them(capsys):
+    """More neighbours than the radio reports in a tick, or than the board's RAM holds a table for."""
+    base = ["-e", "(distance-to (= (id) 0))", "--robots", "4", "--rounds", "1", "--backend", "emulated"]
+    rc = psc_main(["sim", *base, "--nbr-capacity", "300"])
     err = capsys.readouterr().err
-    assert rc == 2 and err.startswith("psc: error: ") and "failures.json: events" in err
+    assert rc == 1 and "reports 1 to 256 neighbours a tick, not 300" in err and len(err.splitlines()) == 1
+    rc = psc_main(["sim", *base, "--nbr-capacity", "250", "--target", "cortex-m0"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "bytes of RAM, the arena has" in err and "Traceback" not in err, err
+
+
+def test_target_needs_emulated(capsys):
     rc = psc_main(["sim", "-e", "(id)", "--robots", "2", "--rounds", "1", "--target", "cortex-m0"])
     err = capsys.readouterr().err
     assert rc == 2 and "psc: error: --target is the firmware target of --backend emulated" in err

@@ -70,9 +70,8 @@ def _run_with_neighbours(img, rounds: int = 3, n: int = 16):
     p = Program(psb(DISTANCE_TO))
     for k in range(1, rounds + 1):
         for j in range(n):
-            m.deliver(encode_packet(p.hash, 100 + j, k, [float(j)] * p.nexport), k - 1, 0.5 + j / 100, 0.0,
-                      0.5, 0.0)
-        m.round(k, (k - 1) * 100_000)
+            m.deliver(encode_packet(p.hash, 100 + j, k, [float(j)] * p.nexport), 0.5 + j / 100, 0.0, 0.5, 0.0)
+        m.round((k - 1) * 100_000)
     return m
 
 

@@ -1,8 +1,10 @@
-"""The emulated HAL: the firmware image itself under unicorn, in the simulator's worlds.
+"""The emulated HAL: the firmware image itself under unicorn, inside the simulator's C world.
 
-For the same program, layout, seed and lockstep rounds, every emulated robot's output, LED
-and velocity goal equal the native simulator's bit for bit, every round. Corrupt packets and
-packets of another program reaching an emulated robot are dropped and counted.
+For the same program, world and seed, every emulated robot's output, LED, velocity goal and
+position equal the native simulator's bit for bit, every round: in lockstep worlds and in
+asynchronous ones with their own clocks, loss, noise, failures and reboots (the same radio
+events reach both). Corrupt packets and packets of another program reaching an emulated robot
+are dropped and counted.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ def bits(a) -> np.ndarray:
 def assert_lockstep_equal(data: bytes, pos, rounds: int, target: str = "swarmbot", comm_range: float = 2.0,
                           seed: int = 1, nbr_capacity: int | None = None, setup=None):
     emu = emulated.EmulatedSwarm(data, pos, comm_range=comm_range, seed=seed, target=target,
-                                 nbr_capacity=nbr_capacity)
+                                 nbr_capacity=nbr_capacity or 16)
     nat = protoswarm.Swarm(data, pos, comm_range=comm_range, seed=seed, nbr_capacity=emu.nbr_capacity)
     if setup:
         setup(emu, nat)
@@ -89,10 +91,23 @@ def test_nans_are_the_same_bits():
 
 
 def test_more_neighbours_than_the_table():
-    """A dense swarm: each robot keeps its 16 lowest-id neighbours, as the native runner does."""
+    """A dense swarm: each robot keeps its 16 lowest-id neighbours, as the native runner does (the
+    world's radio reports them), and a robot told of more keeps the lowest ids itself."""
     pos = protoswarm.layouts.random(30, seed=4) * 0.25
-    emu, _ = assert_lockstep_equal(psb("(distance-to (= (id) 7))"), pos, rounds=6, nbr_capacity=16)
-    assert emu.counters()["rx_table_full"] > 0
+    assert_lockstep_equal(psb("(distance-to (= (id) 7))"), pos, rounds=6, nbr_capacity=16)
+    from protoswarm.firmware.build import cache_build
+    from protoswarm.firmware.machine import Machine
+
+    data = psb("(sum-hood (nbr (id)))")
+    prog = protoswarm.Program(data)
+    m = Machine(cache_build(data, "swarmbot", 16).elf, robot_id=99)
+    assert m.boot()["halt"] == 0
+    for j in range(40, 10, -1):                  # 30 neighbours, highest id first
+        assert m.deliver(emulated.encode_packet(prog.hash, j, 0, [float(j)] * prog.nexport), 0.5, 0.0, 0.5, 0.0)
+    m.round(0)
+    st = m.stats()
+    assert st["rx_accepted"] == 30 and st["rx_table_full"] == 14
+    assert m.output()[0] == sum(range(11, 27))   # the 16 lowest: 11 .. 26
 
 
 def test_sensors_and_actuators_equal_native():
@@ -148,10 +163,15 @@ def test_instruction_counts():
     """Counting works and the paper's robot program fits a 0.1 s round at 40 MHz many times."""
     pos = protoswarm.layouts.random(12, seed=1)
     emu = emulated.EmulatedSwarm(psb(DILATE_LEADER), pos, comm_range=2.0, seed=1, count=True)
-    emu.run(4)
-    n = emu.instructions_per_round()
-    assert n.shape == (12, 4) and n.min() > 100
-    assert n.max() / 40e6 < 0.1 / 10
+    per_round = []
+    for _ in range(4):
+        emu.run(1)
+        per_round.append(emu.instructions()["latest"])
+    n = emu.instructions()
+    assert list(n["rounds"]) == [4] * 12 and (n["total"] == np.sum(per_round, axis=0)).all()
+    assert np.min(per_round) > 100 and (n["most"] == np.max(per_round, axis=0)).all()
+    assert all(1 <= k <= 4 for k in n["most_round"])
+    assert n["most"].max() / 40e6 < 0.1 / 10
 
 
 def test_register_map_documented_as_regs_h():
@@ -175,10 +195,12 @@ def test_register_map_documented_as_regs_h():
         assert (off, a, b) == (regs[name], bases[0] + off, bases[1] + off), name
     assert f"`PS_TX_SLOTS` = {R['TX_SLOTS']} entries of {R['RADIO_ENTRY']} bytes" in readme
     assert f"`PS_RX_SLOTS` = {R['RX_SLOTS']} entries of {R['RADIO_ENTRY']} bytes" in readme
-    assert machine.PERIPH_SIZE == R["R_RX_RING"] + R["RX_SLOTS"] * R["RADIO_ENTRY"]   # the block's 16 KB
+    assert R["R_RX_RING"] + R["RX_SLOTS"] * R["RADIO_ENTRY"] <= machine.PERIPH_SIZE   # the rings fit the block
+    assert f"`PS_PERIPH_SIZE` = {machine.PERIPH_SIZE // 1024} KB" in readme
     fields = dict((k, int(v)) for v, k in re.findall(r"^\| `(\d+)` \| (\w+) \| (?:u32|f32|bytes) \|", readme, re.M))
     assert fields == {"length": R["RX_LEN"], "rx_tick": R["RX_TICK"], "range": R["RX_RANGE"],
-                      "bearing": R["RX_BEARING"], "x": R["RX_X"], "y": R["RX_Y"], "payload": R["RADIO_PAYLOAD"]}
+                      "bearing": R["RX_BEARING"], "x": R["RX_X"], "y": R["RX_Y"], "age": R["RX_AGE"],
+                      "payload": R["RADIO_PAYLOAD"]}
     assert f"`PS_RADIO_MAX` = {R['RADIO_ENTRY'] - R['RADIO_PAYLOAD']}" in readme
     assert f"`0x{R['SYS_MAGIC_VALUE']:08X}`" in readme
     for code, name in ((R["HALT_LOAD"], "LOAD"), (R["HALT_MEMORY"], "MEMORY"), (R["HALT_BOARD"], "BOARD")):
@@ -209,3 +231,27 @@ def test_contact_and_a_scripted_robot_equal_native():
     d = np.hypot(*(p[:, None] - p[None]).transpose(2, 0, 1))[np.triu_indices(14, 1)]
     assert d.min() >= 0.24 - 1e-6 and bumped > 0
     assert np.hypot(*(nat.positions[3] - [0.3, 2.0])) < 1.5  # the scripted robot went its way
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_async_lossy_world_with_failures_equal_native(threads):
+    """Own clocks (phases, jitter, drift), 10% loss growing with distance, a delay, noise, moving
+    robots, failures, a reboot and late arrivals: both backends hear the same radio events, so
+    every robot equals native at every check, and the same on one thread and two."""
+    world = protoswarm.World(robots=60, layout="random", comm_range=1.5, sync=False, jitter=0.1, drift=0.02,
+                             loss=0.1, loss_growth=0.2, delay=0.03, noise=0.02, max_speed=0.2, radius=0.05,
+                             events=[(1.0, "fail", [0, 3, 9]), (2.0, "revive", [3]), (1.5, "arrive", [20, 21])],
+                             threads=threads)
+    data = psb("(2nd (tup (mov (disperse)) (tup (distance-to (= (id) 0)) (max-hood (nbr-lag)))))")
+    emu = emulated.EmulatedSwarm(data, world, seed=5)
+    nat = protoswarm.Swarm(data, world, seed=5, nbr_capacity=emu.nbr_capacity)
+    for k in range(12):
+        nat.run(seconds=0.25)
+        emu.run(seconds=0.25)
+        for what in ("outputs", "rgb", "velocity", "positions", "alive", "status"):
+            a, b = getattr(emu, what), getattr(nat, what)
+            assert np.array_equal(bits(a) if a.dtype == np.float32 else a, bits(b) if b.dtype == np.float32 else b), \
+                f"{(k + 1) * 0.25} s: {what} differ"
+    assert nat.alive.sum() == 60 - 2 and emu.counters()["rx_accepted"] > 0 and emu.refused == 0
+    lags = nat.outputs[:, 1][np.isfinite(nat.outputs[:, 1])]
+    assert lags.size > 40 and lags.max() > 0.05                # neighbours heard late, as the lag says

@@ -71,7 +71,7 @@ def variant(name: str, fail_at: float | None = None) -> dict[str, Any]:
 
 def swarm(source: str, world: World, seed: int, backend: str = "native") -> Any:
     """A swarm running `source` in `world`: the native simulator, or (backend "emulated") emulated
-    SwarmBots, the firmware image under unicorn, in the same world (sync worlds only)."""
+    SwarmBots, the firmware image under unicorn, in the same world."""
     from ... import compile as compile_source
     from ..swarm import Swarm
 
@@ -79,7 +79,7 @@ def swarm(source: str, world: World, seed: int, backend: str = "native") -> Any:
     if backend == "emulated":
         from ..emulated import EmulatedSwarm
 
-        return EmulatedSwarm.from_world(program.to_bytes(), world.replace(sync=True), seed=seed)
+        return EmulatedSwarm(program.to_bytes(), world, seed=seed)
     return Swarm(program, world, seed=seed)
 
 

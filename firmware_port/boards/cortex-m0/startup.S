@@ -2,6 +2,7 @@
  * and the reset address from the table; reset copies .data, clears .bss, paints the stack so
  * its high-water mark can be measured, and calls main. Every fault halts.
  */
+#include "board.h"
 #include "regs.h"
 
     .syntax unified

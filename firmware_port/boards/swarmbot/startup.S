@@ -3,6 +3,7 @@
  * sleeps on SYS_SLEEP between ticks), copies .data, clears .bss, paints the stack so its
  * high-water mark can be measured, and enters main in Thumb state. Any other exception halts.
  */
+#include "board.h"
 #include "regs.h"
 
     .syntax unified
