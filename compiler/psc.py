@@ -1,35 +1,32 @@
 """psc: the command line. Follows compiler conventions: results to -o or stdout, messages on
-stderr, exit status 0 on success, 1 on any error in the user's input, 2 on bad usage."""
+stderr, exit status 0 on success, 1 on any error in the user's input, 2 on bad usage.
+
+Every subcommand raises what the user got wrong as a protoswarm.errors.PscError (status 1, or 2
+for a UsageError) and handled() reports it, for all of them, as one line `psc: error: MESSAGE`;
+compile errors are listed as a C compiler lists them (`file:line:col: error: ...`), then counted.
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
+from ..errors import PscError
 from ..firmware.build import TARGETS as FIRMWARE_TARGETS
+from ..native import Program
 from . import CompileErrors, compile_source
 from .bytecode import Bytecode, BytecodeError
-from .disasm import DecodeError, listing
+from .disasm import listing
 
 NBR_CAPACITY_REPORTED = 16  # the neighbour count RAM figures are given for
 
 
-class UserError(Exception):
-    pass
-
-
-def _fail(msg: str) -> int:
-    print(f"psc: error: {msg}", file=sys.stderr)
-    return 1
-
-
-def _ram(data: bytes, capacity: int) -> tuple[int, int] | None:
-    """(state bytes, scratch bytes) as the VM reports them, or None if the VM is not built."""
-    try:
-        from ..native import Program
-    except ImportError:
-        return None
+def _ram(data: bytes, capacity: int) -> tuple[int, int]:
+    """(state bytes, scratch bytes) as the VM reports them."""
     p = Program(data)
     return p.vm_size(), p.scratch_size(capacity)
 
@@ -38,21 +35,17 @@ def _read_source(path: Path) -> str:
     try:
         return path.read_text(encoding="utf-8")
     except OSError as e:
-        raise UserError(f"cannot read {path}: {e.strerror}") from None
+        raise PscError(f"cannot read {path}: {e.strerror}") from None
     except UnicodeDecodeError:
-        raise UserError(f"cannot read {path}: it is not UTF-8 text") from None
+        raise PscError(f"cannot read {path}: it is not UTF-8 text") from None
 
 
 def _verified(path: Path, data: bytes) -> None:
     """Have the VM's own verifier check the code, so a tool never lists what a robot refuses."""
     try:
-        from ..native import Program
-    except ImportError:
-        return
-    try:
         Program(data)
     except BytecodeError as e:
-        raise UserError(f"{path}: {e}") from None
+        raise PscError(f"{path}: {e}") from None
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
@@ -63,14 +56,13 @@ def cmd_compile(args: argparse.Namespace) -> int:
     try:
         out.write_bytes(data)
     except OSError as e:
-        raise UserError(f"cannot write {out}: {e.strerror}") from None
+        raise PscError(f"cannot write {out}: {e.strerror}") from None
     bc = compiled.bytecode
     stripped = len(bc.stripped().to_bytes())
     report = [f"{out}: {len(data)} bytes ({stripped} stripped; code {len(bc.code)})"]
-    ram = _ram(data, NBR_CAPACITY_REPORTED)
-    if ram:
-        report.append(f"RAM per robot {ram[0] + ram[1]} bytes ({ram[0]} state + {ram[1]} scratch "
-                      f"for {NBR_CAPACITY_REPORTED} neighbours)")
+    state, scratch = _ram(data, NBR_CAPACITY_REPORTED)
+    report.append(f"RAM per robot {state + scratch} bytes ({state} state + {scratch} scratch "
+                  f"for {NBR_CAPACITY_REPORTED} neighbours)")
     report.append(f"export {4 * bc.nexport} bytes per round ({15 + 4 * bc.nexport} as a radio packet)")
     print("; ".join(report), file=sys.stderr)
     if args.listing:
@@ -78,24 +70,23 @@ def cmd_compile(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_psb(path: Path) -> Bytecode:
+def _read_psb(path: Path) -> tuple[Bytecode, bytes]:
+    """A .psb file, read and checked by the Python reader and by the VM's verifier."""
     try:
         data = path.read_bytes()
     except OSError as e:
-        raise UserError(f"cannot read {path}: {e.strerror}") from None
+        raise PscError(f"cannot read {path}: {e.strerror}") from None
     try:
-        return Bytecode.from_bytes(data)
+        bc = Bytecode.from_bytes(data)
     except BytecodeError as e:
-        raise UserError(f"{path}: {e}") from None
+        raise PscError(f"{path}: {e}") from None
+    _verified(path, data)
+    return bc, data
 
 
 def cmd_disasm(args: argparse.Namespace) -> int:
-    bc = _read_psb(Path(args.program))
-    _verified(Path(args.program), Path(args.program).read_bytes())
-    try:
-        print(listing(bc))
-    except DecodeError as e:
-        raise UserError(f"{args.program}: {e}") from None
+    bc, _ = _read_psb(Path(args.program))
+    print(listing(bc))  # verified code decodes: the verifier refuses unknown and truncated opcodes
     return 0
 
 
@@ -104,17 +95,14 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
     if args.expr is not None:
         if args.program is not None:
-            raise UserError("give a program file or -e EXPR, not both")
+            raise PscError("give a program file or -e EXPR, not both")
         data = compile_source(args.expr, "<-e>").to_bytes()
     elif args.program is None:
         if getattr(args, "scenario", None):
             return sim_cli.run(args, None)  # the scenario file names the program
-        raise UserError("psc sim needs a program: SRC.proto, OUT.psb, -e EXPR or --scenario FILE.json")
+        raise PscError("psc sim needs a program: SRC.proto, OUT.psb, -e EXPR or --scenario FILE.json")
     elif args.program.endswith(".psb"):
-        path = Path(args.program)
-        _read_psb(path)
-        data = path.read_bytes()
-        _verified(path, data)
+        data = _read_psb(Path(args.program))[1]
     else:
         path = Path(args.program)
         data = compile_source(_read_source(path), str(path)).to_bytes()
@@ -124,13 +112,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 def cmd_view(args: argparse.Namespace) -> int:
     from ..sim import view
 
-    try:
-        return view.run(args)
-    except view.UsageError as e:
-        print(f"psc view: error: {e}", file=sys.stderr)
-        return 2
-    except view.ViewError as e:
-        raise UserError(str(e)) from None
+    return view.run(args)
 
 
 def cmd_firmware(args: argparse.Namespace) -> int:
@@ -139,22 +121,29 @@ def cmd_firmware(args: argparse.Namespace) -> int:
 
     path = Path(args.program)
     if path.suffix == ".psb":
-        _read_psb(path)
-        data = path.read_bytes()
-        _verified(path, data)
+        data = _read_psb(path)[1]
     else:
         data = compile_source(_read_source(path), str(path)).to_bytes(strip=True)
     try:
         img = build_firmware(data, args.target, args.output or ".", name=path.stem,
                              nbr_capacity=args.neighbours)
     except BuildError as e:
-        raise UserError(f"{path}: {e}") from None
+        raise PscError(f"{path}: {e}") from None
     print(img.report())
     return 0
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse, its usage errors in psc's one format (after the usage line), exit status 2.
+    Subcommands' parsers are of the same class."""
+
+    def error(self, message: str) -> Any:
+        self.print_usage(sys.stderr)
+        self.exit(2, f"psc: error: {message}\n")
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="psc", description="The Protoswarm compiler and simulator.")
+    p = Parser(prog="psc", description="The Protoswarm compiler and simulator.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
@@ -204,21 +193,30 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+def handled(run: Callable[..., int], *args: Any) -> int:
+    """run(*args)'s exit status, with what the user got wrong reported: the one place psc (and
+    python -m protoswarm.sim.recording) turns errors into messages. BytecodeError is the
+    compiler's reader's (compiler/bytecode.py), reported as a PscError is."""
     try:
-        return args.run(args)
+        return run(*args)
     except CompileErrors as e:
         print(e.format(), file=sys.stderr)
         n = len(e.errors)
         print(f"{n} error{'s' if n != 1 else ''}", file=sys.stderr)
         return 1
-    except UserError as e:
-        return _fail(str(e))
-    except BytecodeError as e:
-        return _fail(str(e))
+    except (PscError, BytecodeError) as e:
+        print(f"psc: error: {e}", file=sys.stderr)
+        return getattr(e, "status", 1)
+    except BrokenPipeError:  # stdout closed early (| head): nothing more to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # and nothing at exit's flush
+        return 0
     except KeyboardInterrupt:
         return 130
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    return handled(args.run, args)
 
 
 if __name__ == "__main__":

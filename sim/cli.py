@@ -2,17 +2,18 @@
 
 compiler/psc.py owns the parser and the program argument (SRC.proto, OUT.psb or -e EXPR); it
 calls add_arguments(parser) for the options below and run(args, program_bytes), with
-program_bytes None when only a scenario names the program. Options are read as text and checked
-here by the checkers sim/scenario.py uses for scenario files, so every bad value gives a one-line
-message naming the option, and exit status 1. The world is, lowest first: the defaults, the
-scenario file (--scenario), the options given; a repeatable option replaces its whole list.
+program_bytes None when only a scenario names the program. Options are read as text, turned into
+values here and checked by World's rule for their field (sim/world.py; scenario files use the
+same), so every bad value is a PscError naming the option, which psc reports as one line and exit
+status 1. The world is, lowest first: the defaults, the scenario file (--scenario), the options
+given; a repeatable option replaces its whole list.
 
 A scenario's metrics (or --metric's) are the recording.metric functions: the summary, the JSON
 (--json), the CSV time series (--csv) and a rerun recording all report the values they return.
 
 --backend emulated runs the same world on emulated SwarmBots (sim/emulated.py: the firmware
 image for --target under unicorn) and writes the same JSON. What the emulated swarm cannot
-honour (asynchronous rounds, failures, another budget, a recording, ...) is a usage error:
+honour (asynchronous rounds, failures, another budget, a recording, ...) is a UsageError:
 `psc: error: ...` on stderr and exit status 2, never silently ignored.
 """
 
@@ -22,6 +23,7 @@ import argparse
 import csv
 import json
 import math
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -29,32 +31,22 @@ from typing import Any
 
 import numpy as np
 
-from ..compiler.bytecode import BytecodeError
+from ..errors import PscError, UsageError
 from ..firmware.build import TARGETS as FIRMWARE_TARGETS
 from . import layouts, progress, recording
 from . import scenario as scn
 from .swarm import Swarm
-from .world import World
+from .world import ACTIONS, FieldError, World
 
 _DEFAULT = World()  # the world's defaults are the command line's
 DEFAULT_ROBOTS, DEFAULT_COMM_RANGE, DEFAULT_PERIOD = _DEFAULT.robots, _DEFAULT.comm_range, _DEFAULT.period
 DEFAULT_ROUNDS = 100
 
 
-class CliError(Exception):
-    pass
-
-
-class UsageError(Exception):
-    """Options that do not go together (exit status 2)."""
-
-
 BACKENDS = ("native", "emulated")
 Metrics = dict[str, Callable[[Any], float]]  # name -> recording.metric's fn(swarm)
 
 
-# option -> (field, parser of its text); the parsed value goes through scenario.WORLD / RUN's
-# checker of that field
 def _add(group: Any, flag: str, metavar: str, help: str, append: bool = False) -> None:
     group.add_argument(flag, metavar=metavar, help=help, action="append" if append else "store",
                        default=None)
@@ -115,8 +107,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _add(world, "--drive", "ID:FILE.csv", "move robot ID along the timed waypoints of FILE ('t,x,y' lines: "
          "seconds, metres), as the paper's radio-controlled leader; its program still runs (repeatable)",
          append=True)
-    for action, what in (("fail", "fail"), ("revive", "reboot"), ("arrive", "arrive (absent until then)")):
-        _add(world, f"--{action}", "TIME:FRACTION|IDS", f"robots that {what} at TIME seconds: a "
+    what = {"fail": "fail", "revive": "reboot", "arrive": "arrive (absent until then)"}
+    for action in ACTIONS:
+        _add(world, f"--{action}", "TIME:FRACTION|IDS", f"robots that {what[action]} at TIME seconds: a "
              "fraction of the swarm (0.2 or 20%%, chosen by the seed) or ids (3 or 0,4,10-19) "
              "(repeatable)", append=True)
 
@@ -167,9 +160,9 @@ def _ids(text: str, flag: str) -> list[int]:
             lo = int(a, 10)
             hi = int(b, 10) if sep else lo
         except ValueError:
-            raise CliError(f"{flag} robot ids are whole numbers or ranges like 5-9, got {part.strip()!r}") from None
+            raise PscError(f"{flag} robot ids are whole numbers or ranges like 5-9, got {part.strip()!r}") from None
         if lo < 0 or hi < lo:
-            raise CliError(f"{flag} robot ids are whole numbers from 0 or ranges like 5-9, got {part.strip()!r}")
+            raise PscError(f"{flag} robot ids are whole numbers from 0 or ranges like 5-9, got {part.strip()!r}")
         out.extend(range(lo, hi + 1))
     return out
 
@@ -178,11 +171,11 @@ def _shape(text: str, flag: str, kinds: dict[str, tuple[int, ...]]) -> tuple[str
     kind, sep, rest = text.partition(":")
     form = " or ".join(kinds)
     if not sep or kind not in kinds:
-        raise CliError(f"{flag} must be {form} followed by ':' and numbers, got {text!r}")
+        raise PscError(f"{flag} must be {form} followed by ':' and numbers, got {text!r}")
     values = _nums(rest)
     if len(values) not in kinds[kind]:
         counts = " or ".join(str(k) for k in kinds[kind])
-        raise CliError(f"{flag} {kind}: takes {counts} numbers, got {text!r}")
+        raise PscError(f"{flag} {kind}: takes {counts} numbers, got {text!r}")
     return kind, values
 
 
@@ -198,7 +191,7 @@ def _light(text: str, flag: str) -> Any:
 def _button(text: str, flag: str) -> Any:
     parts = text.split(":")
     if len(parts) != 3:
-        raise CliError(f"{flag} must be TIME:DURATION:IDS, got {text!r}")
+        raise PscError(f"{flag} must be TIME:DURATION:IDS, got {text!r}")
     return [_num(parts[0]), _num(parts[1]), _ids(parts[2], flag)]
 
 
@@ -206,7 +199,7 @@ def _event(action: str) -> Any:
     def parse(text: str, flag: str) -> Any:
         t, sep, who = text.partition(":")
         if not sep or not who:
-            raise CliError(f"{flag} must be TIME:FRACTION or TIME:IDS, got {text!r}")
+            raise PscError(f"{flag} must be TIME:FRACTION or TIME:IDS, got {text!r}")
         who = who.strip()
         if who.endswith("%"):
             frac = _num(who[:-1])
@@ -221,31 +214,29 @@ def _plain(text: str, flag: str) -> Any:
     return _num(text)
 
 
+def _positions_file(name: str, value: Any) -> bool:
+    """--layout FILE that is not a .csv: positions by another name (layout_of reads them)."""
+    return name == "layout" and isinstance(value, str) and value not in layouts.NAMES and Path(value).is_file()
+
+
 def _drive(text: str, flag: str) -> Any:
     robot, sep, path = text.partition(":")
     if not sep or not path:
-        raise CliError(f"{flag} must be ID:FILE.csv, got {text!r}")
+        raise PscError(f"{flag} must be ID:FILE.csv, got {text!r}")
     try:
         way = layouts.path_from_csv(path)
     except layouts.LayoutError as e:
-        raise CliError(f"{flag} {e}") from None
-    return {"robot": _num(robot), "path": way.tolist()}
+        raise PscError(f"{flag} {e}") from None
+    return (_num(robot), way)
 
 
-def _layout(text: str, flag: str) -> Any:
-    if text in layouts.NAMES or text.lower().endswith(".csv"):
-        return text
-    if Path(text).is_file():
-        return text  # a positions file by another name
-    raise CliError(f"{flag} must be {', '.join(layouts.NAMES)} or a .csv file, got {text!r}")
-
-
-# option dest -> (field, parser); lists gather several options into one field
+# option dest -> (field, parser of its text); the parsed value is checked by World's rule for the
+# field (or scenario.RUN's); lists gather several options into one field
 OPTIONS: dict[str, tuple[str, Any]] = {
     "seed": ("seed", _plain), "rounds": ("rounds", _plain), "seconds": ("seconds", _plain),
     "every": ("every", _plain), "spacing": ("spacing", _plain), "threads": ("threads", _plain),
     "budget": ("budget", _plain), "nbr_capacity": ("nbr_capacity", _plain), "robots": ("robots", _plain),
-    "layout": ("layout", _layout), "period": ("period", _plain), "phase": ("phase", _plain),
+    "layout": ("layout", _plain), "period": ("period", _plain), "phase": ("phase", _plain),
     "jitter": ("jitter", _plain), "drift": ("drift", _plain), "tick": ("tick", _plain),
     "comm_range": ("comm_range", _plain), "loss": ("loss", _plain), "loss_growth": ("loss_growth", _plain),
     "delay": ("delay", _plain), "noise": ("noise", _plain), "timeout": ("timeout", _plain),
@@ -282,26 +273,22 @@ def fields_of(args: argparse.Namespace) -> tuple[dict[str, Any], scn.Scenario | 
         raw = getattr(args, dest, None)
         if raw is None:
             continue
-        check = scn.WORLD.get(name) or scn.RUN[name]
         if isinstance(raw, list):  # a repeatable option: each value checked as an item of its list
             items = given.setdefault(name, [])
             for text in raw:
                 value = parse(text, _flag(dest))
                 try:
-                    items.extend(check([value]))
-                except scn.FieldError as e:
-                    raise CliError(f"{_flag(dest)} {text}: {str(e).removeprefix('item 0 ')}") from None
+                    items.extend(scn.check(name, [value]))
+                except FieldError as e:
+                    raise PscError(f"{_flag(dest)} {text}: {e.problem.removeprefix('item 0 ')}") from None
             continue
         value = parse(raw, _flag(dest))
-        if name == "layout":  # _layout has checked it (a positions file may have any name)
-            given[name] = value
-            continue
         try:
-            given[name] = check(value)
-        except scn.FieldError as e:
-            raise CliError(f"{_flag(dest)} {e}") from None
+            given[name] = value if _positions_file(name, value) else scn.check(name, value)
+        except FieldError as e:
+            raise PscError(f"{_flag(dest)} {e.problem}") from None
     if "rounds" in given and "seconds" in given:
-        raise CliError("give --rounds or --seconds, not both")
+        raise PscError("give --rounds or --seconds, not both")
     if "rounds" in given:
         fields.pop("seconds", None)
     if "seconds" in given:
@@ -323,29 +310,50 @@ def metrics_of(args: argparse.Namespace, sc: scn.Scenario | None) -> Metrics:
     for text in given:
         name, sep, spec = text.partition("=")
         if not sep:
-            raise CliError(f"--metric must be NAME=SPEC, SPEC a JSON object like {{\"mean\": \"output\"}}, "
+            raise PscError(f"--metric must be NAME=SPEC, SPEC a JSON object like {{\"mean\": \"output\"}}, "
                            f"got {text!r}")
         try:
             out[name] = scn.metric_of(name, json.loads(spec))
         except json.JSONDecodeError as e:
-            raise CliError(f"--metric {name}: SPEC is not JSON: {e.msg}, got {spec!r}") from None
-        except scn.FieldError as e:
-            raise CliError(f"--metric {text}: {e}") from None
+            raise PscError(f"--metric {name}: SPEC is not JSON: {e.msg}, got {spec!r}") from None
+        except FieldError as e:
+            raise PscError(f"--metric {text}: {e}") from None
     return out
 
 
 # the world ----------------------------------------------------------------------------------
 
 def world_of(fields: dict[str, Any]) -> World:
-    """The World the fields describe (a positions file read into an array)."""
+    """The World the fields describe (a positions file read into an array); FieldError for the
+    rules that join fields."""
     kw = {k: v for k, v in fields.items() if k in scn.WORLD}
     kw["layout"] = scn.layout_of(fields)
     return World(**kw)
 
 
+def blame(e: FieldError, args: argparse.Namespace, sc: scn.Scenario | None, cls: type = PscError,
+          then: str = "") -> PscError:
+    """A field's refusal as the user wrote it: naming the option that set the field, or else the
+    scenario file and key."""
+    if e.field not in scn.WORLD and e.field not in scn.RUN:
+        return cls(f"{e}{then}")
+    if sc is not None and not _given(args, e.field):
+        return cls(f"{sc.path}: {e.field!r} {e.problem}{then}")
+    item = re.match(r"item (\d+) (.*)", e.problem)
+    texts = [(_flag(dest), text) for dest, (field, _) in OPTIONS.items() if field == e.field
+             for text in (getattr(args, dest, None) if isinstance(getattr(args, dest, None), list) else ())]
+    if item and int(item[1]) < len(texts):  # the option's own text, as fields_of's messages name it
+        flag, text = texts[int(item[1])]
+        return cls(f"{flag} {text}: {item[2]}{then}")
+    return cls(f"{field_flag(e.field)} {e.problem}{then}")
+
+
 def make_swarm(program: bytes, world: World, seed: int) -> tuple[Swarm, str]:
     """The swarm running `program` in `world`, and its mode ("sync" or "async")."""
-    return Swarm(program, world, seed=seed), "sync" if world.sync else "async"
+    try:
+        return Swarm(program, world, seed=seed), "sync" if world.sync else "async"
+    except MemoryError as e:
+        raise PscError(f"no memory for the swarm: {e or 'out of memory'}") from None
 
 
 def _given(args: argparse.Namespace, name: str) -> bool:
@@ -367,7 +375,7 @@ def check_emulated(args: argparse.Namespace) -> None:
 def make_emulated(program: bytes, world: World, seed: int, args: argparse.Namespace,
                   sc: scn.Scenario | None) -> Any:
     """The EmulatedSwarm running `program` in `world` on args.target, counting instructions
-    unless --quiet. UsageError for what it cannot honour, CliError if the firmware cannot be
+    unless --quiet. UsageError for what it cannot honour, PscError if the firmware cannot be
     built or does not start."""
     from ..firmware.build import BuildError
     from .emulated import EmulatedSwarm, FirmwareHalted, Unsupported
@@ -381,7 +389,7 @@ def make_emulated(program: bytes, world: World, seed: int, args: argparse.Namesp
         where = field_flag(e.field) if _given(args, e.field) or sc is None else f"{sc.path}: {e.field}"
         raise UsageError(f"{where}: --backend emulated {e}") from None
     except (BuildError, FirmwareHalted) as e:
-        raise CliError(f"--backend emulated, {target} firmware: {e}") from None
+        raise PscError(f"--backend emulated, {target} firmware: {e}") from None
 
 
 def instruction_report(swarm: Any) -> str | None:
@@ -467,10 +475,7 @@ def _finite_line(swarm: Any) -> str:
 
 
 def _metric_values(swarm: Any, metrics: Metrics) -> dict[str, float]:
-    try:
-        return recording.metric_values(metrics, swarm)
-    except recording.RecordingError as e:
-        raise CliError(str(e)) from None
+    return recording.metric_values(metrics, swarm)  # RecordingError (a PscError) names the metric
 
 
 def _metrics_json(swarm: Any, metrics: Metrics) -> dict[str, float | str]:
@@ -525,13 +530,13 @@ class Series:
             header += _stat_names(f"probe.{p}", swarm.probe(p).shape[1])
         clash = sorted({h for h in header if header.count(h) > 1})
         if clash:
-            raise CliError(f"--csv: metric {clash[0]!r} is also the name of another column; rename it")
+            raise PscError(f"--csv: metric {clash[0]!r} is also the name of another column; rename it")
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             self.file = open(path, "w", newline="", encoding="utf-8")
         except OSError as e:
             where = f"{e.filename}: " if e.filename and Path(e.filename) != path else ""  # a parent in the way
-            raise CliError(f"--csv: cannot write {path}: {where}{e.strerror}") from None
+            raise PscError(f"--csv: cannot write {path}: {where}{e.strerror}") from None
         self.writer = csv.writer(self.file)
         self.writer.writerow(header)
         self.last: int | None = None  # the last round written
@@ -595,110 +600,96 @@ def _run(swarm: Any, fields: dict[str, Any], period: float, bar: progress.Progre
 
 
 def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
-    from ..compiler import CompileErrors
-
-    try:
-        fields, sc = fields_of(args)
-        metrics = metrics_of(args, sc)
+    """Run the options' world; what the user got wrong is a PscError (compiler/psc.py's main
+    reports it), a program that does not compile CompileErrors."""
+    fields, sc = fields_of(args)
+    metrics = metrics_of(args, sc)
+    if program_bytes is None:
+        program_bytes = sc.program_bytes() if sc is not None else None
         if program_bytes is None:
-            program_bytes = sc.program_bytes() if sc is not None else None
-            if program_bytes is None:
-                where = f"{sc.path} names no program ('program' or 'expr')" if sc else "no program"
-                raise CliError(f"{where}: give SRC.proto, OUT.psb or -e EXPR")
-        seed = fields.get("seed", 0)
-        emulated = getattr(args, "backend", "native") == "emulated"
-        if not emulated and getattr(args, "target", None) is not None:
-            raise UsageError("--target is the firmware target of --backend emulated; add --backend emulated")
-        if emulated:
-            check_emulated(args)
-        try:
-            world = world_of(fields)
-        except scn.FieldError as e:
-            raise CliError(str(e)) from None
+            where = f"{sc.path} names no program ('program' or 'expr')" if sc else "no program"
+            raise PscError(f"{where}: give SRC.proto, OUT.psb or -e EXPR")
+    seed = fields.get("seed", 0)
+    emulated = getattr(args, "backend", "native") == "emulated"
+    if not emulated and getattr(args, "target", None) is not None:
+        raise UsageError("--target is the firmware target of --backend emulated; add --backend emulated")
+    if emulated:
+        check_emulated(args)
+    try:
+        world = world_of(fields)
         if emulated:
             swarm, mode = make_emulated(program_bytes, world, seed, args, sc), "sync"
         else:
             swarm, mode = make_swarm(program_bytes, world, seed)
-        period = world.period if isinstance(world.period, (int, float)) else float(np.mean(world.period))
-        total = (round(fields["seconds"] / period) if "seconds" in fields
-                 else fields.get("rounds", DEFAULT_ROUNDS))
-        quiet = args.quiet or args.json == "-"
-        bar = progress.Progress(total, enabled=False if quiet else None)
-        snapshots: list[dict[str, Any]] = []
-        every = fields.get("every")
+    except FieldError as e:  # the rules that join fields, or robot ids beyond the count
+        raise blame(e, args, sc) from None
+    period = world.period if isinstance(world.period, (int, float)) else float(np.mean(world.period))
+    total = (round(fields["seconds"] / period) if "seconds" in fields
+             else fields.get("rounds", DEFAULT_ROUNDS))
+    quiet = args.quiet or args.json == "-"
+    bar = progress.Progress(total, enabled=False if quiet else None)
+    snapshots: list[dict[str, Any]] = []
+    every = fields.get("every")
 
-        def on_snapshot(s: Any) -> None:
-            if args.json is not None:
-                snap = {"round": s.round, "results": results(s)}
-                t = getattr(s, "time", None)
-                if isinstance(t, (int, float)):
-                    snap["seconds"] = json_number(t)
-                if metrics:
-                    snap["metrics"] = _metrics_json(s, metrics)
-                snapshots.append(snap)
-            else:
-                bar.close()
-                values = ", ".join(f"{k} {v:.6g}" for k, v in _metric_values(s, metrics).items())
-                print(f"round {s.round}: {_finite_line(s)}" + (f"; {values}" if values else ""), file=sys.stdout)
-
-        _metric_values(swarm, metrics)  # a metric of a probe the program lacks fails now, not after the run
-        samplers: list[recording.Recorder | Series] = []  # closed (their last round written) even on errors
-        try:
-            if args.csv is not None:
-                samplers.append(Series(Path(args.csv), swarm, metrics, every or 1))
-            try:
-                rec = recording.attach(swarm, args, metrics=metrics)
-            except recording.RecordingError as e:
-                raise CliError(str(e)) from None
-            if rec is not None:
-                samplers.append(rec)
-            for sampler in samplers:
-                sampler.record(swarm)  # the state before the first round
-            with bar:
-                _run(swarm, fields, period, bar, every, on_snapshot, samplers)
-        finally:
-            for sampler in samplers:
-                sampler.close(swarm)
-        report = instruction_report(swarm) if emulated and not args.quiet else None
-        if args.json is None:
-            _summary(swarm, mode, metrics, sys.stdout)
-            if report:
-                print(report, file=sys.stdout)
-            return 0
-        if report:
-            print(report, file=sys.stderr)
-        layout = fields.get("layout", "random")
-        doc: dict[str, Any] = {"robots": swarm.n, "rounds": swarm.round, "seed": seed, "mode": mode,
-                               "comm_range": world.comm_range,
-                               "layout": layout if isinstance(layout, str) else "positions"}
-        t = getattr(swarm, "time", None)
-        if isinstance(t, (int, float)):
-            doc["seconds"] = json_number(t)
-        if sc is not None:
-            doc["scenario"] = str(sc.path)
-        if metrics:
-            doc["metrics"] = _metrics_json(swarm, metrics)
-        doc["results"] = results(swarm)
-        if every is not None:
-            doc["snapshots"] = snapshots
-        text = json.dumps(doc, separators=(",", ":"))
-        if args.json == "-":
-            sys.stdout.write(text + "\n")
+    def on_snapshot(s: Any) -> None:
+        if args.json is not None:
+            snap = {"round": s.round, "results": results(s)}
+            t = getattr(s, "time", None)
+            if isinstance(t, (int, float)):
+                snap["seconds"] = json_number(t)
+            if metrics:
+                snap["metrics"] = _metrics_json(s, metrics)
+            snapshots.append(snap)
         else:
-            path = Path(args.json)
+            bar.close()
+            values = ", ".join(f"{k} {v:.6g}" for k, v in _metric_values(s, metrics).items())
+            print(f"round {s.round}: {_finite_line(s)}" + (f"; {values}" if values else ""), file=sys.stdout)
+
+    _metric_values(swarm, metrics)  # a metric of a probe the program lacks fails now, not after the run
+    samplers: list[recording.Recorder | Series] = []  # closed (their last round written) even on errors
+    try:
+        if args.csv is not None:
+            samplers.append(Series(Path(args.csv), swarm, metrics, every or 1))
+        rec = recording.attach(swarm, args, metrics=metrics)
+        if rec is not None:
+            samplers.append(rec)
+        for sampler in samplers:
+            sampler.record(swarm)  # the state before the first round
+        with bar:
+            _run(swarm, fields, period, bar, every, on_snapshot, samplers)
+    finally:
+        for sampler in samplers:
+            sampler.close(swarm)
+    report = instruction_report(swarm) if emulated and not args.quiet else None
+    if args.json is None:
+        _summary(swarm, mode, metrics, sys.stdout)
+        if report:
+            print(report, file=sys.stdout)
+        return 0
+    if report:
+        print(report, file=sys.stderr)
+    layout = fields.get("layout", "random")
+    doc: dict[str, Any] = {"robots": swarm.n, "rounds": swarm.round, "seed": seed, "mode": mode,
+                           "comm_range": world.comm_range,
+                           "layout": layout if isinstance(layout, str) else "positions"}
+    t = getattr(swarm, "time", None)
+    if isinstance(t, (int, float)):
+        doc["seconds"] = json_number(t)
+    if sc is not None:
+        doc["scenario"] = str(sc.path)
+    if metrics:
+        doc["metrics"] = _metrics_json(swarm, metrics)
+    doc["results"] = results(swarm)
+    if every is not None:
+        doc["snapshots"] = snapshots
+    text = json.dumps(doc, separators=(",", ":"))
+    if args.json == "-":
+        sys.stdout.write(text + "\n")
+    else:
+        path = Path(args.json)
+        try:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(text + "\n", encoding="utf-8")
-        return 0
-    except CompileErrors as e:
-        print(e.format(), file=sys.stderr)
-        return 1
-    except UsageError as e:
-        print(f"psc: error: {e}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:  # stdout closed early (| head): nothing more to say
-        sys.stderr.close()
-        return 0
-    except (CliError, scn.ScenarioError, layouts.LayoutError, BytecodeError, ValueError, OSError,
-            MemoryError) as e:
-        print(f"psc sim: {e}", file=sys.stderr)
-        return 1
+        except OSError as e:
+            raise PscError(f"--json: cannot write {path}: {e.strerror}") from None
+    return 0

@@ -13,8 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import PscError
 
-class LayoutError(ValueError):
+
+class LayoutError(PscError, ValueError):
     """A layout that cannot be made: a bad count or arena, or a bad positions file."""
 
 

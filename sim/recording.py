@@ -38,6 +38,8 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import PscError
+
 APPLICATION_ID = "protoswarm"
 LED_OFF = (96, 96, 96)          # a robot with every LED off (black would vanish on the dark background)
 FAILED = (230, 40, 40)          # the ring around a failed robot
@@ -51,7 +53,7 @@ _VIRIDIS = np.array([[68, 1, 84], [71, 44, 122], [59, 81, 139], [44, 113, 142], 
                      [39, 173, 129], [92, 200, 99], [170, 220, 50], [253, 231, 37]], np.float64)
 
 
-class RecordingError(ValueError):
+class RecordingError(PscError, ValueError):
     """A recording option or destination is unusable (the message names the option)."""
 
 
@@ -224,27 +226,6 @@ def metric_values(metrics: dict[str, Callable[[Any], float]], swarm: Any) -> dic
     return out
 
 
-# what a swarm says about its world, old API (positions) and new (swarm.world) alike ----------
-
-def _world_of(swarm: Any, world: Any) -> Any:
-    return world if world is not None else getattr(swarm, "world", None)
-
-
-def _period(swarm: Any, world: Any) -> float:
-    period = getattr(world, "period", None)
-    if isinstance(period, (int, float)):
-        return float(period)
-    sw = getattr(swarm, "_sw", None)  # the synchronous Swarm keeps it in microseconds
-    return float(sw.period_us) / 1e6 if sw is not None and hasattr(sw, "period_us") else 0.1
-
-
-def _comm_range(swarm: Any, world: Any) -> float:
-    if world is not None and hasattr(world, "comm_range"):
-        return float(world.comm_range)
-    sw = getattr(swarm, "_sw", None)
-    return float(sw.comm_range) if sw is not None and hasattr(sw, "comm_range") else 2.0
-
-
 def live(swarm: Any) -> np.ndarray:
     """(N,) bool: the robots not failed by an event whose latest round ran without a VM error."""
     alive = getattr(swarm, "alive", None)
@@ -273,10 +254,9 @@ class Recorder:
             raise RecordingError(f"every must be at least 1, got {every}")
         self.every, self.links, self.labels, self.probes = int(every), bool(links), bool(labels), bool(probes)
         self.metrics = dict(metrics or {})
-        self.world = _world_of(swarm, world)
+        self.world = world if world is not None else getattr(swarm, "world", None)
         self.n = int(swarm.n)
-        self.period = _period(swarm, self.world)
-        self.comm_range = _comm_range(swarm, self.world)
+        self.comm_range = float(self.world.comm_range) if self.world is not None else 2.0
         self.radius = float(getattr(self.world, "radius", 0.05) or 0.05)
         self.probe_names = list(swarm.probe_names)
         self.path = None if path is None else Path(path)
@@ -344,22 +324,22 @@ class Recorder:
         if w is None:
             return
         rr, log = _rr(), self.rec.log
-        arena = w.arena_rect() if hasattr(w, "arena_rect") else None
+        arena = w.arena_rect()
         if arena is not None:
             x0, y0, x1, y1 = arena
             log("world/arena", rr.Boxes2D(mins=[(x0, y0)], sizes=[(x1 - x0, y1 - y0)], colors=[_pack1(OBSTACLE)],
                                           radii=[2 * self.radius], draw_order=5.0), static=True)
-        circles = list(w.circles()) if hasattr(w, "circles") else []
+        circles = w.circles()
         if circles:
             c = np.array(circles, np.float32)
             log("world/obstacles/circles", rr.Points2D(c[:, :2], radii=c[:, 2], colors=[_pack1(OBSTACLE)],
                                                        draw_order=10.0), static=True)
-        rects = list(w.rectangles()) if hasattr(w, "rectangles") else []
+        rects = w.rectangles()
         if rects:
             r = np.array(rects, np.float32)
             log("world/obstacles/rects", rr.Boxes2D(mins=r[:, :2], sizes=r[:, 2:] - r[:, :2],
                                                     colors=[_pack1(OBSTACLE)], draw_order=10.0), static=True)
-        lights = list(w.light_sources()) if hasattr(w, "light_sources") else []
+        lights = w.light_sources()
         if lights:
             s = np.array(lights, np.float32)  # kind, x, y, r, level
             alpha = np.rint(np.clip(s[:, 4], 0, 1) * 90 + 20).astype(np.uint32)
@@ -386,9 +366,7 @@ class Recorder:
             return False
         start = time.perf_counter()
         rr, n, rec = _rr(), self.n, self.rec
-        t = getattr(swarm, "time", None)
-        seconds = float(t) if isinstance(t, (int, float)) else rnd * self.period
-        index = [rr.TimeColumn("round", sequence=[rnd]), rr.TimeColumn("time", duration=[seconds])]
+        index = [rr.TimeColumn("round", sequence=[rnd]), rr.TimeColumn("time", duration=[float(swarm.time)])]
 
         def send(entity: str, columns: Any, rows: int) -> None:
             rr.send_columns(entity, indexes=index, columns=columns.partition([rows]), recording=rec)
@@ -482,7 +460,7 @@ def _spawn_viewer() -> str:
         viewer = subprocess.Popen([view.rerun_program(), "--bind", view.HOST, "--port", str(port),
                                    "--hide-welcome-screen", "--expect-data-soon"], stdin=subprocess.DEVNULL,
                                   start_new_session=True)
-    except view.ViewError as e:
+    except PscError as e:  # no viewer installed, no free port
         raise RecordingError(str(e)) from None
     deadline = time.monotonic() + 20
     while not view.listening(port):
@@ -555,13 +533,10 @@ def attach(swarm: Any, args: argparse.Namespace, **options: Any) -> Recorder | N
 def main(argv: list[str] | None = None) -> int:
     """python -m protoswarm.sim.recording SRC.proto -o RUN.rrd: run a program on a random layout
     (the world `psc sim --robots N --comm-range R --seed S` builds) and record it; prints what
-    recording cost per recorded round."""
-    from .. import compile as compile_source
-    from .. import compile_file
-    from .swarm import Swarm
-    from .world import World
+    recording cost per recorded round. Errors are psc's (compiler/psc.py reports them)."""
+    from ..compiler.psc import Parser, handled
 
-    p = argparse.ArgumentParser(prog="python -m protoswarm.sim.recording", description=main.__doc__)
+    p = Parser(prog="python -m protoswarm.sim.recording", description=main.__doc__)
     p.add_argument("program", nargs="?", metavar="SRC.proto")
     p.add_argument("-e", dest="expr", metavar="EXPR", help="the program as an expression")
     p.add_argument("-o", dest="output", metavar="RUN.rrd", required=True)
@@ -575,15 +550,20 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if (args.program is None) == (args.expr is None):
         p.error("give a program file or -e EXPR")
+    return handled(_record_demo, args)
+
+
+def _record_demo(args: argparse.Namespace) -> int:
+    from .. import compile as compile_source
+    from .. import compile_file
+    from .swarm import Swarm
+    from .world import World
+
     program = compile_file(args.program) if args.expr is None else compile_source(args.expr)
     world = World(layout="random", robots=args.robots, comm_range=args.comm_range, sync=args.sync)
     swarm = Swarm(program, world, seed=args.seed)
     start = time.perf_counter()
-    try:
-        rec = record(swarm, args.output, rounds=args.rounds, every=args.every, links=args.links)
-    except RecordingError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
+    rec = record(swarm, args.output, rounds=args.rounds, every=args.every, links=args.links)
     total = time.perf_counter() - start
     k = len(rec.rounds)
     size = Path(args.output).stat().st_size

@@ -25,6 +25,7 @@ from ..compiler.opcodes import table
 from ..native import ALIGN, DEFAULT_BUDGET, Program, ffi, lib, ptr, status_name
 from ..native import aligned_zeros as _aligned
 from .world import World
+from .world import select_robots as _robots
 
 U32_MAX = 0xFFFFFFFF
 MIN_ROBOTS_PER_THREAD = 32
@@ -148,12 +149,9 @@ class Trace:
         return self.receiver < 0
 
 
-def _micros(seconds: float, what: str, zero: bool = False) -> int:
-    us = float(seconds) * 1e6
-    lo = 0 if zero else 1
-    if not (math.isfinite(us) and lo <= round(us) <= U32_MAX):
-        raise ValueError(f"{what} must be between {lo} microsecond and {U32_MAX / 1e6:.0f} s, got {seconds}")
-    return int(round(us))
+def _us(seconds: float) -> int:
+    """Seconds as whole microseconds (World's rules keep the C's 32-bit ones in range)."""
+    return int(round(float(seconds) * 1e6))
 
 
 def _uses(prog: Program) -> int:
@@ -166,40 +164,6 @@ def _uses(prog: Program) -> int:
         uses |= flags.get(op.name, 0)
         pc += op.size
     return uses
-
-
-def _per_robot(value: Any, n: int, what: str) -> np.ndarray:
-    a = np.asarray(value, dtype=np.float64)
-    if a.ndim == 0:
-        a = np.full(n, float(a))
-    if a.shape != (n,):
-        raise ValueError(f"{what} must be a number or one per robot ({n}), got shape {a.shape}")
-    if not np.isfinite(a).all():
-        raise ValueError(f"{what} must be finite")
-    return a
-
-
-def _fraction(x: Any) -> float:
-    x = float(x)
-    if not 0 <= x <= 1:
-        raise ValueError(f"a probability must be in [0, 1], got {x}")
-    return x
-
-
-def _robots(spec: Any, n: int, rng: np.random.Generator, what: str) -> np.ndarray:
-    """Robots of an event: an id, ids, "all", or a fraction (a float) chosen with the seed."""
-    if isinstance(spec, str):
-        if spec != "all":
-            raise ValueError(f"{what}: robots are an id, a list of ids, 'all' or a fraction, got {spec!r}")
-        return np.arange(n)
-    if isinstance(spec, float):
-        if not 0 <= spec <= 1:
-            raise ValueError(f"{what}: a fraction of robots must be in [0, 1], got {spec}")
-        return np.sort(rng.choice(n, size=int(round(spec * n)), replace=False))
-    ids = np.atleast_1d(np.asarray(spec, dtype=np.int64))
-    if ids.ndim != 1 or (len(ids) and (ids.min() < 0 or ids.max() >= n)):
-        raise ValueError(f"{what}: robot ids must be in 0..{n - 1}, got {spec!r}")
-    return ids
 
 
 class Swarm:
@@ -237,23 +201,14 @@ class Swarm:
         prog = self.program
         pos = world.positions(self.seed)
         n = pos.shape[0]
-        if not 1 <= n < U32_MAX:
-            raise ValueError(f"a swarm needs between 1 and {U32_MAX - 1} robots, got {n}")
+        world.validate(n)  # each field is checked as it is set; these join fields, for this count
         self.n = n
-        if not world.comm_range >= 0:
-            raise ValueError(f"comm_range must be >= 0, got {world.comm_range}")
-        sync = bool(world.sync)
-        period = _per_robot(world.period, n, "period")
-        if not (period > 0).all():
-            raise ValueError("period must be positive")
-        _micros(float(period.min()), "period")
-        _micros(float(period.max()), "period")
-        if sync and not (period == period[0]).all():
-            raise ValueError("a sync world has one period for every robot")
+        sync = world.sync
+        period = world.per_robot("period", n)
         self._period_us = max(1, int(round(float(period.mean()) * 1e6)))
         tick = (float(period[0]) if sync else
                 world.tick if world.tick is not None else float(period.min()) / 4)
-        tick_us = _micros(tick, "tick")
+        tick_us = max(1, _us(tick))
         if sync:
             phase = np.zeros(n)
             jitter = np.zeros(n)
@@ -262,60 +217,37 @@ class Swarm:
             delay_us = 0
         else:
             if isinstance(world.phase, str):
-                if world.phase not in ("random", "zero"):
-                    raise ValueError(f"phase must be 'random', 'zero', seconds or one per robot, got {world.phase!r}")
                 phase = self._rng(1).uniform(0, 1, n) * period if world.phase == "random" else np.zeros(n)
             else:
-                phase = _per_robot(world.phase, n, "phase")
-            jitter = _per_robot(world.jitter, n, "jitter")
+                phase = world.per_robot("phase", n)
+            jitter = world.per_robot("jitter", n)
             if np.ndim(world.drift) == 0:
                 d = float(world.drift)
                 drift = self._rng(2).uniform(-d, d, n) if d else np.zeros(n)
             else:
-                drift = _per_robot(world.drift, n, "drift")
-            loss, growth = _fraction(world.loss), float(world.loss_growth)
-            noise = float(world.noise)
-            delay_us = _micros(world.delay, "delay", zero=True)
-            if not (growth >= 0 and math.isfinite(growth)):
-                raise ValueError(f"loss_growth must be >= 0, got {growth}")
-            if not (noise >= 0 and math.isfinite(noise)):
-                raise ValueError(f"noise must be >= 0, got {noise}")
-        if not ((jitter >= 0) & (jitter < 1)).all():
-            raise ValueError("jitter must be in [0, 1)")
-        if not (np.abs(drift) < 0.5).all():
-            raise ValueError("drift must be in (-0.5, 0.5)")
-        if not (phase >= 0).all():
-            raise ValueError("phase must be >= 0")
+                drift = world.per_robot("drift", n)
+            loss, growth, noise = world.loss, world.loss_growth, world.noise
+            delay_us = _us(world.delay)
         timeout = world.timeout if world.timeout is not None else float(period.max()) * (1 if sync else 3)
-        timeout_us = _micros(timeout, "timeout", zero=True)
+        timeout_us = min(_us(timeout), U32_MAX)
         if world.history is not None:
-            history = int(world.history)
+            history = world.history
         else:  # enough messages to cover the timeout and the delay at the fastest rate
             shortest = float((period * (1 - jitter) / (1 + drift)).min()) * 1e6
             history = 1 if sync else min(64, max(2, math.ceil((timeout_us + delay_us) / max(shortest, 1.0)) + 1))
-        if not 1 <= history <= 1 << 16:
-            raise ValueError(f"history must be between 1 and {1 << 16}, got {history}")
-        budget = DEFAULT_BUDGET if world.budget is None else int(world.budget)
-        if not 1 <= budget <= U32_MAX:
-            raise ValueError(f"budget must be between 1 and {U32_MAX}, got {budget}")
-        radius, max_speed = float(world.radius), float(world.max_speed)
-        if not (radius >= 0 and max_speed >= 0 and math.isfinite(radius) and math.isfinite(max_speed)):
-            raise ValueError("radius and max_speed must be finite and >= 0")
+        budget = DEFAULT_BUDGET if world.budget is None else world.budget
+        radius, max_speed = world.radius, world.max_speed
         threads = world.threads if world.threads is not None else (os.cpu_count() or 1)
-        if int(threads) < 1:
-            raise ValueError(f"threads must be at least 1, got {threads}")
-        threads = max(1, min(int(threads), n // MIN_ROBOTS_PER_THREAD))
+        threads = max(1, min(threads, n // MIN_ROBOTS_PER_THREAD))
 
         a: dict[str, np.ndarray] = {}  # every array C sees, kept alive here
         a["pos"] = pos
         a["grid_pos"] = np.zeros_like(pos)
         if isinstance(world.heading, str):
-            if world.heading not in ("random", "zero"):
-                raise ValueError(f"heading must be 'random', 'zero', radians or one per robot, got {world.heading!r}")
             a["heading"] = (self._rng(3).uniform(-np.pi, np.pi, n) if world.heading == "random"
                             else np.zeros(n)).astype(np.float32)
         else:
-            a["heading"] = _per_robot(world.heading, n, "heading").astype(np.float32)
+            a["heading"] = world.per_robot("heading", n).astype(np.float32)
         for name in ("light", "button", "bump"):
             a[name] = np.zeros(n, np.float32)
         a["alive"] = np.ones(n, np.uint8)
@@ -411,11 +343,7 @@ class Swarm:
 
         most = int(lib.ps_world_max_degree(w, total := ffi.new("uint64_t *")))
         self._grow_csr(int(total[0]))
-        nbr_capacity = world.nbr_capacity
-        if nbr_capacity is None:
-            nbr_capacity = max(1, most)
-        if not 0 <= nbr_capacity < 1 << 24:
-            raise ValueError(f"nbr_capacity must be between 0 and {1 << 24}, got {nbr_capacity}")
+        nbr_capacity = world.nbr_capacity if world.nbr_capacity is not None else max(1, most)
         w.nbr_capacity = nbr_capacity
 
         pool = ffi.NULL
@@ -470,24 +398,16 @@ class Swarm:
     def _events(self, world: World) -> list[tuple[int, int, str, np.ndarray]]:
         """The schedule, sorted: (time_us, order, action, robots); arrivals start absent."""
         out: list[tuple[int, int, str, np.ndarray]] = []
-        for k, ev in enumerate(world.events):
-            if len(ev) != 3:
-                raise ValueError(f"an event is (time, action, robots | fraction), got {ev!r}")
-            t, action, spec = ev
-            if action not in ("fail", "revive", "arrive"):
-                raise ValueError(f"an event's action is fail, revive or arrive, got {action!r}")
+        for k, (t, action, spec) in enumerate(world.events):
             robots = _robots(spec, self.n, self._rng(100 + k), f"event {k}")
             if action == "arrive":
                 self._a["alive"][robots] = 0
-            out.append((_micros(t, "event time", zero=True), len(out), action, robots))
-        for k, press in enumerate(world.buttons):
-            if len(press) != 3:
-                raise ValueError(f"a button press is (time, duration, robots), got {press!r}")
-            t, duration, spec = press
+            out.append((_us(t), len(out), action, robots))
+        for k, (t, duration, spec) in enumerate(world.buttons):
             robots = _robots(spec, self.n, self._rng(200 + k), f"button press {k}")
-            start = _micros(t, "press time", zero=True)
+            start = _us(t)
             out.append((start, len(out), "press", robots))
-            out.append((start + _micros(duration, "press duration", zero=True), len(out), "release", robots))
+            out.append((start + _us(duration), len(out), "release", robots))
         self._presses = np.zeros(self.n, np.int32) if world.buttons else None
         return sorted(out, key=lambda e: (e[0], e[1]))
 

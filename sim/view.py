@@ -3,7 +3,8 @@
 The viewer is the `rerun` program that rerun-sdk installs: natively (a window), or with --web
 its web viewer, served from the installed package (nothing is downloaded) on 127.0.0.1 only,
 together with the gRPC server the page loads the recording from. compiler/psc.py owns the parser
-and calls add_arguments(parser) and run(args); a bad file or a busy port raises ViewError (exit 1).
+and calls add_arguments(parser) and run(args); a bad file or a busy port is a PscError (exit 1),
+a bad --port a UsageError (exit 2).
 """
 
 from __future__ import annotations
@@ -20,17 +21,11 @@ import time
 from pathlib import Path
 from urllib.parse import quote
 
+from ..errors import PscError, UsageError
+
 HOST = "127.0.0.1"
 DEFAULT_WEB_PORT = 9090
 MAGIC = b"RRF"  # every .rrd starts with it (RRF2 in rerun 0.41)
-
-
-class ViewError(Exception):
-    pass
-
-
-class UsageError(Exception):
-    pass
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,7 +45,7 @@ def rerun_program() -> str:
     for candidate in (Path(sys.executable).parent / "rerun", shutil.which("rerun")):
         if candidate and Path(candidate).is_file():
             return str(candidate)
-    raise ViewError("the rerun viewer is not installed: pip install 'rerun-sdk==0.41.*'")
+    raise PscError("the rerun viewer is not installed: pip install 'rerun-sdk==0.41.*'")
 
 
 def check_recording(path: Path) -> None:
@@ -58,11 +53,11 @@ def check_recording(path: Path) -> None:
         with open(path, "rb") as f:
             head = f.read(len(MAGIC))
     except IsADirectoryError:
-        raise ViewError(f"cannot read {path}: it is a directory") from None
+        raise PscError(f"cannot read {path}: it is a directory") from None
     except OSError as e:
-        raise ViewError(f"cannot read {path}: {e.strerror}") from None
+        raise PscError(f"cannot read {path}: {e.strerror}") from None
     if head != MAGIC:
-        raise ViewError(f"{path} is not a rerun recording (.rrd)")
+        raise PscError(f"{path} is not a rerun recording (.rrd)")
 
 
 def _port(text: str | None) -> int:
@@ -78,12 +73,12 @@ def _port(text: str | None) -> int:
 
 
 def free_port(port: int = 0) -> int:
-    """`port` if it is free on HOST (any free port for 0); ViewError if it is taken."""
+    """`port` if it is free on HOST (any free port for 0); PscError if it is taken."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         try:
             s.bind((HOST, port))
         except OSError:
-            raise ViewError(f"port {port} on {HOST} is in use: choose another with --port") from None
+            raise PscError(f"port {port} on {HOST} is in use: choose another with --port") from None
         return int(s.getsockname()[1])
 
 
@@ -113,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     env.setdefault("RUST_LOG", "warn")
     if not args.web:
         if sys.platform.startswith("linux") and not (env.get("DISPLAY") or env.get("WAYLAND_DISPLAY")):
-            raise ViewError("no display for the viewer window: use psc view --web and open the address in a browser")
+            raise PscError("no display for the viewer window: use psc view --web and open the address in a browser")
         return _wait(subprocess.Popen([rerun, str(path)], env=env))
     web_port = free_port(web_port)
     grpc_port = free_port(0)
@@ -121,10 +116,10 @@ def run(args: argparse.Namespace) -> int:
     deadline = time.monotonic() + 30
     while not (listening(web_port) and listening(grpc_port)):
         if proc.poll() is not None:
-            raise ViewError(f"the rerun web viewer stopped at once (exit status {proc.returncode})")
+            raise PscError(f"the rerun web viewer stopped at once (exit status {proc.returncode})")
         if time.monotonic() > deadline:
             proc.terminate()
-            raise ViewError("the rerun web viewer did not start within 30 s")
+            raise PscError("the rerun web viewer did not start within 30 s")
         time.sleep(0.1)
     print(f"psc view: serving {path} at {viewer_url(web_port, grpc_port)} (Ctrl-C stops)", file=sys.stderr,
           flush=True)
@@ -150,5 +145,5 @@ def _wait(proc: subprocess.Popen) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
     if code != 0:
-        raise ViewError(f"the rerun viewer exited with status {code}")
+        raise PscError(f"the rerun viewer exited with status {code}")
     return 0

@@ -6,27 +6,398 @@ robot. Field names are stable: the command line and scenario files build Worlds 
 
     World(layout="random", robots=1000, comm_range=2.0, loss=0.3, noise=0.02)
     World(layout=positions_array, sync=True)     # lockstep rounds and a perfect radio
+
+World is also the one place where the simulator's values are checked. Each field has one rule
+(RULES, below), run whenever the field is set: World(...), world.replace(...) and world.loss = x
+all check, and a bad value is a FieldError naming the field ("drift must be ..., got 0.7").
+The rules that join fields (one period per robot in a sync world, one value per robot, robot ids
+below the count) run at construction and again in Swarm, once the count is known. The scenario
+loader (sim/scenario.py) and psc sim's options (sim/cli.py) check each value with
+World.check(name, value) and put the key or the option in front of the message.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
+from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 
+from ..errors import PscError
 from . import layouts
 
-ACTIONS = ("fail", "revive", "arrive")
+U32_MAX = 0xFFFFFFFF
+MAX_SECONDS = U32_MAX / 1e6     # periods, ticks, delays and timeouts are 32-bit microseconds in C
+MAX_DRIFT = 0.5                 # clock rates 1 + drift stay in (0.5, 1.5), as sim/clock.c needs
+MAX_HISTORY = 1 << 16
+MAX_NBR_CAPACITY = (1 << 24) - 1
+ACTIONS = ("fail", "revive", "arrive")   # what an event does to its robots (Swarm._apply_due)
 LIGHT_KINDS = ("disk", "point")
+STARTS = ("random", "zero")     # the named phases and headings
+
+
+class FieldError(PscError, ValueError):
+    """A bad value for one field: `field` names it (a World field, or a scenario's run key),
+    `problem` says what is wrong ("must be ..., got ..."); str(e) is both."""
+
+    def __init__(self, field: str, problem: str) -> None:
+        super().__init__(field, problem)
+        self.field, self.problem = field, problem
+
+    def __str__(self) -> str:
+        return f"{self.field} {self.problem}"
+
+
+class Bad(Exception):
+    """A rule's refusal: the problem, without the field (checked() names the field)."""
+
+
+Rule = Callable[[Any], Any]
+
+
+def checked(field: str, rule: Rule, value: Any) -> Any:
+    """rule(value), normalised, or a FieldError naming the field."""
+    try:
+        return rule(value)
+    except Bad as e:
+        raise FieldError(field, str(e)) from None
+
+
+# values: each rule takes a value (Python's, a scenario's JSON or a parsed option) and returns it
+# normalised, or raises Bad
+
+def show(v: Any) -> str:
+    """A value as a message quotes it: JSON-like where it can be, short for big arrays."""
+    if isinstance(v, str):
+        return repr(v)
+    if isinstance(v, np.ndarray):
+        return f"an array of shape {v.shape}" if v.size > 8 else json.dumps(v.tolist())
+    try:
+        return json.dumps(v, allow_nan=False)
+    except (TypeError, ValueError):
+        return repr(v)
+
+
+def is_number(v: Any) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+
+
+@dataclass(frozen=True)
+class Number:
+    """A number that `ok` (vectorised over float64) accepts, described by `what`."""
+
+    what: str
+    ok: Callable[[Any], Any]
+
+    def __call__(self, v: Any) -> float:
+        if not (is_number(v) and self.ok(np.float64(v))):
+            raise Bad(f"must be {self.what}, got {show(v)}")
+        return float(v)
+
+
+def number(positive: bool = False, below: float | None = None, at_most: float | None = None) -> Number:
+    """A finite number >= 0 (> 0 when positive), and < below or <= at_most when given."""
+    kind = "positive" if positive else "non-negative"
+    bound = f" below {below:g}" if below is not None else f" at most {at_most:g}" if at_most is not None else ""
+
+    def ok(x: Any) -> Any:
+        good = np.isfinite(x) & ((x > 0) if positive else (x >= 0))
+        if below is not None:
+            good &= x < below
+        if at_most is not None:
+            good &= x <= at_most
+        return good
+    return Number(f"a {kind} finite number{bound}", ok)
+
+
+def seconds(positive: bool) -> Number:
+    """A duration the C keeps in 32-bit microseconds: at least 1 µs when positive, at most MAX_SECONDS."""
+    lo = 1 if positive else 0
+
+    def ok(x: Any) -> Any:
+        with np.errstate(invalid="ignore", over="ignore"):
+            us = np.round(x * 1e6)
+        return np.isfinite(x) & (x >= 0) & (us >= lo) & (us <= U32_MAX)
+    return Number(f"a {'positive' if positive else 'non-negative'} finite number of seconds up to "
+                  f"{MAX_SECONDS:.6g}", ok)
+
+
+def whole(lo: int, hi: int | None = None) -> Rule:
+    def rule(v: Any) -> int:
+        if not (is_number(v) and float(v).is_integer()):
+            raise Bad(f"must be a whole number, got {show(v)}")
+        if v < lo:
+            raise Bad(f"must be at least {lo}, got {int(v)}")
+        if hi is not None and v > hi:
+            raise Bad(f"must be at most {hi}, got {int(v)}")
+        return int(v)
+    return rule
+
+
+def optional(rule: Rule) -> Rule:
+    """None (the default the Swarm works out), or the rule's value."""
+    return lambda v: None if v is None else rule(v)
+
+
+def boolean(v: Any) -> bool:
+    if not isinstance(v, (bool, np.bool_)):
+        raise Bad(f"must be true or false, got {show(v)}")
+    return bool(v)
+
+
+def numbers(v: Any, counts: tuple[int, ...], what: str) -> list[float]:
+    """A short list of finite numbers, of one of the counts."""
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if not isinstance(v, (list, tuple)) or len(v) not in counts or not all(
+            is_number(x) and math.isfinite(x) for x in v):
+        raise Bad(f"must be {what}, got {show(v)}")
+    return [float(x) for x in v]
+
+
+def listof(rule: Rule) -> Rule:
+    """A list (or tuple) of items, each checked by rule: a tuple of the normalised items."""
+    def check(v: Any) -> tuple[Any, ...]:
+        if isinstance(v, np.ndarray):
+            v = list(v)
+        if not isinstance(v, (list, tuple)):
+            raise Bad(f"must be a list, got {show(v)}")
+        out = []
+        for i, x in enumerate(v):
+            try:
+                out.append(rule(x))
+            except Bad as e:
+                raise Bad(f"item {i} {e}") from None
+        return tuple(out)
+    return check
+
+
+def per_robot(one: Rule, each: Number) -> Rule:
+    """A field that is one value (`one`'s rule) or one number per robot (each by `each`): a
+    float64 array then."""
+    def rule(v: Any) -> Any:
+        if isinstance(v, str) or is_number(v) or not isinstance(v, (list, tuple, np.ndarray)):
+            return one(v)
+        try:
+            a = np.array(v, dtype=np.float64)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.ndim != 1 or not len(a):
+            raise Bad(f"must be one value or a list of one number per robot, got {show(v)}")
+        bad = np.flatnonzero(~each.ok(a))
+        if len(bad):
+            raise Bad(f"item {bad[0]} must be {each.what}, got {show(float(a[bad[0]]))}")
+        return a
+    return rule
+
+
+def named_or(names: tuple[str, ...], rule: Rule, what: str) -> Rule:
+    def check(v: Any) -> Any:
+        if isinstance(v, str) and v in names:
+            return v
+        try:
+            return rule(v)
+        except Bad:
+            raise Bad(f"must be {what}, got {show(v)}") from None
+    return check
+
+
+def layout(v: Any) -> Any:
+    """A layouts.NAMES name, a .csv file of positions (read when the Swarm is built), or an N x 2
+    array of finite positions."""
+    if isinstance(v, os.PathLike):
+        v = os.fspath(v)
+    if isinstance(v, str):
+        if v in layouts.NAMES or v.lower().endswith(".csv"):
+            return v
+        raise Bad(f"must be {', '.join(layouts.NAMES)}, a .csv file or a list of [x, y], got {v!r}")
+    try:
+        a = np.asarray(v, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise Bad(f"must be a list of [x, y] positions, got {show(v)}") from None
+    if a.ndim != 2 or a.shape[1] != 2 or not len(a):
+        raise Bad(f"must be a list of [x, y] positions (an N x 2 array), got {show(v) if a.ndim < 2 else a.shape}")
+    if not np.isfinite(a).all():
+        raise Bad("must be a list of [x, y] positions, all finite")
+    if len(a) >= U32_MAX:
+        raise Bad(f"must place fewer than {U32_MAX} robots, got {len(a)}")
+    return a
+
+
+def arena(v: Any) -> Any:
+    """[x0, y0, x1, y1] walls, or a side s: (0, 0, s, s)."""
+    if is_number(v):
+        if not (math.isfinite(v) and v > 0):
+            raise Bad(f"must be [x0, y0, x1, y1] or a positive side, got {show(v)}")
+        return float(v)
+    x0, y0, x1, y1 = numbers(v, (4,), "four numbers x0, y0, x1, y1")
+    if not (x0 < x1 and y0 < y1):
+        raise Bad(f"must have x0 < x1 and y0 < y1, got {show(v)}")
+    return x0, y0, x1, y1
+
+
+OBSTACLE_FORM = "a circle [x, y, r] or a rectangle [x0, y0, x1, y1]"
+
+
+def obstacle(v: Any) -> tuple[float, ...]:
+    """A circle (x, y, r), r >= 0 (r = 0 is a post that robots' disks bump into), or a rectangle
+    (x0, y0, x1, y1), x0 <= x1 and y0 <= y1 (a zero width is a wall); tagged ("circle", ...) or
+    ("rect", ...) as well."""
+    items = list(v) if isinstance(v, (list, tuple, np.ndarray)) else v
+    if isinstance(items, list) and items and isinstance(items[0], str):
+        if (items[0], len(items) - 1) not in (("circle", 3), ("rect", 4), ("rectangle", 4)):
+            raise Bad(f"must be {OBSTACLE_FORM}, got {show(v)}")
+        items = items[1:]
+    ob = numbers(items, (3, 4), OBSTACLE_FORM)
+    if len(ob) == 3 and ob[2] < 0:
+        raise Bad(f"must have a radius >= 0, got {show(v)}")
+    if len(ob) == 4 and not (ob[0] <= ob[2] and ob[1] <= ob[3]):
+        raise Bad(f"must have x0 <= x1 and y0 <= y1, got {show(v)}")
+    return tuple(ob)
+
+
+def light(v: Any) -> tuple[str, float, float, float, float]:
+    """("disk" | "point", x, y, r[, level]) or a bare disk (x, y, r[, level]); r > 0, level >= 0
+    (default 1)."""
+    form = '["disk" or "point", x, y, r] with an optional level'
+    items = list(v) if isinstance(v, (list, tuple, np.ndarray)) else None
+    kind = "disk"
+    if items and isinstance(items[0], str):
+        kind, items = items[0], items[1:]
+    if items is None or kind not in LIGHT_KINDS:
+        raise Bad(f"must be {form}, got {show(v)}")
+    x, y, r, *level = numbers(items, (3, 4), form)
+    if r <= 0:
+        raise Bad(f"must have a positive radius, got {show(v)}")
+    lv = level[0] if level else 1.0
+    if lv < 0:
+        raise Bad(f"must have a non-negative level, got {show(v)}")
+    return (kind, x, y, r, lv)
+
+
+ROBOTS_FORM = 'an id, a list of ids, "all" or a fraction in [0, 1]'
+
+
+def robots(v: Any) -> Any:
+    """Which robots an event or a press is for: an id, a list of ids (whole numbers from 0),
+    "all", or a float fraction in [0, 1] (chosen with the seed; an int is an id)."""
+    if isinstance(v, str) and v == "all":
+        return v
+    if isinstance(v, (float, np.floating)):
+        if not 0 <= v <= 1:
+            raise Bad(f"must name its robots as {ROBOTS_FORM}, got {show(v)}")
+        return float(v)
+    if is_number(v) and v >= 0:
+        return int(v)
+    if isinstance(v, (list, tuple, np.ndarray)):
+        a = np.asarray(v)
+        if a.ndim == 1 and (a.size == 0 or (all(is_number(x) for x in a.tolist()) and (a == np.floor(a)).all()
+                                            and (a >= 0).all())):
+            return tuple(int(i) for i in a.tolist())
+    raise Bad(f"must name its robots as {ROBOTS_FORM}, got {show(v)}")
+
+
+def _part(name: str, rule: Rule, v: Any) -> Any:
+    """rule(v) for one part of a value: "must have a NAME that is ..." when it refuses."""
+    try:
+        return rule(v)
+    except Bad as e:
+        raise Bad(f"must have a {name} that is {str(e).removeprefix('must be ')}") from None
+
+
+def button(v: Any) -> tuple[float, float, Any]:
+    """A press (time, duration, robots): from time >= 0 for duration > 0 seconds."""
+    if not (isinstance(v, (list, tuple)) and len(v) == 3):
+        raise Bad(f"must be [time, duration, robots], got {show(v)}")
+    return (_part("time", number(), v[0]), _part("duration", number(positive=True), v[1]),
+            robots(v[2]))
+
+
+def event(v: Any) -> tuple[float, str, Any]:
+    """(time >= 0, one of ACTIONS, robots)."""
+    if not (isinstance(v, (list, tuple)) and len(v) == 3 and v[1] in ACTIONS):
+        raise Bad(f"must be [time, {'|'.join(json.dumps(a) for a in ACTIONS)}, robots], got {show(v)}")
+    return (_part("time", number(), v[0]), str(v[1]), robots(v[2]))
+
+
+def script(v: Any) -> tuple[int, np.ndarray]:
+    """One scripted robot: (robot, [(t, x, y), ...]), its waypoints finite, with times from 0 that
+    increase as float32 (as the C reads them). The robot's id is checked against the count by
+    World.validate."""
+    try:
+        robot, path = v
+    except (TypeError, ValueError):
+        raise Bad(f"must be (robot, [(t, x, y), ...]) (each entry a robot and its path), got {show(v)}") from None
+    robot = _part("robot id", whole(0), robot)
+    try:
+        way = np.array(path, dtype=np.float64)
+    except (TypeError, ValueError):
+        way = np.zeros(0)
+    if way.ndim != 2 or way.shape[1] != 3 or not len(way):
+        raise Bad(f"must have a path: a list of (t, x, y) waypoints, got {show(path)}")
+    if not np.isfinite(way).all() or way[0, 0] < 0:
+        raise Bad("must have waypoints that are finite, with times from 0")
+    way = way.astype(np.float32)
+    if not (np.diff(way[:, 0]) > 0).all():
+        raise Bad("must have waypoint times that increase (as float32, as the C reads them)")
+    return robot, way
+
+
+def scripts(v: Any) -> tuple[tuple[int, np.ndarray], ...]:
+    out = listof(script)(v)
+    ids = [robot for robot, _ in out]
+    for k, robot in enumerate(ids):
+        if robot in ids[:k]:
+            raise Bad(f"item {k} gives robot {robot} two scripts")
+    return out
+
+
+# Each field's rule: the one place a World value is checked (docs/simulator.md, World fields).
+PERIOD = seconds(positive=True)
+RULES: dict[str, Rule] = {
+    "layout": layout,
+    "robots": whole(1, U32_MAX - 1),
+    "spacing": optional(number(positive=True)),
+    "period": per_robot(PERIOD, PERIOD),
+    "phase": per_robot(named_or(STARTS, number(), "random, zero or a non-negative number of seconds"), number()),
+    "jitter": per_robot(number(below=1), number(below=1)),
+    "drift": per_robot(number(below=MAX_DRIFT), Number(f"a finite number in (-{MAX_DRIFT:g}, {MAX_DRIFT:g})",
+                                                       lambda x: np.abs(x) < MAX_DRIFT)),
+    "tick": optional(PERIOD),
+    "sync": boolean,
+    "comm_range": number(),
+    "loss": number(at_most=1),
+    "loss_growth": number(),
+    "delay": seconds(positive=False),
+    "noise": number(),
+    "timeout": optional(PERIOD),
+    "history": optional(whole(1, MAX_HISTORY)),
+    "nbr_capacity": optional(whole(1, MAX_NBR_CAPACITY)),
+    "arena": optional(arena),
+    "obstacles": listof(obstacle),
+    "lights": listof(light),
+    "buttons": listof(button),
+    "events": listof(event),
+    "radius": number(),
+    "max_speed": number(),
+    "heading": per_robot(named_or(STARTS, Number("a finite number", np.isfinite), "random, zero or a number of "
+                                  "radians"), Number("a finite number of radians", np.isfinite)),
+    "drive": scripts,
+    "budget": optional(whole(1, U32_MAX)),
+    "threads": optional(whole(1)),
+}
+PER_ROBOT = ("period", "phase", "jitter", "drift", "heading")
 
 
 @dataclass
 class World:
     # where the robots are
-    layout: Any = "random"          # a layouts.NAMES name, or an (N, 2) array of positions
-    robots: int = 100               # robots of a named layout (an array says its own count)
+    layout: Any = "random"          # a layouts.NAMES name, a .csv file, or an (N, 2) array of positions
+    robots: int = 100               # robots of a named layout (positions say their own count)
     spacing: float | None = None    # for grid, hex and line layouts
     # time
     period: Any = 0.1               # seconds per round on the robot's own clock; or one per robot
@@ -49,7 +420,7 @@ class World:
     obstacles: Any = ()             # circles (x, y, r) and rectangles (x0, y0, x1, y1)
     lights: Any = ()                # ("disk" | "point", x, y, r, level); a 4-tuple is a disk
     buttons: Any = ()               # presses (time, duration, robots)
-    events: Any = ()                # (time, "fail" | "revive" | "arrive", robots | fraction)
+    events: Any = ()                # (time, one of ACTIONS, robots)
     radius: float = 0.05            # metres
     max_speed: float = 0.5          # metres per second; 0: robots never move
     heading: Any = "random"         # "random", "zero", radians, or per robot
@@ -57,6 +428,20 @@ class World:
     # running
     budget: int | None = None       # instructions per robot per round
     threads: int | None = None      # worker threads; None: os.cpu_count()
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        rule = RULES.get(name)
+        super().__setattr__(name, value if rule is None else checked(name, rule, value))
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    @staticmethod
+    def check(name: str, value: Any) -> Any:
+        """The field `name`'s value normalised, or a FieldError naming the field."""
+        if name not in RULES:
+            raise TypeError(f"World has no field {name!r} (fields: {', '.join(sorted(RULES))})")
+        return checked(name, RULES[name], value)
 
     def replace(self, **changes: Any) -> World:
         """A copy with some fields changed (dataclasses.replace, with the field names checked)."""
@@ -66,89 +451,86 @@ class World:
             raise TypeError(f"World has no field {', '.join(map(repr, bad))} (fields: {', '.join(sorted(known))})")
         return replace(self, **changes)
 
-    # what Swarm needs, checked
+    def count(self) -> int | None:
+        """How many robots the layout places, if that is known before it is read (a .csv file's is not)."""
+        if isinstance(self.layout, np.ndarray):
+            return len(self.layout)
+        return self.robots if self.layout in layouts.NAMES else None
+
+    def validate(self, n: int | None = None) -> None:
+        """The rules that join fields, for a swarm of n robots (default: the count, when known):
+        one period in a sync world, one value per robot, robot ids below the count."""
+        if self.sync and isinstance(self.period, np.ndarray) and not (self.period == self.period[0]).all():
+            raise FieldError("period", "must be one number in a sync world (lockstep rounds), got one per robot")
+        n = self.count() if n is None else n
+        if n is None:
+            return
+        for name in PER_ROBOT:
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray) and len(value) != n:
+                raise FieldError(name, f"must have one value per robot ({n}), got {len(value)}")
+        for name, ids in (("buttons", [b[2] for b in self.buttons]), ("events", [e[2] for e in self.events]),
+                          ("drive", [d[0] for d in self.drive])):
+            for k, who in enumerate(ids):
+                try:
+                    select(who, n)
+                except Bad as e:
+                    raise FieldError(name, f"item {k} {e}") from None
+
+    def per_robot(self, name: str, n: int) -> np.ndarray:
+        """A per-robot field's values for n robots (one value repeated, or the array)."""
+        value = getattr(self, name)
+        return np.asarray(value, np.float64) if isinstance(value, np.ndarray) else np.full(n, float(value))
+
+    # what Swarm needs
 
     def positions(self, seed: int = 0) -> np.ndarray:
         """(N, 2) float32 starting positions."""
-        if isinstance(self.layout, str):
+        if isinstance(self.layout, np.ndarray):
+            pos = self.layout
+        elif self.layout in layouts.NAMES:
             pos = layouts.by_name(self.layout, self.robots, seed, spacing=self.spacing, arena=self.arena_rect(),
                                   obstacles=self.circles() + self.rectangles(), margin=self.radius)
         else:
-            pos = np.asarray(self.layout, dtype=np.float64)
-        pos = np.array(pos, dtype=np.float32, order="C", copy=True)
-        if pos.ndim != 2 or pos.shape[1] != 2:
-            raise ValueError(f"positions must be an N x 2 array, got shape {pos.shape}")
-        return pos
+            pos = layouts.from_csv(self.layout)
+        return np.array(pos, dtype=np.float32, order="C", copy=True)
 
     def circles(self) -> list[tuple[float, float, float]]:
-        return [o for o in (_obstacle(o) for o in self.obstacles) if len(o) == 3]  # type: ignore[misc]
+        return [o for o in self.obstacles if len(o) == 3]
 
     def rectangles(self) -> list[tuple[float, float, float, float]]:
-        return [o for o in (_obstacle(o) for o in self.obstacles) if len(o) == 4]  # type: ignore[misc]
+        return [o for o in self.obstacles if len(o) == 4]
 
     def light_sources(self) -> list[tuple[int, float, float, float, float]]:
         """(kind 0 = disk / 1 = point, x, y, r, level) per source."""
-        return [_light(s) for s in self.lights]
+        return [(LIGHT_KINDS.index(kind), *rest) for kind, *rest in self.lights]
 
     def scripts(self, n: int) -> list[tuple[int, np.ndarray]]:
-        """The scripted robots of a swarm of n: (robot, (K, 3) float32 waypoints t, x, y) each,
-        checked: ids in range and each scripted once; times >= 0 and increasing (as float32, as
-        the C reads them); positions finite."""
-        out: list[tuple[int, np.ndarray]] = []
-        for item in self.drive:
-            try:
-                robot, path = item
-            except (TypeError, ValueError):
-                raise ValueError(f"drive: each entry is (robot, [(t, x, y), ...]), got {item!r}") from None
-            if isinstance(robot, bool) or not isinstance(robot, (int, np.integer)) or not 0 <= robot < n:
-                raise ValueError(f"drive: a robot id in 0..{n - 1}, got {robot!r}")
-            if any(robot == r for r, _ in out):
-                raise ValueError(f"drive: robot {robot} has two scripts")
-            way = np.asarray(path, dtype=np.float64)
-            if way.ndim != 2 or way.shape[1] != 3 or not len(way):
-                raise ValueError(f"drive: robot {robot}'s path is a list of (t, x, y) waypoints, got shape {way.shape}")
-            if not np.isfinite(way).all() or way[0, 0] < 0:
-                raise ValueError(f"drive: robot {robot}'s waypoints must be finite, with times from 0")
-            way = way.astype(np.float32)
-            if not (np.diff(way[:, 0]) > 0).all():
-                raise ValueError(f"drive: robot {robot}'s waypoint times must increase")
-            out.append((int(robot), way))
-        return out
+        """The scripted robots of a swarm of n: (robot, (K, 3) float32 waypoints t, x, y) each."""
+        self.validate(n)
+        return list(self.drive)
 
     def arena_rect(self) -> tuple[float, float, float, float] | None:
-        if self.arena is None:
-            return None
-        if isinstance(self.arena, (int, float)):
-            return (0.0, 0.0, float(self.arena), float(self.arena))
-        a = tuple(float(v) for v in self.arena)
-        if len(a) != 4 or not all(math.isfinite(v) for v in a) or not (a[0] < a[2] and a[1] < a[3]):
-            raise ValueError(f"arena must be (x0, y0, x1, y1) with x0 < x1 and y0 < y1, got {self.arena!r}")
-        return a  # type: ignore[return-value]
+        if self.arena is None or isinstance(self.arena, tuple):
+            return self.arena
+        return (0.0, 0.0, self.arena, self.arena)
 
 
-def _obstacle(o: Any) -> tuple[float, ...]:
-    items = list(o)
-    if items and isinstance(items[0], str):
-        kind, items = items[0], items[1:]
-        if (kind, len(items)) not in (("circle", 3), ("rect", 4), ("rectangle", 4)):
-            raise ValueError(f"an obstacle is ('circle', x, y, r) or ('rect', x0, y0, x1, y1), got {o!r}")
-    v = tuple(float(x) for x in items)
-    if len(v) == 3 and v[2] >= 0 and all(math.isfinite(x) for x in v):
-        return v
-    if len(v) == 4 and v[0] <= v[2] and v[1] <= v[3] and all(math.isfinite(x) for x in v):
-        return v
-    raise ValueError(f"an obstacle is a circle (x, y, r) or a rectangle (x0, y0, x1, y1), got {o!r}")
+def select(spec: Any, n: int, rng: np.random.Generator | None = None) -> np.ndarray:
+    """The ids a robots value (the rule robots()) names in a swarm of n, a fraction chosen with
+    rng (none chosen without one); Bad for an id out of range."""
+    spec = robots(spec)
+    if isinstance(spec, str):
+        return np.arange(n)
+    if isinstance(spec, float):
+        return np.zeros(0, np.int64) if rng is None else np.sort(rng.choice(n, size=int(round(spec * n)),
+                                                                            replace=False))
+    ids = np.atleast_1d(np.asarray(spec, dtype=np.int64))
+    if len(ids) and ids.max() >= n:
+        raise Bad(f"names robot id {int(ids.max())}, but there are {n} robots (ids 0..{n - 1})")
+    return ids
 
 
-def _light(s: Any) -> tuple[int, float, float, float, float]:
-    items = list(s)
-    kind = "disk"
-    if items and isinstance(items[0], str):
-        kind, items = items[0], items[1:]
-    if kind not in LIGHT_KINDS or len(items) not in (3, 4):
-        raise ValueError(f"a light is ('disk' | 'point', x, y, r, level), got {s!r}")
-    x, y, r = (float(v) for v in items[:3])
-    level = float(items[3]) if len(items) == 4 else 1.0
-    if not (all(math.isfinite(v) for v in (x, y, r, level)) and r > 0 and level >= 0):
-        raise ValueError(f"a light needs a finite centre, r > 0 and level >= 0, got {s!r}")
-    return LIGHT_KINDS.index(kind), x, y, r, level
+def select_robots(spec: Any, n: int, rng: np.random.Generator, what: str) -> np.ndarray:
+    """select(), with a FieldError naming `what` (an event, fail, revive, trace)."""
+    return checked(what, lambda v: select(v, n, rng), spec)

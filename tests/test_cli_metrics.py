@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import protoswarm
+from protoswarm.compiler.psc import handled
 from protoswarm.sim import cli
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
@@ -27,7 +28,7 @@ HOPS = [0, 1, 2, 1, 2, 3, 2, 3, 4]
 def sim(argv: list[str], program: bytes | None = None) -> int:
     parser = argparse.ArgumentParser()
     cli.add_arguments(parser)
-    return cli.run(parser.parse_args(argv), program)
+    return handled(cli.run, parser.parse_args(argv), program)  # as psc sim reports errors
 
 
 @pytest.fixture

@@ -13,13 +13,14 @@ import numpy as np
 import pytest
 
 import protoswarm
+from protoswarm.compiler.psc import handled
 from protoswarm.sim import cli, progress
 
 
 def sim(argv: list[str], program: bytes) -> int:
     parser = argparse.ArgumentParser()
     cli.add_arguments(parser)
-    return cli.run(parser.parse_args(argv), program)
+    return handled(cli.run, parser.parse_args(argv), program)  # as psc sim reports errors
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +85,7 @@ def test_seed_changes_a_random_layout(capsys, distance):
     (["--comm-range", "nan"], "--comm-range must be a non-negative"),
     (["--period", "0"], "--period must be a positive"),
     (["--seed", "1.5"], "--seed must be a whole number"),
-    (["--layout", "hexagonal"], "--layout must be random, grid, hex, line, disk or a .csv file"),
+    (["--layout", "hexagonal"], "--layout must be random, grid, hex, line, disk, a .csv file or a list of [x, y]"),
     (["--layout", "missing.csv"], "missing.csv: cannot read"),
 ])
 def test_bad_options_exit_1_with_a_message(capsys, distance, argv, message):
@@ -141,10 +142,10 @@ def test_every_option_reaches_the_world():
     assert (w.robots, w.layout, w.spacing, w.comm_range, w.period, w.phase) == (12, "hex", 0.7, 1.5, 0.2, "zero")
     assert (w.jitter, w.drift, w.tick, w.sync, w.loss, w.loss_growth) == (0.1, 0.02, 0.05, False, 0.3, 0.2)
     assert (w.delay, w.noise, w.timeout, w.history, w.arena) == (0.01, 0.03, 0.9, 6, (0, 0, 10, 5))
-    assert w.obstacles == [(5, 2, 1), (1, 1, 2, 2)]
-    assert w.lights == [("disk", 5, 5, 2, 1.0), ("point", 0, 0, 1, 0.5)]
-    assert w.buttons == [(1, 0.5, [0, 2, 3, 4])] and (w.radius, w.max_speed) == (0.1, 0.3)
-    assert w.events == [(2, "fail", 0.2), (3, "fail", 0.2), (4, "revive", [1, 5]), (1, "arrive", 1.0)]
+    assert w.obstacles == ((5, 2, 1), (1, 1, 2, 2))
+    assert w.lights == (("disk", 5, 5, 2, 1.0), ("point", 0, 0, 1, 0.5))
+    assert w.buttons == ((1, 0.5, (0, 2, 3, 4)),) and (w.radius, w.max_speed) == (0.1, 0.3)
+    assert w.events == ((2, "fail", 0.2), (3, "fail", 0.2), (4, "revive", (1, 5)), (1, "arrive", 1.0))
     assert (w.threads, w.budget, w.nbr_capacity) == (2, 5000, 9)
     assert world(["--sync"]).sync is True
 
@@ -166,17 +167,17 @@ def test_scenario_keys_are_the_worlds_fields():
     (["--arena", "0,0,-1,1"], "--arena must have x0 < x1 and y0 < y1"),
     (["--obstacle", "square:1,2,3"], "--obstacle must be circle or rect followed by ':' and numbers"),
     (["--obstacle", "circle:1,2"], "--obstacle circle: takes 3 numbers, got 'circle:1,2'"),
-    (["--obstacle", "circle:1,2,0"], "--obstacle circle:1,2,0: must have a positive radius"),
-    (["--obstacle", "rect:1,1,0,0"], "--obstacle rect:1,1,0,0: must have x0 < x1 and y0 < y1"),
+    (["--obstacle", "circle:1,2,-1"], "--obstacle circle:1,2,-1: must have a radius >= 0"),
+    (["--obstacle", "rect:1,1,0,0"], "--obstacle rect:1,1,0,0: must have x0 <= x1 and y0 <= y1"),
     (["--light", "disk:1,2,x"], "--light disk:1,2,x: must be"),
     (["--light", "point:1,2,3,4,5"], "--light point: takes 3 or 4 numbers"),
     (["--button", "1:2"], "--button must be TIME:DURATION:IDS"),
-    (["--button", "1:0:3"], "--button 1:0:3: must be a positive finite number, got 0"),
+    (["--button", "1:0:3"], "--button 1:0:3: must have a duration that is a positive finite number, got 0"),
     (["--fail", "5"], "--fail must be TIME:FRACTION or TIME:IDS"),
-    (["--fail", "5:1.5"], "--fail 5:1.5: must name its robots as a list of ids or a fraction"),
+    (["--fail", "5:1.5"], "--fail 5:1.5: must name its robots as an id, a list of ids"),
     (["--fail", "5:x"], "--fail robot ids are whole numbers or ranges like 5-9, got 'x'"),
     (["--revive", "5:4-2"], "--revive robot ids are whole numbers from 0 or ranges"),
-    (["--arrive=-1:0.5"], "--arrive -1:0.5: must be a non-negative finite number, got -1"),
+    (["--arrive=-1:0.5"], "--arrive -1:0.5: must have a time that is a non-negative finite number, got -1"),
     (["--seconds", "0"], "--seconds must be a positive finite number"),
     (["--seconds", "1", "--rounds", "3"], "give --rounds or --seconds, not both"),
     (["--every", "0"], "--every must be at least 1"),
@@ -346,7 +347,7 @@ def test_drive_moves_a_robot_along_its_waypoints_from_the_command_line_and_a_sce
                               "drive": [{"robot": 0, "file": "leader.csv"}]}))
     assert sim(["--scenario", str(sc), "--json", "-"], None) == 0
     assert json.loads(capsys.readouterr().out)["results"] == doc["results"]
-    for bad, message in [(f"9:{way}", "drive: a robot id in 0..3"), ("0", "--drive must be ID:FILE.csv"),
+    for bad, message in [(f"9:{way}", f"--drive 9:{way}: names robot id 9, but there are 4 robots (ids 0..3)"), ("0", "--drive must be ID:FILE.csv"),
                          (f"0:{tmp_path / 'none.csv'}", "none.csv: cannot read")]:
         assert sim([*argv, "--drive", bad], prog) == 1
         err = capsys.readouterr().err

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from protoswarm.compiler.psc import handled
 from protoswarm.sim import cli
 from protoswarm.sim import scenario as scn
 
@@ -39,10 +40,10 @@ def test_load_a_full_scenario(tmp_path):
     assert sc.program == tmp_path / "progs" / "d.proto" and sc.description == "everything"
     fl = sc.fields
     assert fl["layout"] == str(tmp_path / "pos.csv")  # relative to the scenario
-    assert fl["lights"] == [("disk", 5, 5, 2, 1.0), ("point", 0, 0, 1, 0.5)]
-    assert fl["obstacles"] == [(5, 2, 1), (1, 1, 2, 2)] and fl["arena"] == (0, 0, 10, 5)
-    assert fl["events"] == [(1, "fail", 0.2), (2, "revive", [3, 4])]
-    assert fl["buttons"] == [(1, 0.5, [0, 1])] and fl["sync"] is False and fl["phase"] == "zero"
+    assert fl["lights"] == (("disk", 5, 5, 2, 1.0), ("point", 0, 0, 1, 0.5))
+    assert fl["obstacles"] == ((5, 2, 1), (1, 1, 2, 2)) and fl["arena"] == (0, 0, 10, 5)
+    assert fl["events"] == ((1, "fail", 0.2), (2, "revive", (3, 4)))
+    assert fl["buttons"] == ((1, 0.5, (0, 1)),) and fl["sync"] is False and fl["phase"] == "zero"
     assert isinstance(sc.program_bytes(), bytes)
     np.testing.assert_array_equal(scn.layout_of(fl), [[0, 0], [1, 0]])
 
@@ -63,7 +64,7 @@ def test_expr_and_inline_positions(tmp_path):
     ({"loss": "0.3"}, r"'loss' must be a non-negative finite number at most 1, got '0\.3'"),
     ({"robots": 0}, r"'robots' must be at least 1, got 0"),
     ({"robots": 2.5}, r"'robots' must be a whole number, got 2\.5"),
-    ({"robots": True}, r"'robots' must be a whole number, got True"),
+    ({"robots": True}, r"'robots' must be a whole number, got true"),
     ({"period": 0}, r"'period' must be a positive finite number"),
     ({"jitter": 1}, r"'jitter' must be a non-negative finite number below 1"),
     ({"sync": 1}, r"'sync' must be true or false, got 1"),
@@ -71,15 +72,16 @@ def test_expr_and_inline_positions(tmp_path):
     ({"arena": [0, 0, 1]}, r"'arena' must be four numbers"),
     ({"arena": [0, 0, -1, 1]}, r"'arena' must have x0 < x1"),
     ({"obstacles": [[1, 2]]}, r"'obstacles' item 0 must be a circle \[x, y, r\] or a rectangle"),
-    ({"obstacles": [[1, 2, 3], [1, 2, 0]]}, r"'obstacles' item 1 must have a positive radius"),
+    ({"obstacles": [[1, 2, 3], [1, 2, -1]]}, r"'obstacles' item 1 must have a radius >= 0"),
     ({"obstacles": {"x": 1}}, r"'obstacles' must be a list"),
     ({"lights": [["spot", 1, 2, 3]]}, r"'lights' item 0 must be \[\"disk\" or \"point\""),
     ({"lights": [["disk", 1, 2, -3]]}, r"'lights' item 0 must have a positive radius"),
-    ({"buttons": [[1, 0, [2]]]}, r"'buttons' item 0 must be a positive finite number, got 0"),
-    ({"buttons": [[1, 1, []]]}, r"'buttons' item 0 must be a non-empty list of robot ids"),
+    ({"buttons": [[1, 0, [2]]]}, r"'buttons' item 0 must have a duration that is a positive finite number, got 0"),
+    ({"buttons": [[1, 1, "some"]]}, r"'buttons' item 0 must name its robots as an id, a list of ids"),
     ({"events": [[1, "explode", 0.5]]}, r"'events' item 0 must be \[time, \"fail\"\|\"revive\"\|\"arrive\""),
-    ({"events": [[1, "fail", 2.5]]}, r"'events' item 0 must name its robots as a list of ids or a fraction"),
-    ({"events": [[-1, "fail", 0.5]]}, r"'events' item 0 must be a non-negative finite number, got -1"),
+    ({"events": [[1, "fail", 2.5]]}, r"'events' item 0 must name its robots as an id, a list of ids, \"all\" or a "
+                                     r"fraction in \[0, 1\], got 2\.5"),
+    ({"events": [[-1, "fail", 0.5]]}, r"'events' item 0 must have a time that is a non-negative finite number, got -1"),
     ({"layout": "hexagonal"}, r"'layout' must be random, grid, hex, line, disk, a \.csv file"),
     ({"layout": [[0, 0], [1]]}, r"'layout' must be a list of \[x, y\] positions"),
     ({"program": 3}, r"'program' must be a non-empty string"),
@@ -105,7 +107,7 @@ def test_missing_files(tmp_path):
 def sim(argv: list[str], program: bytes | None = None) -> int:
     parser = argparse.ArgumentParser()
     cli.add_arguments(parser)
-    return cli.run(parser.parse_args(argv), program)
+    return handled(cli.run, parser.parse_args(argv), program)  # as psc sim reports errors
 
 
 def test_cli_runs_a_scenario_and_options_override_it(tmp_path, capsys):

@@ -2,15 +2,16 @@
 
 compiler/psc.py owns the parser; it calls add_arguments(parser) and run(args). Each experiment
 writes DIR/NAME/NAME.{csv,json,png,rrd}; a line per experiment on stdout says where and how many
-of its claims hold, then each that does not. Errors are one line on stderr, exit status 1.
+of its claims hold, then each that does not. A bad name, sweep or option is a PscError (psc
+reports it: one line on stderr, exit status 1).
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
+from ...errors import PscError
 from . import runner
 
 
@@ -45,6 +46,5 @@ def run(args: argparse.Namespace) -> int:
                 if not c["holds"]:
                     print(f"  does not hold: {c['ours']}")
         return 0
-    except runner.ExperimentError as e:
-        print(f"psc: error: {e}", file=sys.stderr)
-        return 1
+    except runner.ExperimentError as e:  # runner.py's own (a ValueError), reported as psc reports errors
+        raise PscError(str(e)) from None
