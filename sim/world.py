@@ -86,6 +86,11 @@ def is_number(v: Any) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
 
 
+def scalar(v: Any) -> Any:
+    """A 0-d numpy array as the number it holds; anything else as it is."""
+    return v.item() if isinstance(v, np.ndarray) and v.ndim == 0 else v
+
+
 @dataclass(frozen=True)
 class Number:
     """A number that `ok` (vectorised over float64) accepts, described by `what`."""
@@ -94,6 +99,7 @@ class Number:
     ok: Callable[[Any], Any]
 
     def __call__(self, v: Any) -> float:
+        v = scalar(v)
         if not (is_number(v) and self.ok(np.float64(v))):
             raise Bad(f"must be {self.what}, got {show(v)}")
         return float(v)
@@ -128,6 +134,7 @@ def seconds(positive: bool) -> Number:
 
 def whole(lo: int, hi: int | None = None) -> Rule:
     def rule(v: Any) -> int:
+        v = scalar(v)
         if not (is_number(v) and float(v).is_integer()):
             raise Bad(f"must be a whole number, got {show(v)}")
         if v < lo:
@@ -180,6 +187,7 @@ def per_robot(one: Rule, each: Number) -> Rule:
     """A field that is one value (`one`'s rule) or one number per robot (each by `each`): a
     float64 array then."""
     def rule(v: Any) -> Any:
+        v = scalar(v)
         if isinstance(v, str) or is_number(v) or not isinstance(v, (list, tuple, np.ndarray)):
             return one(v)
         try:

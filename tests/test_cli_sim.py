@@ -347,7 +347,8 @@ def test_drive_moves_a_robot_along_its_waypoints_from_the_command_line_and_a_sce
                               "drive": [{"robot": 0, "file": "leader.csv"}]}))
     assert sim(["--scenario", str(sc), "--json", "-"], None) == 0
     assert json.loads(capsys.readouterr().out)["results"] == doc["results"]
-    for bad, message in [(f"9:{way}", f"--drive 9:{way}: names robot id 9, but there are 4 robots (ids 0..3)"), ("0", "--drive must be ID:FILE.csv"),
+    for bad, message in [(f"9:{way}", f"--drive 9:{way}: names robot id 9, but there are 4 robots (ids 0..3)"),
+                         ("0", "--drive must be ID:FILE.csv"),
                          (f"0:{tmp_path / 'none.csv'}", "none.csv: cannot read")]:
         assert sim([*argv, "--drive", bad], prog) == 1
         err = capsys.readouterr().err
