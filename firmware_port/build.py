@@ -19,6 +19,8 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+from ..errors import PscError
+
 HERE = Path(__file__).resolve().parent
 
 
@@ -49,7 +51,7 @@ BUDGET_CODE = 16 * 1024      # VM plus HAL, Thumb code (issue #5)
 BUDGET_RAM = 2 * 1024        # distance-to with 16 neighbours
 
 
-class BuildError(Exception):
+class BuildError(PscError):
     """The build failed; str() is the message for the user."""
 
 

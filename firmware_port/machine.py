@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from elftools.elf.elffile import ELFFile
 
+from ..errors import PscError
 from ..native import ffi, lib
 
 HERE = Path(__file__).resolve().parent
@@ -40,8 +41,8 @@ UART_BYTES = 4096                # of each robot's debug UART kept
 CORES = {"swarmbot": lib.PS_EMU_ARM7TDMI, "cortex-m0": lib.PS_EMU_CORTEX_M0}
 
 
-class FirmwareHalted(RuntimeError):
-    pass
+class FirmwareHalted(PscError, RuntimeError):
+    """The firmware did not start (it says why: a program too big for the board, ...) or stopped."""
 
 
 def board(target: str) -> dict[str, int]:

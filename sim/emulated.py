@@ -31,6 +31,7 @@ from ..firmware.build import TARGETS, cache_build
 from ..firmware.machine import FirmwareHalted, Image, Machines, R
 from ..native import ffi, lib, status_name
 from .swarm import Swarm
+from .world import FieldError
 
 __all__ = ["EmulatedSwarm", "FirmwareHalted", "encode_packet"]
 
@@ -59,8 +60,8 @@ class EmulatedSwarm(Swarm):
     def _attach(self, w: Any) -> None:
         cap = int(w.nbr_capacity)
         if not 1 <= cap <= R["RX_SLOTS"]:
-            raise ValueError(f"nbr_capacity: the {self.target}'s radio reports 1 to {R['RX_SLOTS']} neighbours "
-                             f"a tick, not {cap}")
+            raise FieldError("nbr_capacity", f"must be 1 to {R['RX_SLOTS']} on the {self.target} (its radio reports "
+                                             f"at most {R['RX_SLOTS']} neighbours a tick), got {cap}")
         flash = Bytecode.from_bytes(bytes(self.program.data)).stripped().to_bytes()  # no debug section on a robot
         self.image = cache_build(flash, self.target, cap)
         self.machines = m = Machines(Image(self.image.elf, self.target), self.n, self.counting)

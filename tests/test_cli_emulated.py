@@ -109,7 +109,7 @@ def test_csv_and_metrics_equal_native(tmp_path, capsys):
     rc = psc_main(["sim", "-e", "(probe 'd (id))", "--robots", "2", "--sync", "--rounds", "1", "--backend",
                    "emulated", "--quiet", "--metric", 'x={"mean":"d"}'])
     err = capsys.readouterr().err
-    assert rc == 1 and err == "psc sim: metric 'x': probe 'd': the emulated backend reports no probes\n"
+    assert rc == 1 and err == "psc: error: metric 'x': probe 'd': the emulated backend reports no probes\n"
 
 
 @pytest.mark.parametrize("scenario", ["robot-experiment.json", "failures.json"])
@@ -143,7 +143,8 @@ def test_board_limits_are_errors_naming_them(capsys):
     base = ["-e", "(distance-to (= (id) 0))", "--robots", "4", "--rounds", "1", "--backend", "emulated"]
     rc = psc_main(["sim", *base, "--nbr-capacity", "300"])
     err = capsys.readouterr().err
-    assert rc == 1 and "reports 1 to 256 neighbours a tick, not 300" in err and len(err.splitlines()) == 1
+    assert rc == 1 and err.startswith("psc: error: --nbr-capacity must be 1 to 256 on the swarmbot") and "300" in err
+    assert len(err.splitlines()) == 1
     rc = psc_main(["sim", *base, "--nbr-capacity", "250", "--target", "cortex-m0"])
     err = capsys.readouterr().err
     assert rc == 1 and "bytes of RAM, the arena has" in err and "Traceback" not in err, err
