@@ -6,7 +6,8 @@ PY := .venv/bin/python
 STAMP := .venv/.installed
 # Reinstall (rebuilding protoswarm._native) whenever the C or the build description changes.
 BUILD_INPUTS := pyproject.toml bindings/ffi_build.py bindings/build_backend.py \
-	$(wildcard vm/*.c vm/*.h vm/*.def hal/*.h sim/*.c sim/*.h firmware_port/*.h firmware_port/emulator/*.c firmware_port/emulator/*.h)
+	$(wildcard vm/*.c vm/*.h vm/*.def hal/*.h sim/engine/*.c sim/engine/*.h firmware_port/*.h firmware_port/emulator/*.c \
+	firmware_port/emulator/*.h)
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 .PHONY: setup system test demo bench experiments clean

@@ -5,7 +5,7 @@ in a sqrt(N) square, layouts.random) with a comm range of sqrt(30/pi) m, so abou
 neighbours each, in a sync world (lockstep rounds, a perfect radio), on one thread and on all:
 robot-rounds per second, nanoseconds per robot-round and bytes per robot. In the same run, and
 interleaved with the simulator's timed runs so both see the same machine state, it times the
-hand-written C distance-to of sim/baseline.c over the world's own neighbour lists (no VM, no
+hand-written C distance-to of benchmarks/baseline.c over the world's own neighbour lists (no VM, no
 radio, no clocks: the floor any simulator pays) and reports the simulator's cost over it.
 
 disperse runs with max_speed 0: the program computes its velocity goal and actuates every
@@ -39,8 +39,12 @@ import time
 import numpy as np
 
 import protoswarm
-from protoswarm.native import ffi, lib, ptr
 from protoswarm.sim import Swarm, World, layouts
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import baseline_build  # noqa: E402  (beside this file)
+
+BASELINE = baseline_build.load()
 
 PROGRAMS = {
     "dist": "(distance-to (= (id) 0))",
@@ -68,6 +72,11 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+def b_ptr(ctype: str, a: np.ndarray):  # noqa: ANN201
+    """A numpy array as a pointer of the baseline module's (another cffi module than the simulator's)."""
+    return BASELINE.ffi.cast(ctype, a.ctypes.data)
+
+
 class Baseline:
     """The hand-written distance-to over a swarm's CSR lists, on its own pool of `threads`."""
 
@@ -82,21 +91,22 @@ class Baseline:
         self.source[0] = 1
         self.a = np.full(self.n, np.inf, np.float32)
         self.b = np.full(self.n, np.inf, np.float32)
-        self.pool = lib.ps_pool_create(threads) if threads > 1 else ffi.NULL
+        self.pool = BASELINE.lib.ps_pool_create(threads) if threads > 1 else BASELINE.ffi.NULL
         self.threads = threads
 
     def run(self, rounds: int) -> None:
-        lib.ps_baseline_run(self.pool, self.n, ptr("uint32_t *", self.start), ptr("uint32_t *", self.list),
-                            ptr("float *", self.range), self.cap, ptr("uint8_t *", self.source),
-                            ptr("float *", self.a), ptr("float *", self.b), rounds)
+        b = BASELINE.lib
+        b.ps_baseline_run(self.pool, self.n, b_ptr("uint32_t *", self.start), b_ptr("uint32_t *", self.list),
+                          b_ptr("float *", self.range), self.cap, b_ptr("uint8_t *", self.source),
+                          b_ptr("float *", self.a), b_ptr("float *", self.b), rounds)
 
     def result(self, rounds_done: int) -> np.ndarray:
         return self.a if rounds_done % 2 == 0 else self.b
 
     def close(self) -> None:
-        if self.pool != ffi.NULL:
-            lib.ps_pool_destroy(self.pool)
-            self.pool = ffi.NULL
+        if self.pool != BASELINE.ffi.NULL:
+            BASELINE.lib.ps_pool_destroy(self.pool)
+            self.pool = BASELINE.ffi.NULL
 
 
 def timed(fn, rounds: int) -> float:
@@ -224,7 +234,7 @@ def main(argv: list[str]) -> int:
     print(f"command: python benchmarks/bench_sim.py {' '.join(argv)}".rstrip())
     print(f"sync world, one robot per m², comm range {comm_range(NEIGHBOURS):.3f} m (~{NEIGHBOURS} neighbours), "
           f"max_speed 0; {args.reps} interleaved runs of ~{args.seconds:g} s per row, medians")
-    print("x loop: the simulator's time per round over the hand-written C distance-to's (sim/baseline.c) "
+    print("x loop: the simulator's time per round over the hand-written C distance-to's (benchmarks/baseline.c) "
           "on the same lists and threads")
     print(HEADER)
     results = []

@@ -33,7 +33,7 @@ def psc() -> list[str]:
     found = shutil.which("psc")
     if found:
         return [found]
-    return [sys.executable, "-m", "protoswarm.sim.cli"]
+    return [sys.executable, "-m", "protoswarm.compiler.psc"]
 
 
 def build(tmp: Path) -> Path:

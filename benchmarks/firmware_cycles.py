@@ -48,8 +48,8 @@ from unicorn.unicorn_const import UC_CTL_IO_WRITE, UC_CTL_TB_FLUSH
 
 import protoswarm
 from protoswarm.compiler import compile_source
+from protoswarm.firmware.emulated import EmulatedSwarm
 from protoswarm.native import ffi
-from protoswarm.sim.emulated import EmulatedSwarm
 from protoswarm.sim.world import World
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -1,9 +1,11 @@
 """How protoswarm._native is built: the cffi declarations, read from the real C headers.
 
-The cdef is not typed twice: it is the text of hal/hal.h, vm/ps_vm.h and sim/{neighbours,pool,world,baseline}.h with
+The cdef is not typed twice: it is the text of hal/hal.h, vm/ps_vm.h, sim/engine/{neighbours,pool,world}.h and
+the emulator's firmware_port/stats.h and firmware_port/emulator/emulator.h with
 comments and preprocessor lines taken out (integer #defines kept), and the integer constants
 of vm/ps_config.h, so enum values and struct layouts can never drift from the C. The C
-sources are found by glob, so a new vm/*.c or sim/*.c is compiled without editing this file.
+sources are found by glob, so a new vm/*.c or sim/engine/*.c is compiled without editing this
+file.
 
 The project's own C is compiled with STRICT_CFLAGS by bindings/build_backend.py; the
 wrapper cffi generates gets the compiler's defaults (it would not pass -pedantic -Werror).
@@ -20,10 +22,10 @@ from cffi import FFI
 ROOT = Path(__file__).resolve().parent.parent
 STRICT_CFLAGS = ["-std=c99", "-O3", "-fvisibility=hidden", "-ffp-contract=off",
                  "-Wall", "-Wextra", "-Werror", "-pedantic"]
-SOURCE_DIRS = ("vm", "sim", "firmware_port/emulator")
-INCLUDE_DIRS = ("vm", "hal", "sim", "firmware_port", "firmware_port/emulator")
+SOURCE_DIRS = ("vm", "sim/engine", "firmware_port/emulator")
+INCLUDE_DIRS = ("vm", "hal", "sim/engine", "firmware_port", "firmware_port/emulator")
 # Headers whose declarations become the cdef, in dependency order.
-CDEF_HEADERS = ("hal/hal.h", "vm/ps_vm.h", "sim/neighbours.h", "sim/pool.h", "sim/world.h", "sim/baseline.h",
+CDEF_HEADERS = ("hal/hal.h", "vm/ps_vm.h", "sim/engine/neighbours.h", "sim/engine/pool.h", "sim/engine/world.h",
                 "firmware_port/stats.h", "firmware_port/emulator/emulator.h")
 CONFIG_HEADER = "vm/ps_config.h"  # only its integer constants
 
@@ -101,7 +103,7 @@ ffibuilder = FFI()
 ffibuilder.cdef(cdef())
 ffibuilder.set_source(
     "protoswarm._native",
-    '#include "ps_vm.h"\n#include "world.h"\n#include "baseline.h"\n#include "stats.h"\n#include "emulator.h"\n',
+    '#include "ps_vm.h"\n#include "world.h"\n#include "stats.h"\n#include "emulator.h"\n',
     sources=strict_sources(),
     include_dirs=[*INCLUDE_DIRS, unicorn_include()],
     depends=headers(),

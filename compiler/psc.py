@@ -91,7 +91,7 @@ def cmd_disasm(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from ..sim import cli as sim_cli
+    from ..sim.cli import simulate as sim_cli
 
     if args.expr is not None:
         if args.program is not None:
@@ -110,7 +110,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from ..sim import view
+    from ..sim.cli import view
 
     return view.run(args)
 
@@ -163,13 +163,13 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("sim", help="run a program on a simulated swarm")
     s.add_argument("program", nargs="?", metavar="SRC.proto|OUT.psb")
     s.add_argument("-e", dest="expr", metavar="EXPR", help="the program as an expression")
-    from ..sim import cli as sim_cli
+    from ..sim.cli import simulate as sim_cli
 
     sim_cli.add_arguments(s)
     s.set_defaults(run=cmd_sim)
 
     v = sub.add_parser("view", help="open a rerun recording of a run (psc sim --rerun) in the viewer")
-    from ..sim import view
+    from ..sim.cli import view
 
     view.add_arguments(v)
     v.set_defaults(run=cmd_view)
@@ -195,7 +195,7 @@ def parser() -> argparse.ArgumentParser:
 
 def handled(run: Callable[..., int], *args: Any) -> int:
     """run(*args)'s exit status, with what the user got wrong reported: the one place psc (and
-    python -m protoswarm.sim.recording) turns errors into messages. BytecodeError is the
+    python -m protoswarm.sim.cli.record) turns errors into messages. BytecodeError is the
     compiler's reader's (compiler/bytecode.py), reported as a PscError is."""
     try:
         return run(*args)

@@ -22,14 +22,17 @@ A Recorder logs one Swarm: the world once (static), then at each recorded round 
         rec.record(swarm)          # records only every 10th round; force=True records now
     rec.close(swarm)               # records the last round too, flushes the file
 
-or in one call: record(swarm, "run.rrd", rounds=100, every=10). `python -m protoswarm.sim.recording
+or in one call: record(swarm, "run.rrd", rounds=100, every=10). `python -m protoswarm.sim.cli.record
 PROGRAM -o run.rrd` runs a program on a random layout and records it.
 """
 
 from __future__ import annotations
 
-import argparse
+import importlib.util
 import math
+import os
+import shutil
+import socket
 import sys
 import time
 from collections.abc import Callable
@@ -445,32 +448,63 @@ def _series_names(columns: int) -> list[str]:
     return list(stats) if columns == 1 else [f"{s}[{k}]" for k in range(columns) for s in stats]
 
 
+# the rerun viewer a recording streams to (spawn=True), and that psc view starts -----------------
+
+HOST = "127.0.0.1"
+
+
+def rerun_program() -> str:
+    """The `rerun` executable of the installed rerun-sdk."""
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is not None and spec.origin:
+        exe = Path(spec.origin).parent / "rerun"
+        if exe.is_file() and os.access(exe, os.X_OK):
+            return str(exe)
+    for candidate in (Path(sys.executable).parent / "rerun", shutil.which("rerun")):
+        if candidate and Path(candidate).is_file():
+            return str(candidate)
+    raise PscError("the rerun viewer is not installed: pip install 'rerun-sdk==0.41.*'")
+
+
+def free_port(port: int = 0) -> int:
+    """`port` if it is free on HOST (any free port for 0); PscError if it is taken."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((HOST, port))
+        except OSError:
+            raise PscError(f"port {port} on {HOST} is in use: choose another with --port") from None
+        return int(s.getsockname()[1])
+
+
+def listening(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.settimeout(0.5)
+        return s.connect_ex((HOST, port)) == 0
+
+
 def _spawn_viewer() -> str:
     """Start the installed rerun viewer (on 127.0.0.1, a free port; it outlives the run) and
     return the address to stream to."""
-    import os
     import subprocess
-
-    from . import view
 
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise RecordingError("no display for a live viewer: record with --rerun PATH and open it with psc view --web")
     try:
-        port = view.free_port(0)
-        viewer = subprocess.Popen([view.rerun_program(), "--bind", view.HOST, "--port", str(port),
+        port = free_port(0)
+        viewer = subprocess.Popen([rerun_program(), "--bind", HOST, "--port", str(port),
                                    "--hide-welcome-screen", "--expect-data-soon"], stdin=subprocess.DEVNULL,
                                   start_new_session=True)
     except PscError as e:  # no viewer installed, no free port
         raise RecordingError(str(e)) from None
     deadline = time.monotonic() + 20
-    while not view.listening(port):
+    while not listening(port):
         if viewer.poll() is not None:
             raise RecordingError(f"the rerun viewer stopped at once (exit status {viewer.returncode})")
         if time.monotonic() > deadline:
             viewer.terminate()
             raise RecordingError("the rerun viewer did not start within 20 s")
         time.sleep(0.1)
-    return f"rerun+http://{view.HOST}:{port}/proxy"
+    return f"rerun+http://{HOST}:{port}/proxy"
 
 
 def _check_writable(path: Path) -> None:
@@ -495,83 +529,3 @@ def record(swarm: Any, path: str | Path, rounds: int, every: int = 1, **options:
         rec.record(swarm)
     rec.close(swarm)
     return rec
-
-
-# the command line: psc sim's options (sim/cli.py adds them) ----------------------------------
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    g = parser.add_argument_group("recording (rerun; docs/recording.md)")
-    g.add_argument("--rerun", metavar="PATH.rrd", default=None, help="record the run to a rerun file")
-    g.add_argument("--rerun-spawn", action="store_true", help="show the run live in a rerun viewer it opens")
-    g.add_argument("--rerun-every", metavar="K", default=None, help="record every K-th round (default 1)")
-    g.add_argument("--rerun-links", action="store_true", help="also record the radio links (robots in range)")
-
-
-def attach(swarm: Any, args: argparse.Namespace, **options: Any) -> Recorder | None:
-    """The Recorder the options ask for (or None). Call it after every round (it records only the
-    due ones), then close(swarm). Bad options raise RecordingError with a one-line message."""
-    path, spawn = getattr(args, "rerun", None), bool(getattr(args, "rerun_spawn", False))
-    every_text = getattr(args, "rerun_every", None)
-    if path is None and not spawn:
-        for flag, given in (("--rerun-every", every_text is not None),
-                            ("--rerun-links", bool(getattr(args, "rerun_links", False)))):
-            if given:
-                raise RecordingError(f"{flag} needs --rerun PATH or --rerun-spawn")
-        return None
-    every = 1
-    if every_text is not None:
-        try:
-            every = int(str(every_text), 10)
-        except ValueError:
-            raise RecordingError(f"--rerun-every must be a whole number, got {every_text!r}") from None
-        if every < 1:
-            raise RecordingError(f"--rerun-every must be at least 1, got {every}")
-    return Recorder(swarm, path=path, spawn=spawn, every=every, links=bool(getattr(args, "rerun_links", False)),
-                    **options)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """python -m protoswarm.sim.recording SRC.proto -o RUN.rrd: run a program on a random layout
-    (the world `psc sim --robots N --comm-range R --seed S` builds) and record it; prints what
-    recording cost per recorded round. Errors are psc's (compiler/psc.py reports them)."""
-    from ..compiler.psc import Parser, handled
-
-    p = Parser(prog="python -m protoswarm.sim.recording", description=main.__doc__)
-    p.add_argument("program", nargs="?", metavar="SRC.proto")
-    p.add_argument("-e", dest="expr", metavar="EXPR", help="the program as an expression")
-    p.add_argument("-o", dest="output", metavar="RUN.rrd", required=True)
-    p.add_argument("--robots", type=int, default=40)
-    p.add_argument("--rounds", type=int, default=60)
-    p.add_argument("--comm-range", type=float, default=2.0)
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--sync", action="store_true", help="lockstep rounds and a perfect radio")
-    p.add_argument("--every", type=int, default=1)
-    p.add_argument("--links", action="store_true")
-    args = p.parse_args(argv)
-    if (args.program is None) == (args.expr is None):
-        p.error("give a program file or -e EXPR")
-    return handled(_record_demo, args)
-
-
-def _record_demo(args: argparse.Namespace) -> int:
-    from .. import compile as compile_source
-    from .. import compile_file
-    from .swarm import Swarm
-    from .world import World
-
-    program = compile_file(args.program) if args.expr is None else compile_source(args.expr)
-    world = World(layout="random", robots=args.robots, comm_range=args.comm_range, sync=args.sync)
-    swarm = Swarm(program, world, seed=args.seed)
-    start = time.perf_counter()
-    rec = record(swarm, args.output, rounds=args.rounds, every=args.every, links=args.links)
-    total = time.perf_counter() - start
-    k = len(rec.rounds)
-    size = Path(args.output).stat().st_size
-    print(f"wrote {args.output}: {k} rounds of {swarm.n} robots, {size} bytes; per recorded round "
-          f"{size / k:,.0f} bytes and {rec.seconds / k * 1e3:.1f} ms recording "
-          f"(the run took {total - rec.seconds:.2f} s)", file=sys.stderr)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

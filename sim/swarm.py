@@ -24,6 +24,7 @@ import numpy as np
 from ..compiler.opcodes import table
 from ..native import ALIGN, DEFAULT_BUDGET, Program, ffi, lib, ptr, status_name
 from ..native import aligned_zeros as _aligned
+from .recording import Recorder
 from .world import World
 from .world import select_robots as _robots
 
@@ -676,8 +677,6 @@ class Swarm:
             swarm.run(rounds=100, every=1, callback=rec)
             rec.close(swarm)
         """
-        from .recording import Recorder
-
         rec = Recorder(self, path=path, spawn=spawn, every=every, **options)
         rec.record(self)
         return rec

@@ -13,7 +13,7 @@ import pytest
 
 import protoswarm
 from protoswarm.compiler.psc import handled
-from protoswarm.sim import cli
+from protoswarm.sim.cli import simulate as cli
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 

@@ -14,7 +14,8 @@ import pytest
 
 import protoswarm
 from protoswarm.compiler.psc import handled
-from protoswarm.sim import cli, progress
+from protoswarm.sim.cli import progress
+from protoswarm.sim.cli import simulate as cli
 
 
 def sim(argv: list[str], program: bytes) -> int:

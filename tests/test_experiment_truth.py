@@ -25,7 +25,7 @@ def layout(n: int, seed: int, failed: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def brute_graph(pos: np.ndarray, r: float, alive: np.ndarray) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
-    """Every pair tested as sim/neighbours.c does (float32: dx*dx + dy*dy <= r*r, dx = x_j - x_i):
+    """Every pair tested as sim/engine/neighbours.c does (float32: dx*dx + dy*dy <= r*r, dx = x_j - x_i):
     each live robot's neighbours (ids ascending), float64 hypot and float32 sqrtf distances."""
     p = np.asarray(pos, np.float32)
     dx = p[None, :, 0] - p[:, None, 0]

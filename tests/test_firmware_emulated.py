@@ -19,7 +19,7 @@ import protoswarm
 from protoswarm.compiler import compile_source
 
 pytestmark = pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no ARM cross compiler")
-emulated = pytest.importorskip("protoswarm.sim.emulated")
+emulated = pytest.importorskip("protoswarm.firmware.emulated")
 
 ROOT = Path(__file__).resolve().parent.parent
 DILATE_LEADER = (ROOT / "examples" / "dilate-leader.proto").read_text()

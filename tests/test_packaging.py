@@ -63,8 +63,10 @@ def test_wheel_contains_the_data_files(tmp_path):
     (wheel,) = (tmp_path / "dist").glob("protoswarm-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     expected = {"protoswarm/vm/opcodes.def", "protoswarm/vm/ps_vm.h", "protoswarm/hal/hal.h",
-                "protoswarm/sim/world.h", "protoswarm/compiler/protoswarm.lark", "protoswarm/__init__.py"}
+                "protoswarm/sim/engine/world.h", "protoswarm/compiler/protoswarm.lark", "protoswarm/__init__.py",
+                "protoswarm/sim/cli/simulate.py", "protoswarm/firmware/emulated.py",
+                "protoswarm/firmware/emulator/emulator.c", "protoswarm/firmware/stats.h"}
     expected |= {f"protoswarm/vm/{p.name}" for p in (ROOT / "vm").glob("*.c")}
-    expected |= {f"protoswarm/sim/{p.name}" for p in (ROOT / "sim").glob("*.c")}
+    expected |= {f"protoswarm/sim/engine/{p.name}" for p in (ROOT / "sim" / "engine").glob("*.c")}
     assert expected <= names, expected - names
     assert any(n.startswith("protoswarm/_native") and n.endswith(".so") for n in names)

@@ -18,7 +18,8 @@ import pytest
 
 import protoswarm
 from protoswarm import World
-from protoswarm.sim import recording, view
+from protoswarm.sim import recording
+from protoswarm.sim.cli import record, view
 
 rr = pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402
@@ -132,7 +133,7 @@ def test_rerun_rrd_verify_accepts_a_recording(tmp_path, program):
                  lights=[("disk", 5, 5, 1, 1.0), ("point", 0, 5, 1, 0.5)], events=[(0.2, "fail", [2, 3])])
     recording.record(swarm_of(program, **world), path, rounds=8, every=2, links=True, labels=True,
                      metrics={"near": lambda s: float((s.probe("d") < 2).sum())})
-    from protoswarm.sim.view import rerun_program
+    from protoswarm.sim.recording import rerun_program
 
     done = subprocess.run([rerun_program(), "rrd", "verify", str(path)], capture_output=True, text=True,
                           env=quiet_env(), timeout=120)
@@ -212,17 +213,17 @@ def test_colour_map_marks_unset_and_infinite_values():
 
 def options(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser()
-    recording.add_arguments(p)
+    record.add_arguments(p)
     return p.parse_args(argv)
 
 
 def test_attach_none_without_rerun_options(program):
-    assert recording.attach(swarm_of(program), options([])) is None
+    assert record.attach(swarm_of(program), options([])) is None
 
 
 def test_attach_records_every_k(tmp_path, program):
     swarm = swarm_of(program)
-    rec = recording.attach(swarm, options(["--rerun", str(tmp_path / "sub" / "r.rrd"), "--rerun-every", "2",
+    rec = record.attach(swarm, options(["--rerun", str(tmp_path / "sub" / "r.rrd"), "--rerun-every", "2",
                                            "--rerun-links"]))
     assert rec is not None and rec.every == 2 and rec.links
     for _ in range(5):
@@ -241,7 +242,7 @@ def test_attach_records_every_k(tmp_path, program):
 def test_attach_errors(argv, message, program, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     with pytest.raises(recording.RecordingError, match="^" + message.replace("'", ".") + "$"):
-        recording.attach(swarm_of(program), options(argv))
+        record.attach(swarm_of(program), options(argv))
 
 
 def test_an_unwritable_path_is_a_clear_error(tmp_path, program):
@@ -256,12 +257,12 @@ def test_a_live_viewer_needs_a_display(program, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(recording.RecordingError, match="no display for a live viewer: record with --rerun PATH"):
-        recording.attach(swarm_of(program), options(["--rerun-spawn"]))
+        record.attach(swarm_of(program), options(["--rerun-spawn"]))
 
 
 def test_the_module_script_writes_a_recording(tmp_path):
     out = tmp_path / "demo.rrd"
-    done = subprocess.run([sys.executable, "-m", "protoswarm.sim.recording", "examples/dilate-leader.proto",
+    done = subprocess.run([sys.executable, "-m", "protoswarm.sim.cli.record", "examples/dilate-leader.proto",
                            "-o", str(out), "--rounds", "5"], capture_output=True, text=True, timeout=120,
                           cwd=Path(__file__).parent.parent)
     assert done.returncode == 0, done.stderr

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from protoswarm.compiler.psc import handled
-from protoswarm.sim import cli
 from protoswarm.sim import scenario as scn
+from protoswarm.sim.cli import simulate as cli
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 

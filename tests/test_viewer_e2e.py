@@ -23,7 +23,8 @@ import pytest
 
 import protoswarm
 from protoswarm import World
-from protoswarm.sim import recording, view
+from protoswarm.sim import recording
+from protoswarm.sim.cli import view
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",

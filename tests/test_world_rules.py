@@ -15,8 +15,10 @@ import pytest
 import protoswarm
 from protoswarm.compiler.psc import main as psc_main
 from protoswarm.errors import PscError, UsageError
-from protoswarm.sim import cli, layouts, recording, view
+from protoswarm.sim import layouts, recording
 from protoswarm.sim import scenario as scn
+from protoswarm.sim.cli import simulate as cli
+from protoswarm.sim.cli import view
 from protoswarm.sim.world import ACTIONS, FieldError, World
 
 TWO = [[0.0, 0.0], [1.0, 0.0]]  # two robots, so robot ids and per-robot lists can be checked
@@ -210,7 +212,7 @@ def test_usage_errors_end_in_the_same_line_and_exit_2(capsys, argv):
 
 
 def test_the_recording_script_reports_as_psc_does(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "protoswarm.sim.recording", "-e", "(id)", "-o", str(tmp_path),
+    done = subprocess.run([sys.executable, "-m", "protoswarm.sim.cli.record", "-e", "(id)", "-o", str(tmp_path),
                            "--robots", "2", "--rounds", "1"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 1 and done.stderr == f"psc: error: cannot write {tmp_path}: Is a directory\n"
 

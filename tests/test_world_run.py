@@ -87,7 +87,7 @@ BUSY_SRC = ("(let ((d (distance-to (= (id) 0)))) (mov (tup (rnd -0.3 0.3) (- (li
 
 
 # Big enough that the phases run on the pool's threads (smaller worlds run their parts on the
-# calling thread: sim/pool.h's PS_POOL_MIN_ROBOTS), at BUSY's density.
+# calling thread: sim/engine/pool.h's PS_POOL_MIN_ROBOTS), at BUSY's density.
 BUSY_BIG = BUSY.replace(robots=5000, arena=(0.0, 0.0, 72.0, 72.0),
                         obstacles=[(36.0, 36.0, 2.0), (3.0, 3.0, 6.0, 5.0)])
 

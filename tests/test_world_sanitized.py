@@ -38,7 +38,7 @@ PROGRAMS = {
     "busy": "(let ((d (distance-to (= (id) 0)))) (mov (tup (rnd -0.3 0.3) (- (light) 0.2))) "
             "(rgb (tup (bump) (button) 0)) (probe 'd d) (tup d (sum-hood (nbr-vec)) (min-hood (nbr-lag)) (bump)))",
 }
-# Worlds below PS_POOL_MIN_ROBOTS (sim/pool.h) run their threads' parts on the calling thread.
+# Worlds below PS_POOL_MIN_ROBOTS (sim/engine/pool.h) run their threads' parts on the calling thread.
 POOL_ROBOTS = 4096
 
 
@@ -53,9 +53,9 @@ def world_check(tmp_path_factory) -> Path:
     r = subprocess.run([cc, *SANITIZE, str(probe), "-o", str(tmp / "probe")], capture_output=True, text=True)
     if r.returncode != 0 or subprocess.run([str(tmp / "probe")], env=ENV).returncode != 0:
         pytest.skip(f"gcc cannot build with AddressSanitizer and UBSan (libasan, libubsan): {r.stderr.strip()}")
-    sim = sorted(p for p in (ROOT / "sim").glob("*.c") if p.name != "baseline.c")  # the benchmarks' alone
-    srcs = [*sorted((ROOT / "vm").glob("*.c")), *sim, ROOT / "tests" / "c" / "world_check.c"]
-    includes = [f"-I{ROOT / d}" for d in ("vm", "hal", "sim")]
+    srcs = [*sorted((ROOT / "vm").glob("*.c")), *sorted((ROOT / "sim" / "engine").glob("*.c")),
+            ROOT / "tests" / "c" / "world_check.c"]
+    includes = [f"-I{ROOT / d}" for d in ("vm", "hal", "sim/engine")]
     objs = [tmp / f"{src.parent.name}_{src.stem}.o" for src in srcs]
 
     def compile_one(src: Path, obj: Path) -> None:

@@ -77,7 +77,7 @@ def swarm(source: str, world: World, seed: int, backend: str = "native") -> Any:
 
     program = compile_source(source)
     if backend == "emulated":
-        from ..emulated import EmulatedSwarm
+        from ...firmware.emulated import EmulatedSwarm
 
         return EmulatedSwarm(program.to_bytes(), world, seed=seed)
     return Swarm(program, world, seed=seed)

@@ -1,4 +1,4 @@
-/* world_check.c: a standalone driver that runs the simulated world (sim/'s C but the baseline)
+/* world_check.c: a standalone driver that runs the simulated world (sim/engine/'s C)
  * for tests/test_world_sanitized.py, built with AddressSanitizer and UBSan.
  *
  *   world_check run PROG.psb N SEED TICKS RADIUS THREADS [OPTION ...]

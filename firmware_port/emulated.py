@@ -27,11 +27,11 @@ from typing import Any
 import numpy as np
 
 from ..compiler.bytecode import Bytecode
-from ..firmware.build import TARGETS, cache_build
-from ..firmware.machine import FirmwareHalted, Image, Machines, R
 from ..native import ffi, lib, status_name
-from .swarm import Swarm
-from .world import FieldError
+from ..sim.swarm import Swarm
+from ..sim.world import FieldError
+from .build import TARGETS, cache_build
+from .machine import FirmwareHalted, Image, Machines, R
 
 __all__ = ["EmulatedSwarm", "FirmwareHalted", "encode_packet"]
 

@@ -8,7 +8,7 @@
  * (each on its chunk of robots, as the world's rounds), swapping a and b between rounds; the
  * result is in a when rounds is even, else in b.
  *
- * bindings/ffi_build.py reads this header for the Python bindings: keep it plain declarations.
+ * benchmarks/baseline_build.py reads this header for its cffi module: keep it plain declarations.
  */
 #ifndef PS_BASELINE_H
 #define PS_BASELINE_H

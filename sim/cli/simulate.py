@@ -11,7 +11,7 @@ given; a repeatable option replaces its whole list.
 A scenario's metrics (or --metric's) are the recording.metric functions: the summary, the JSON
 (--json), the CSV time series (--csv) and a rerun recording all report the values they return.
 
---backend emulated runs the same world on emulated SwarmBots (sim/emulated.py: the firmware
+--backend emulated runs the same world on emulated SwarmBots (firmware_port/emulated.py: the firmware
 image for --target under unicorn, inside the same C world) and writes the same JSON, the same
 recording: every world option applies to it. A neighbour capacity the board cannot hold is an
 error naming the board's limit.
@@ -31,12 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import PscError, UsageError
-from ..firmware.build import TARGETS as FIRMWARE_TARGETS
-from . import layouts, progress, recording
-from . import scenario as scn
-from .swarm import Swarm
-from .world import ACTIONS, FieldError, World
+from ...errors import PscError, UsageError
+from ...firmware.build import TARGETS as FIRMWARE_TARGETS
+from .. import layouts, recording
+from .. import scenario as scn
+from ..swarm import Swarm
+from ..world import ACTIONS, FieldError, World
+from . import progress, record
 
 _DEFAULT = World()  # the world's defaults are the command line's
 DEFAULT_ROBOTS, DEFAULT_COMM_RANGE, DEFAULT_PERIOD = _DEFAULT.robots, _DEFAULT.comm_range, _DEFAULT.period
@@ -122,7 +123,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
          "'leaders={\"count\":\"output\",\"equals\":0}' (repeatable; replaces the scenario's)", append=True)
     out.add_argument("--quiet", action="store_true", help="no progress bar on stderr (and, with --backend "
                      "emulated, no instruction counts)")
-    recording.add_arguments(parser)
+    record.add_arguments(parser)
 
     be = parser.add_argument_group("backend")
     be.add_argument("--backend", choices=BACKENDS, default="native",
@@ -367,8 +368,8 @@ def _given(args: argparse.Namespace, name: str) -> bool:
 def make_emulated(program: bytes, world: World, seed: int, args: argparse.Namespace) -> tuple[Swarm, str]:
     """The EmulatedSwarm running `program` in `world` on args.target, counting instructions
     unless --quiet, and its mode; PscError if the firmware cannot be built or does not start."""
-    from ..firmware.build import BuildError
-    from .emulated import EmulatedSwarm, FirmwareHalted
+    from ...firmware.build import BuildError
+    from ...firmware.emulated import EmulatedSwarm, FirmwareHalted
 
     target = args.target or "swarmbot"
     try:
@@ -635,7 +636,7 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
     try:
         if args.csv is not None:
             samplers.append(Series(Path(args.csv), swarm, metrics, every or 1))
-        rec = recording.attach(swarm, args, metrics=metrics)
+        rec = record.attach(swarm, args, metrics=metrics)
         if rec is not None:
             samplers.append(rec)
         for sampler in samplers:

@@ -10,20 +10,17 @@ a bad --port a UsageError (exit 2).
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
-import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 from urllib.parse import quote
 
-from ..errors import PscError, UsageError
+from ...errors import PscError, UsageError
+from ..recording import HOST, free_port, listening, rerun_program
 
-HOST = "127.0.0.1"
 DEFAULT_WEB_PORT = 9090
 MAGIC = b"RRF"  # every .rrd starts with it (RRF2 in rerun 0.41)
 
@@ -33,19 +30,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--web", action="store_true",
                         help=f"serve the web viewer on {HOST} (open the address it prints) instead of a window")
     parser.add_argument("--port", metavar="N", help=f"the web viewer's port (default {DEFAULT_WEB_PORT}; 0: any free)")
-
-
-def rerun_program() -> str:
-    """The `rerun` executable of the installed rerun-sdk."""
-    spec = importlib.util.find_spec("rerun_cli")
-    if spec is not None and spec.origin:
-        exe = Path(spec.origin).parent / "rerun"
-        if exe.is_file() and os.access(exe, os.X_OK):
-            return str(exe)
-    for candidate in (Path(sys.executable).parent / "rerun", shutil.which("rerun")):
-        if candidate and Path(candidate).is_file():
-            return str(candidate)
-    raise PscError("the rerun viewer is not installed: pip install 'rerun-sdk==0.41.*'")
 
 
 def check_recording(path: Path) -> None:
@@ -70,22 +54,6 @@ def _port(text: str | None) -> int:
     if not 0 <= port <= 65535:
         raise UsageError(f"--port must be between 0 and 65535, got {port}")
     return port
-
-
-def free_port(port: int = 0) -> int:
-    """`port` if it is free on HOST (any free port for 0); PscError if it is taken."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        try:
-            s.bind((HOST, port))
-        except OSError:
-            raise PscError(f"port {port} on {HOST} is in use: choose another with --port") from None
-        return int(s.getsockname()[1])
-
-
-def listening(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.settimeout(0.5)
-        return s.connect_ex((HOST, port)) == 0
 
 
 def web_command(rerun: str, path: Path, web_port: int, grpc_port: int) -> list[str]:
