@@ -14,7 +14,7 @@ from functools import cache
 from importlib import resources
 from pathlib import Path
 
-OPERAND_SIZE = {"b": 1, "c": 1, "f": 1, "k": 1, "h": 2, "j": 2}
+OPERAND_SIZE = {"b": 1, "c": 1, "f": 1, "k": 1, "j": 2}
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ def _operands(kinds: str) -> tuple:
     t = table()
     vals = []
     for i, k in enumerate(kinds):
-        vals.append({"b": 3 + i, "c": -5, "f": len(t.functions) - 1, "k": len(t.hoods) - 1, "h": 300}.get(k))
+        vals.append({"b": 3 + i, "c": -5, "f": len(t.functions) - 1, "k": len(t.hoods) - 1}.get(k))
     return tuple(vals)
 
 

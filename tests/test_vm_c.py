@@ -273,7 +273,7 @@ REFS = {
     "LOGN": (_f64(lambda a, b: np.log(a) / np.log(b)), False),
     "LT": (_f32(lambda a, b: F32(a < b)), True), "LE": (_f32(lambda a, b: F32(a <= b)), True),
     "GT": (_f32(lambda a, b: F32(a > b)), True), "GE": (_f32(lambda a, b: F32(a >= b)), True),
-    "EQ": (_f32(lambda a, b: F32(a == b)), True), "NE": (_f32(lambda a, b: F32(a != b)), True),
+    "EQ": (_f32(lambda a, b: F32(a == b)), True),
     "AND": (_f32(lambda a, b: F32(a != 0 and b != 0)), True),
     "OR": (_f32(lambda a, b: F32(a != 0 or b != 0)), True),
 }
@@ -362,7 +362,7 @@ def counter(slot: int) -> list:
 @pytest.mark.parametrize("rounds,want", [(1, (1, 1)), (2, (2, 2)), (3, (3, -1)), (4, (4, 1)), (5, (5, 2))])
 def test_rep_not_evaluated_last_round_restarts(vm, rounds, want):
     other, end = label(), label()
-    items = [*counter(0), I("LOCAL", 0), I("INT", 3), I("NE"), I("JZ", other), *counter(1),
+    items = [*counter(0), I("LOCAL", 0), I("INT", 3), I("EQ"), I("NOT"), I("JZ", other), *counter(1),
              I("JMP", end), other, I("INT", -1), end, I("RET")]
     assert same(vm.out(program(items, nstate=2, out_width=2), rounds=rounds), want)
 
@@ -679,7 +679,7 @@ def test_budget_exhaustion_keeps_output_and_sends_nothing(vm):
 # ---- fuzzing, packets, the API ----
 
 def fuzz_corpus() -> list[bytes]:
-    rep_if = [*counter(0), I("LOCAL", 0), I("INT", 3), I("NE")]
+    rep_if = [*counter(0), I("LOCAL", 0), I("INT", 3), I("EQ"), I("NOT")]
     other, end = label(), label()
     rep_if += [I("JZ", other), *counter(1), I("JMP", end), other, I("INT", -1), end, I("RET")]
     return [

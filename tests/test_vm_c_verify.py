@@ -11,7 +11,7 @@ import pytest
 from test_vm_c import I, Runner, T, build_driver, distance_to, fid, hood, label, program, raw_program
 
 from protoswarm.compiler.asm import Ins
-from protoswarm.compiler.bytecode import Bytecode, FunctionEntry, fnv1a
+from protoswarm.compiler.bytecode import FORMAT_VERSION, Bytecode, FunctionEntry, fnv1a
 
 
 @pytest.fixture(scope="session")
@@ -44,9 +44,10 @@ def test_bad_magic(vm):
     assert vm.status(b"PQ" + good()[2:]) == "PS_ERR_MAGIC"
 
 
-def test_bad_version(vm):
+@pytest.mark.parametrize("version", [FORMAT_VERSION - 1, FORMAT_VERSION + 1])
+def test_bad_version(vm, version):
     d = bytearray(good())
-    d[2] = 2
+    d[2] = version  # FORMAT_VERSION - 1 numbered AND and OR one higher (it had NE)
     assert vm.status(bytes(d)) == "PS_ERR_VERSION"
 
 
@@ -87,7 +88,7 @@ def test_header_sizes_out_of_range(vm):
     assert vm.status(raw_program(bytes([T.op("ZERO").code, T.op("RET").code]), max_stack=0)) == "PS_ERR_HEADER"
     # a varint of four bytes
     body = b"\x80\x80\x80\x01" + b"\x00" * 10
-    assert vm.status(b"PS\x01\x00" + struct.pack("<I", fnv1a(body)) + body) == "PS_ERR_HEADER"
+    assert vm.status(b"PS" + bytes([FORMAT_VERSION, 0]) + struct.pack("<I", fnv1a(body)) + body) == "PS_ERR_HEADER"
 
 
 def test_function_offsets_must_ascend(vm):

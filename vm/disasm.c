@@ -65,7 +65,6 @@ uint32_t ps_disasm(const ps_program *prog, uint32_t pc, char *buf, uint32_t size
                 put_uint(&o, p[0]);
             }
             break;
-        case 'h': put_uint(&o, ps_rd16(p)); break;
         case 'j': put_char(&o, '@'); put_uint(&o, next + ps_rd16(p)); break;
         case 'f':
             if (ps_fn_arity(p[0])) put_str(&o, ps_fn_spelling(p[0]));

@@ -67,7 +67,7 @@ static inline const char *ps_op_name(uint32_t op)
     return op < PS_OP_COUNT ? names[op] : "?";
 }
 
-/* The operand kinds of an opcode, one letter each (see opcodes.def: b c h j f k), and the bytes
+/* The operand kinds of an opcode, one letter each (see opcodes.def: b c j f k), and the bytes
  * the whole instruction takes, opcode included. Functions in opcodes.c, not inline: the VM and
  * the verifier both need them, and one table in flash is what a robot can afford. */
 const char *ps_op_operands(uint32_t op);
@@ -76,7 +76,7 @@ uint32_t ps_op_size(uint32_t op);
 /* Bytes an operand of kind k takes. */
 static inline uint32_t ps_operand_size(char k)
 {
-    return (k == 'h' || k == 'j') ? 2u : 1u;
+    return k == 'j' ? 2u : 1u;
 }
 
 /* A function's source spelling ("+", "sqrt"). */

@@ -171,7 +171,7 @@ static ps_status verify_region(const ps_program *p, const region *r, ps_error *e
         /* decode the operands into A, B, C (a jump offset into its target) */
         kinds = ps_op_operands(op);
         for (i = 0, n = pc + 1; kinds[i]; i++) {
-            uint32_t val = (kinds[i] == 'h' || kinds[i] == 'j') ? ps_rd16(p->code + n) : p->code[n];
+            uint32_t val = kinds[i] == 'j' ? ps_rd16(p->code + n) : p->code[n];
             n += ps_operand_size(kinds[i]);
             if (kinds[i] == 'j') target = next + val;
             if (i == 0) A = val;
