@@ -24,7 +24,7 @@ __all__ = ["BytecodeError", "LoadError", "Program", "Swarm", "World", "compile",
 
 def compile(source: str, *args: Any, **kwargs: Any) -> Any:
     """Compile Protoswarm source text (protoswarm.compiler.compile_source)."""
-    from .compiler import compile_source  # imported late: `import protoswarm` needs no compiler
+    from .compiler import compile_source  # imported late: `import protoswarm` loads no compiler (no lark)
 
     return compile_source(source, *args, **kwargs)
 

@@ -56,7 +56,7 @@ class Prim(Node):
     args: list[Node]
 
 
-# ---- binding and functions (gone after `inline`, except CallRec) -----------------------------
+# ---- binding and functions (Lambda, refs and Apply gone after `inline`, Fold after `infer`) ---
 
 @dataclass(eq=False)
 class Let(Node):
@@ -110,11 +110,16 @@ class CallRec(Node):
 
 @dataclass(eq=False)
 class Fold(Node):
-    """(fold f init t): unrolled once t's size is known (by the shape pass)."""
+    """(fold f init t), unrolled once t's size is known (by the shape pass). `fn` is f before
+    inlining; inlining makes it `step`, f's body called with the variables `acc` and `elt`,
+    which the shape pass copies once per element of t."""
 
-    fn: Node
     init: Node
     tup: Node
+    fn: Node | None = None
+    step: Node | None = None
+    acc: Binding | None = None
+    elt: Binding | None = None
 
 
 # ---- state, choice, streams ------------------------------------------------------------------

@@ -1,10 +1,10 @@
-"""Pass 6, emit: instructions to a .psb container: code laid out, depths measured, debug info."""
+"""Pass 7, emit: instructions to a .psb container: code laid out, depths measured, debug info."""
 
 from __future__ import annotations
 
 from .asm import Ins, assemble, stack_depths
 from .bytecode import Bytecode, Debug, FunctionEntry
-from .errors import CompileError
+from .errors import Diagnostics
 from .lower import Lowered
 from .shapes import to_json
 
@@ -24,7 +24,8 @@ def _merge_slides(items: list) -> list:
     return out
 
 
-def emit_program(low: Lowered, file: str, max_depth: int = MAX_DEPTH_DEFAULT) -> Bytecode:
+def emit_program(low: Lowered, file: str, diag: Diagnostics, max_depth: int = MAX_DEPTH_DEFAULT) -> Bytecode | None:
+    """The program's bytecode; None if it exceeds what the VM can address (the errors in diag)."""
     low.main = _merge_slides(low.main)
     low.functions = [(_merge_slides(items), nargs, nret) for items, nargs, nret in low.functions]
     calls = {i: (nargs, nret) for i, (_, nargs, nret) in enumerate(low.functions)}
@@ -39,9 +40,11 @@ def emit_program(low: Lowered, file: str, max_depth: int = MAX_DEPTH_DEFAULT) ->
         lines += flines
         max_f = max(max_f, fdepth)
     if len(code) > 0xFFFF:
-        raise CompileError(None, f"the program is {len(code)} bytes of code; the VM takes at most 65535")
+        diag.error(None, f"the program is {len(code)} bytes of code; the VM takes at most 65535")
     if main_stack > 0xFFFF:
-        raise CompileError(None, "the program needs too deep a stack")
+        diag.error(None, "the program needs too deep a stack")
+    if diag:
+        return None
     files = [file] + sorted({f for _, f, _, _ in lines} - {file})
     index = {f: i for i, f in enumerate(files)}
     debug = Debug(file, tuple((pc, index[f], ln, col) for pc, f, ln, col in lines), tuple(files),

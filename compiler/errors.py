@@ -68,16 +68,19 @@ def render(err: CompileError, sources: dict[str, str]) -> str:
 
 
 class Diagnostics:
-    """Collects errors so a pass can keep going past the first one."""
+    """Collects errors so a pass can keep going past the first one. The same message at the
+    same place is kept once (a pass may meet one expression twice, e.g. a recursive function's
+    body, typed per instance)."""
 
     def __init__(self) -> None:
         self.errors: list[CompileError] = []
 
     def error(self, span: Span | None, message: str, notes: list[tuple[Span | None, str]] | None = None) -> None:
-        self.errors.append(CompileError(span, message, notes or []))
+        self.add(CompileError(span, message, notes or []))
 
     def add(self, err: CompileError) -> None:
-        self.errors.append(err)
+        if not any(e.span == err.span and e.message == err.message for e in self.errors):
+            self.errors.append(err)
 
     def __bool__(self) -> bool:
         return bool(self.errors)

@@ -292,7 +292,7 @@ class _Expander:
         if not self.check_arity(sx, "fold", 3, 3):
             return A.Const(0.0, span=sx.span)
         f, init, t = (self.expr(x, scope) for x in sx.items[1:])
-        return A.Fold(f, init, t, span=sx.span)
+        return A.Fold(init, t, fn=f, span=sx.span)
 
     def form_while(self, sx: SList, scope: _Scope) -> A.Node:
         if not self.check_arity(sx, "while", 2, 2):
@@ -378,7 +378,7 @@ def library() -> tuple[dict[str, Def], str]:
     """The paper's library, written in Protoswarm (library.proto), expanded once."""
     text, name = _library_source()
     diag = Diagnostics()
-    defs, rest = _collect_defs(parse(text, name), "library", diag)
+    defs, rest = _collect_defs(parse(text, name, diag), "library", diag)
     if rest:
         diag.error(rest[0].span, "the library holds only definitions")
     _expand_defs(defs, defs, diag)

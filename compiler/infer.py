@@ -1,6 +1,10 @@
 """Pass 4, infer shapes: give every expression its static shape, check shapes, and resolve what
 shapes decide (variadic operators to binary ones, fold unrolled, len, 1st, recursive function
-instances). Returns new nodes; the input tree is left as it was."""
+instances). Returns new nodes; the input tree is left as it was.
+
+An expression with an error is reported and gets the shape UNKNOWN, which goes on as any shape;
+an error in an expression that holds an UNKNOWN is not reported, being most likely the first
+one's consequence."""
 
 from __future__ import annotations
 
@@ -9,8 +13,10 @@ from dataclasses import dataclass, field, replace
 from . import ast as A
 from . import prims
 from .errors import CompileError, Diagnostics, Span
-from .inline import Inlined, Inliner
-from .shapes import NUM, SYM, VEC2, Shape, StreamShape, TupShape, describe, tup
+from .inline import Inlined
+from .opcodes import table
+from .shapes import NUM, SYM, Shape, StreamShape, TupShape, describe, tup
+from .walk import instantiate
 
 MAX_INSTANCES = 8  # shape signatures one recursive function may be used at
 
@@ -27,6 +33,29 @@ class _Pending(Shape):
 
 
 PENDING = _Pending()
+
+
+class _Unknown(Shape):
+    """The shape of an expression with an error: it goes on as any shape, so checks that meet
+    it are skipped."""
+
+    @property
+    def width(self) -> int:
+        raise CompileError(None, "internal: width of an unknown shape")
+
+    def __str__(self) -> str:
+        return "?"
+
+
+UNKNOWN = _Unknown()
+
+
+def _has_unknown(s: Shape | None) -> bool:
+    if isinstance(s, TupShape):
+        return any(_has_unknown(x) for x in s.items)
+    if isinstance(s, StreamShape):
+        return _has_unknown(s.value)
+    return s is UNKNOWN
 
 
 @dataclass(eq=False)
@@ -56,6 +85,9 @@ class _Ctx:
 
 
 def _same(a: Shape, b: Shape) -> Shape | None:
+    """The shape two values must share, None if they cannot; what an error left unknown stays so."""
+    if UNKNOWN in (a, b):
+        return UNKNOWN
     if a is PENDING:
         return b
     if b is PENDING:
@@ -63,12 +95,17 @@ def _same(a: Shape, b: Shape) -> Shape | None:
     return a if a == b else None
 
 
+def _scalars(width: int) -> Shape:
+    """What a sensor of `width` scalars gives: a number, or a tuple of numbers."""
+    return NUM if width == 1 else tup(*([NUM] * width))
+
+
 class Infer:
-    def __init__(self, prog: Inlined, diag: Diagnostics, inliner: Inliner):
+    def __init__(self, prog: Inlined, diag: Diagnostics):
         self.prog = prog
         self.diag = diag
-        self.inliner = inliner
         self.env: dict[A.Binding, Shape] = {}
+        self.unknown_below: list[bool] = []  # per node being typed: did a part of it get UNKNOWN?
         self.instances: dict[tuple[str, tuple[Shape, ...]], Instance] = {}
         self.symbols: list[str] = []
         self.probes: dict[str, Shape] = {}
@@ -91,7 +128,18 @@ class Infer:
                      list(self.probes.items()))
 
     def node(self, n: A.Node, ctx: _Ctx) -> A.Node:
-        return getattr(self, "t_" + type(n).__name__)(n, ctx)
+        self.unknown_below.append(False)
+        try:
+            typed = getattr(self, "t_" + type(n).__name__)(n, ctx)
+        except CompileError as e:
+            if not self.unknown_below[-1]:
+                self.diag.add(e)
+            typed = A.Const(0.0, span=n.span, shape=UNKNOWN)
+        finally:
+            self.unknown_below.pop()
+        if self.unknown_below and _has_unknown(typed.shape):
+            self.unknown_below[-1] = True
+        return typed
 
     def value(self, n: A.Node) -> A.Node:
         """Use n where a plain value is needed: a finite stream gives its value."""
@@ -269,11 +317,10 @@ class Infer:
         return A.Prim("assoc", args, span=n.span, shape=first)
 
     def p_sense(self, n: A.Prim, args: list[A.Node], ctx: _Ctx) -> A.Node:
-        return A.Prim(n.name, [], span=n.span, shape=VEC2 if n.name == "coord" else NUM)
+        return A.Prim(n.name, [], span=n.span, shape=_scalars(prims.info(n.name).width))  # type: ignore[union-attr]
 
     def p_actuate(self, n: A.Prim, args: list[A.Node], ctx: _Ctx) -> A.Node:
-        _, width = prims.ACTUATE_OPS[n.name]
-        want = NUM if width == 1 else tup(*([NUM] * width))
+        want = _scalars(prims.info(n.name).width)  # type: ignore[union-attr]
         if args[0].shape != want:
             self.err(args[0].span, f"'{n.name}' takes {describe(want)}, not {describe(args[0].shape)}")
         return A.Prim(n.name, args, span=n.span, shape=want)
@@ -299,6 +346,8 @@ class Infer:
     # ---- functions ------------------------------------------------------------------------
     def t_CallRec(self, n: A.CallRec, ctx: _Ctx) -> A.Node:
         args = [self.vnode(a, ctx) for a in n.args]
+        if any(_has_unknown(a.shape) for a in args):  # no instance for shapes an error left unknown
+            return A.Const(0.0, span=n.span, shape=UNKNOWN)
         key = (n.name, tuple(a.shape for a in args))
         inst = self.instances.get(key)
         if inst is None:
@@ -327,9 +376,10 @@ class Infer:
         ts = self.need_tuple(t, "'fold'")
         tb = A.Binding("folded", n.span)
         acc: A.Node = n.init
+        assert n.step is not None and n.acc is not None and n.elt is not None
         for i in range(len(ts.items)):
             elt = A.Prim("elt", [A.Var(tb, span=n.span), A.Const(float(i), span=n.span)], span=n.span)
-            acc = self.inliner.apply(n.fn, [acc, elt], n.span)  # type: ignore[arg-type]
+            acc = instantiate(n.step, {n.acc: acc, n.elt: elt})
         self.env[tb] = ts
         body = self.vnode(acc, ctx)
         return A.Let(tb, t, body, span=n.span, shape=body.shape)
@@ -338,6 +388,10 @@ class Infer:
     def bind_pattern(self, target: A.Binding | list, s: Shape, span: Span | None) -> None:
         if isinstance(target, A.Binding):
             self.env[target] = s
+            return
+        if s is UNKNOWN:
+            for t in target:
+                self.bind_pattern(t, UNKNOWN, span)
             return
         if not isinstance(s, TupShape) or len(s.items) != len(target):
             self.err(span, f"(tup ...) with {len(target)} names cannot take apart {describe(s)}")
@@ -408,12 +462,13 @@ class Infer:
     def t_NbrSense(self, n: A.NbrSense, ctx: _Ctx) -> A.Node:
         if not ctx.in_hood:
             self.outside(n, f"'{n.what}'")
-        return A.NbrSense(n.what, span=n.span, shape=VEC2 if n.what == "nbr-vec" else NUM)
+        width = table().op(prims.NBR_SENSE[n.what]).effect("fpush", ())
+        return A.NbrSense(n.what, span=n.span, shape=_scalars(width))
 
     def t_Hood(self, n: A.Hood, ctx: _Ctx) -> A.Node:
         inner = _Ctx(True, ctx.fn)
         body = self.vnode(n.body, inner)
-        name = {v: k for k, v in prims.HOODS.items()}[n.kind]
+        name = table().hood(n.kind).spelling
         if n.kind in ("SUM", "INT"):
             self.numbers(body.shape, body.span, f"'{name}'")
         if n.kind in ("ANY", "ALL") and body.shape != NUM:
@@ -447,8 +502,10 @@ def elementwise_shape(a: Shape, b: Shape) -> Shape:
 
 
 def infer_program(prog: Inlined, diag: Diagnostics) -> Typed | None:
+    """The typed program; None after errors (every one found is in diag)."""
     try:
-        return Infer(prog, diag, prog.inliner).run()
+        typed = Infer(prog, diag).run()
     except CompileError as e:
         diag.add(e)
         return None
+    return None if diag else typed

@@ -1,6 +1,8 @@
 """Pass 3, inline: every function call is replaced by the function's body (call by value, one
 `let` per argument), leaving a first-order program. Functions in a call cycle are recursive:
-they stay functions (CallRec), and may not contain nbr, rep or a neighbourhood operation."""
+they stay functions (CallRec), and may not contain nbr, rep or a neighbourhood operation.
+`fold`'s function is applied once, to two variables (Fold.step): the shape pass, which knows
+the tuple's length, copies that body once per element."""
 
 from __future__ import annotations
 
@@ -27,8 +29,7 @@ class RecFunction:
 @dataclass
 class Inlined:
     main: A.Node
-    functions: dict[str, RecFunction]
-    inliner: Inliner  # the shape pass inlines again to unroll fold
+    functions: dict[str, RecFunction]  # by name, what CallRec names
 
 
 def _refs(node: object, out: list[Def]) -> None:
@@ -229,14 +230,32 @@ class Inliner:
         return A.Hood(n.kind, body, key=key, key_binding=kb, span=n.span)
 
     def n_Fold(self, n: A.Fold, env: dict) -> A.Node:
+        assert n.fn is not None
         f = self.node(n.fn, env)
         if not isinstance(f, A.FnVal):
             self.diag.error(n.fn.span, "the first argument of fold must be a function, like +")
             f = A.FnVal("prim", "+", None, span=n.span)
-        return A.Fold(f, self.node(n.init, env), self.node(n.tup, env), span=n.span)
+        init = self.node(n.init, env)
+        if isinstance(init, A.FnVal):
+            self.diag.error(n.init.span, "the initial value of fold must be a value, not a function")
+            init = A.Const(0.0, span=n.init.span)
+        acc, elt = A.Binding("acc", n.span), A.Binding("elt", n.span)
+        step = self.apply(f, [A.Var(acc, span=n.span), A.Var(elt, span=n.span)], n.span)
+        return A.Fold(init, self.node(n.tup, env), step=step, acc=acc, elt=elt, span=n.span)
 
     # ---- calls ----------------------------------------------------------------------------
     def apply(self, f: A.FnVal, args: list[A.Node], span: Span | None) -> A.Node:
+        """The call of f with args, inlined. Calls that nest too deep are reported at the
+        outermost call, which becomes 0, and inlining goes on."""
+        if self.depth == 0:
+            try:
+                return self._call(f, args, span)
+            except CompileError as e:
+                self.diag.add(e)
+                return A.Const(0.0, span=span)
+        return self._call(f, args, span)
+
+    def _call(self, f: A.FnVal, args: list[A.Node], span: Span | None) -> A.Node:
         result = self._apply(f, args, span)
         for b, v in reversed(f.lets or []):
             result = A.Let(b, v, result, span=span)
@@ -336,11 +355,8 @@ class Inliner:
         return A.CallRec(d.name, full, span=span)
 
 
-def inline_program(prog: Expanded, diag: Diagnostics) -> Inlined:
+def inline_program(prog: Expanded, diag: Diagnostics) -> Inlined | None:
+    """The first-order program; None after errors (every one found is in diag)."""
     inl = Inliner(diag, prog.defs, _find_cycles(prog.defs))
-    try:
-        main = inl.node(prog.main, {})
-    except CompileError as e:
-        diag.add(e)
-        main = A.Const(0.0)
-    return Inlined(main, inl.functions, inl)
+    main = inl.node(prog.main, {})
+    return None if diag else Inlined(main, inl.functions)

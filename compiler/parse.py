@@ -1,4 +1,7 @@
-"""Pass 1, parse: source text to S-expressions (lark grammar in protoswarm.lark), with spans."""
+"""Pass 1, parse: source text to S-expressions (lark grammar in protoswarm.lark), with spans.
+
+A syntax error (unbalanced parentheses, a stray character) ends the pass; a bad literal is
+reported and read as 0, so that every bad literal of the file is reported."""
 
 from __future__ import annotations
 
@@ -6,11 +9,10 @@ import re
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
-from pathlib import Path
 
 import lark
 
-from .errors import CompileError, Span
+from .errors import CompileError, Diagnostics, Span
 
 
 @dataclass(frozen=True)
@@ -51,10 +53,7 @@ _NUMBERISH = re.compile(r"[+-]?\.?\d[\d.eE+-]*$")  # looks like a number but may
 
 @cache
 def _parser() -> lark.Lark:
-    try:
-        grammar = (resources.files("protoswarm.compiler") / "protoswarm.lark").read_text()
-    except (ModuleNotFoundError, FileNotFoundError):
-        grammar = (Path(__file__).parent / "protoswarm.lark").read_text()
+    grammar = (resources.files(__package__) / "protoswarm.lark").read_text(encoding="utf-8")
     return lark.Lark(grammar, parser="lalr", propagate_positions=True, maybe_placeholders=False)
 
 
@@ -62,32 +61,37 @@ def _tok_span(file: str, tok: lark.Token) -> Span:
     return Span(file, tok.line, tok.column, tok.end_line or tok.line, tok.end_column or tok.column + 1)
 
 
-def _atom(file: str, tok: lark.Token) -> Atom:
+def _atom(file: str, tok: lark.Token, diag: Diagnostics) -> Atom:
     text = str(tok)
     span = _tok_span(file, tok)
     if _NUMBER.match(text):
         return Atom(float(text), span, text)
     if _NUMBERISH.match(text):
-        raise CompileError(span, f"bad number '{text}'")
+        diag.error(span, f"bad number '{text}'")
+        return Atom(0.0, span, text)
     if text in ("#t", "#f"):
         return Atom(1.0 if text == "#t" else 0.0, span, text)
     if text.startswith("#"):
-        raise CompileError(span, f"unknown literal '{text}' (booleans are #t and #f)")
+        diag.error(span, f"unknown literal '{text}' (booleans are #t and #f)")
+        return Atom(0.0, span, text)
     return Atom(text, span, text)
 
 
-def _convert(file: str, node: lark.Tree | lark.Token) -> SExpr:
+def _convert(file: str, node: lark.Tree | lark.Token, diag: Diagnostics) -> SExpr:
     if isinstance(node, lark.Token):
-        return _atom(file, node)
+        return _atom(file, node, diag)
     if node.data == "quoted":
         tok = node.children[1]
-        atom = _atom(file, tok)
+        before = len(diag.errors)
+        atom = _atom(file, tok, diag)
         if not atom.is_name:
-            raise CompileError(atom.span, f"only names can be quoted, not '{atom.text}'")
+            if len(diag.errors) == before:  # a bad literal is reported once
+                diag.error(atom.span, f"only names can be quoted, not '{atom.text}'")
+            return atom
         q = node.children[0]
         return Quoted(atom.value, Span(file, q.line, q.column, tok.end_line, tok.end_column))  # type: ignore[arg-type]
     lpar, rpar = node.children[0], node.children[-1]
-    items = tuple(_convert(file, c) for c in node.children[1:-1])
+    items = tuple(_convert(file, c, diag) for c in node.children[1:-1])
     return SList(items, Span(file, lpar.line, lpar.column, rpar.end_line, rpar.end_column))
 
 
@@ -119,10 +123,12 @@ def _unbalanced(text: str, file: str) -> CompileError | None:
     return None
 
 
-def parse(text: str, file: str = "<string>") -> list[SExpr]:
+def parse(text: str, file: str, diag: Diagnostics) -> list[SExpr]:
+    """The file's top-level forms; errors go to diag."""
     err = _unbalanced(text, file)
     if err:
-        raise err
+        diag.add(err)
+        return []
     try:
         tree = _parser().parse(text)
     except lark.UnexpectedInput as e:
@@ -136,5 +142,6 @@ def parse(text: str, file: str = "<string>") -> list[SExpr]:
             msg = f"unexpected {str(tok)!r}" if tok else "syntax error"
             if tok is not None and str(tok) == "'":
                 msg = "a quote must be followed by a name"
-        raise CompileError(Span(file, line, col, line, col + 1), msg) from None
-    return [_convert(file, c) for c in tree.children]
+        diag.error(Span(file, line, col, line, col + 1), msg)
+        return []
+    return [_convert(file, c, diag) for c in tree.children]

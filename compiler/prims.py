@@ -1,12 +1,20 @@
-"""The primitives the compiler knows by name: how many arguments each takes and what kind it is.
+"""The primitives the compiler knows by name: what kind each is and how many arguments it takes.
 
-The kind decides how the shape pass types a primitive and how lowering emits it. Pointwise
-functions take their opcode from the VM's table (opcodes.def) through `FN_OF`.
+Every name that is an opcode comes from the VM's table, vm/opcodes.def (read by opcodes.py):
+each FN1 entry is a unary pointwise primitive and each FN2 entry a binary one, under its
+spelling; each HOOD entry is a neighbourhood operation (and `min-hood+` and the like its second
+spelling); a sensor or an actuator takes its opcode, and its width from that opcode's stack
+effect, from the OP entry of its name. What stays here is what opcodes.def cannot say, because
+no opcode holds it: which binary functions are variadic, select or compare (lexicographically
+on tuples), which OP entries a program may name as sensors and actuators, the names that are no
+opcode (tup, elt, 1st, len, pi, ...), and every name's arity.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from .opcodes import table
 
 
 @dataclass(frozen=True)
@@ -14,60 +22,75 @@ class PrimInfo:
     kind: str
     min_args: int
     max_args: int | None  # None: variadic
-    fn: str | None = None  # the opcodes.def function for pointwise kinds
+    op: str | None = None  # the opcodes.def entry: the function (pointwise kinds), sensor or actuator
+    width: int = 1  # a sensor's scalars pushed, an actuator's taken
 
 
-_TABLE: dict[str, PrimInfo] = {}
-
-
-def _add(kind: str, names: str, lo: int, hi: int | None, fns: str | None = None) -> None:
-    fn_names = fns.split() if fns else [None] * len(names.split())
-    for name, fn in zip(names.split(), fn_names):
-        _TABLE[name] = PrimInfo(kind, lo, hi, fn)
-
-
-# elementwise arithmetic, variadic; on tuples elementwise with broadcasting and zero padding
-_add("arith", "+ - * /", 0, None, "ADD SUB MUL DIV")
-# select by (lexicographic) order
-_add("minmax", "min max", 1, None, "MIN MAX")
-# comparisons: lexicographic on tuples, 0 or 1
-_add("compare", "< <= > >= =", 2, 2, "LT LE GT GE EQ")
-_add("logic", "and or", 0, None, "AND OR")
-_add("pointwise1", "not", 1, 1, "NOT")
-_add("pointwise1", "neg abs floor ceil round sqrt exp log log10 sin cos tan asin acos atan "
-     "sinh cosh tanh asinh acosh atanh", 1, 1,
-     "NEG ABS FLOOR CEIL ROUND SQRT EXP LOG LOG10 SIN COS TAN ASIN ACOS ATAN "
-     "SINH COSH TANH ASINH ACOSH ATANH")
-_add("pointwise2", "pow atan2 mod rem logn", 2, 2, "POW ATAN2 MOD REM LOGN")
-_add("constant", "pi e inf", 0, 0)
-_add("tup", "tup", 0, None)
-_add("nul-tup", "nul-tup", 0, 0)
-_add("elt", "elt", 2, 2)
-_add("nth", "1st 2nd 3rd", 1, 1)
-_add("len", "len", 1, 1)
-_add("find", "find", 2, 2)
-_add("assoc", "assoc", 2, 2)
-_add("sense", "id dt comm-range light button bump coord", 0, 0)
-_add("actuate", "mov rgb red green blue", 1, 1)
-_add("rnd", "rnd", 2, 2)
-_add("probe", "probe", 2, 2)
-_add("all", "all", 1, None)
-
-# names with another spelling
-ALIASES = {"min-hood+": "min-hood", "max-hood+": "max-hood", "sum-hood+": "sum-hood",
-           "int-hood+": "int-hood", "any-hood+": "any-hood", "all-hood+": "all-hood"}
-
-HOODS = {"min-hood": "MIN", "max-hood": "MAX", "sum-hood": "SUM", "int-hood": "INT",
-         "any-hood": "ANY", "all-hood": "ALL"}
-
-SENSE_OPS = {"id": "ID", "dt": "DT", "comm-range": "COMMRANGE", "light": "LIGHT", "button": "BUTTON",
-             "bump": "BUMP", "coord": "COORD"}
-ACTUATE_OPS = {"mov": ("MOV", 2), "rgb": ("RGB", 3), "red": ("RED", 1), "green": ("GREEN", 1),
-               "blue": ("BLUE", 1)}
+# FN2 functions with a rule of their own; every other FN2 is "pointwise2", every FN1 "pointwise1"
+_FN2_KINDS = {
+    "+ - * /": ("arith", 0, None),  # variadic; on tuples elementwise, broadcasting and zero padding
+    "min max": ("minmax", 1, None),  # select by (lexicographic) order
+    "< <= > >= =": ("compare", 2, 2),  # lexicographic on tuples, 0 or 1
+    "and or": ("logic", 0, None),
+}
+# OP entries a program names: the opcode is the name upper-cased without hyphens (comm-range: COMMRANGE)
+SENSORS = "id dt comm-range light button bump coord"
+ACTUATORS = "mov rgb red green blue"
+# names that are no opcode
+_OTHERS = [
+    ("constant", "pi e inf", 0, 0),
+    ("tup", "tup", 0, None),
+    ("nul-tup", "nul-tup", 0, 0),
+    ("elt", "elt", 2, 2),
+    ("nth", "1st 2nd 3rd", 1, 1),
+    ("len", "len", 1, 1),
+    ("find", "find", 2, 2),
+    ("assoc", "assoc", 2, 2),
+    ("rnd", "rnd", 2, 2),
+    ("probe", "probe", 2, 2),
+    ("all", "all", 1, None),
+]
 NTH = {"1st": 0, "2nd": 1, "3rd": 2}
+# the neighbour sensors are special forms (no arguments, only inside a neighbourhood operation)
+NBR_SENSE = {"nbr-range": "FRANGE", "nbr-vec": "FVEC", "nbr-lag": "FLAG"}
+
+
+def _opcode_of(name: str) -> str:
+    op = name.upper().replace("-", "")
+    if op not in {o.name for o in table().opcodes}:
+        raise ValueError(f"prims.py: '{name}' has no opcode {op} in opcodes.def")
+    return op
+
+
+def _build() -> dict[str, PrimInfo]:
+    t = table()
+    out: dict[str, PrimInfo] = {}
+    rules = {s: rule for spellings, rule in _FN2_KINDS.items() for s in spellings.split()}
+    for f in t.functions:
+        kind, lo, hi = ("pointwise1", 1, 1) if f.arity == 1 else rules.pop(f.spelling, ("pointwise2", 2, 2))
+        out[f.spelling] = PrimInfo(kind, lo, hi, f.name)
+    if rules:
+        raise ValueError(f"prims.py: no opcodes.def function spells {' '.join(rules)}")
+    for name in SENSORS.split():
+        op = _opcode_of(name)
+        out[name] = PrimInfo("sense", 0, 0, op, t.op(op).effect("push", ()))
+    for name in ACTUATORS.split():
+        op = _opcode_of(name)
+        out[name] = PrimInfo("actuate", 1, 1, op, t.op(op).effect("pop", ()))
+    for kind, names, lo, hi in _OTHERS:
+        for name in names.split():
+            out[name] = PrimInfo(kind, lo, hi)
+    return out
+
+
+_TABLE = _build()
+
+# neighbourhood operations: spelling -> fold kind (the HOOD entry's name), and their second spellings
+HOODS = {h.spelling: h.name for h in table().hoods}
+ALIASES = {f"{spelling}+": spelling for spelling in HOODS}
 
 SPECIAL_FORMS = ("def", "fun", "let", "let*", "rep", "once", "if", "mux", "nbr", "while", "loop", "wait",
-                 "nbr-range", "nbr-vec", "nbr-lag", "fold", *HOODS, *ALIASES)
+                 *NBR_SENSE, "fold", *HOODS, *ALIASES)
 
 
 def info(name: str) -> PrimInfo | None:

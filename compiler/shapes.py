@@ -1,6 +1,7 @@
 """Static shapes: every expression is a number, a symbol, a tuple of shapes, or a finite stream.
 
-A shape's width is how many float32 scalars it flattens to, which is all the VM ever sees.
+A shape's width is how many float32 scalars it flattens to, which is all the VM ever sees;
+pair_components says which scalars of two shapes an elementwise operation pairs.
 """
 
 from __future__ import annotations
@@ -94,10 +95,35 @@ def to_json(s: Shape) -> object:
     raise TypeError(s)
 
 
-def components(s: Shape) -> list[Shape]:
-    """The scalar shapes a shape flattens to, in order."""
-    if isinstance(s, TupShape):
-        return [c for item in s.items for c in components(item)]
-    if isinstance(s, StreamShape):
-        return [NUM, *components(s.value)]
-    return [s]
+def pair_components(sa, sb, flat: bool = False) -> list[tuple[int | None, int | None]]:
+    """For an elementwise op: which component of a and of b makes each result component.
+
+    Numbers broadcast over tuples; a shorter tuple is padded with zeros (None)."""
+    if flat:
+        na, nb = sa.width, sb.width
+        if na == 1 and nb > 1 and not isinstance(sa, TupShape):
+            return [(0, i) for i in range(nb)]
+        if nb == 1 and na > 1 and not isinstance(sb, TupShape):
+            return [(i, 0) for i in range(na)]
+        return [(i if i < na else None, i if i < nb else None) for i in range(max(na, nb))]
+    out: list[tuple[int | None, int | None]] = []
+
+    def walk(a, b, oa: int | None, ob: int | None) -> None:
+        if isinstance(a, TupShape) and isinstance(b, TupShape):
+            for i in range(max(len(a.items), len(b.items))):
+                ai = a.items[i] if i < len(a.items) else None
+                bi = b.items[i] if i < len(b.items) else None
+                walk(ai if ai is not None else NUM, bi if bi is not None else NUM,
+                     None if ai is None or oa is None else oa + a.offset(i),
+                     None if bi is None or ob is None else ob + b.offset(i))
+        elif isinstance(a, TupShape):
+            for i, item in enumerate(a.items):
+                walk(item, b, None if oa is None else oa + a.offset(i), ob)
+        elif isinstance(b, TupShape):
+            for i, item in enumerate(b.items):
+                walk(a, item, oa, None if ob is None else ob + b.offset(i))
+        else:
+            out.append((oa, ob))
+
+    walk(sa, sb, 0, 0)
+    return out

@@ -1,6 +1,6 @@
-"""Between infer and lower: substitute each pure value bound by `let` (or by inlining a call)
-and used once at its use, so `(distance-to (= (id) 0))` needs no stack slot for its argument;
-then fold constant arithmetic.
+"""Pass 5, simplify: substitute each pure value bound by `let` (or by inlining a call) and used
+once at its use, so `(distance-to (= (id) 0))` needs no stack slot for its argument; then fold
+constant arithmetic.
 
 Only pure values move: no state, no neighbours, no effects, no randomness, so evaluating them
 later, or not at all in an untaken branch, changes nothing. Only operations that IEEE-754
@@ -14,8 +14,8 @@ import math
 import numpy as np
 
 from . import ast as A
-from .lower import _children, _pure
 from .shapes import NUM
+from .walk import children, pure, replace_children
 
 
 def _f32_min(a: np.float32, b: np.float32) -> np.float32:  # ps_min: a NaN loses
@@ -57,7 +57,7 @@ def _fold(n: A.Node) -> A.Node:
 def _count(n: A.Node, counts: dict[A.Binding, int]) -> None:
     if isinstance(n, A.Var):
         counts[n.binding] = counts.get(n.binding, 0) + 1
-    for c in _children(n):
+    for c in children(n):
         _count(c, counts)
 
 
@@ -67,17 +67,10 @@ def _rewrite(n: A.Node, subst: dict[A.Binding, A.Node], counts: dict[A.Binding, 
     if isinstance(n, A.Let):
         value = _rewrite(n.value, subst, counts)
         n.value = value
-        if counts.get(n.binding, 0) == 1 and _pure(value) and not isinstance(value, A.Var):
+        if counts.get(n.binding, 0) == 1 and pure(value) and not isinstance(value, A.Var):
             subst[n.binding] = value
             return _rewrite(n.body, subst, counts)
-    for k, v in vars(n).items():
-        if k in ("span", "shape", "instance"):
-            continue
-        if isinstance(v, list):
-            setattr(n, k, [_rewrite(x, subst, counts) if isinstance(x, A.Node) and not isinstance(x, A.FnVal)
-                           else x for x in v])
-        elif isinstance(v, A.Node) and not isinstance(v, A.FnVal):
-            setattr(n, k, _rewrite(v, subst, counts))
+    replace_children(n, lambda c: _rewrite(c, subst, counts))
     return _fold(n)
 
 

@@ -1,16 +1,21 @@
-"""The compiler's own promises: compact output, strip, hashes, listings, the psc command."""
+"""The compiler's own promises: compact output, strip, hashes, listings, the psc command, and
+its shape: passes apart, primitives from the opcode table, no compiler loaded to read bytecode."""
 
 from __future__ import annotations
 
+import ast
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from protoswarm.compiler import CompileErrors, compile_source
+from protoswarm.compiler import CompileErrors, compile_source, prims
 from protoswarm.compiler.bytecode import Bytecode, BytecodeError
 from protoswarm.compiler.disasm import instructions, listing
+from protoswarm.compiler.opcodes import table
+
+COMPILER = Path(__file__).resolve().parent.parent / "compiler"
 
 PSC = [sys.executable, "-m", "protoswarm.compiler.psc"]
 
@@ -109,3 +114,41 @@ def test_psc_errors_exit_1_without_traceback(tmp_path):
     r = run_psc("disasm", str(tmp_path / "junk.psb"))
     assert r.returncode == 1 and "Traceback" not in r.stderr
     assert run_psc("frobnicate").returncode == 2
+
+
+def _modules_after(code: str) -> set[str]:
+    """The lark and protoswarm.compiler.* modules a fresh interpreter holds after `code`."""
+    show = "import sys; print(' '.join(m for m in sys.modules if m == 'lark' or m.startswith('protoswarm.compiler.')))"
+    r = subprocess.run([sys.executable, "-c", f"{code}\n{show}"], capture_output=True, text=True, check=True)
+    return set(r.stdout.split())
+
+
+def test_importing_protoswarm_loads_no_compiler():
+    """bindings/__init__.py's promise: the VM, the simulator and bytecode need no lark."""
+    loaded = _modules_after("import protoswarm; protoswarm.Program; protoswarm.Swarm")
+    assert loaded == {"protoswarm.compiler.bytecode", "protoswarm.compiler.errors", "protoswarm.compiler.opcodes"}
+    assert "lark" in _modules_after("import protoswarm; protoswarm.compile('1')")  # the control
+
+
+def test_no_module_imports_another_ones_private_names():
+    """Passes share walkers through walk.py (and the like), never another pass's _helpers."""
+    for path in sorted(COMPILER.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                private = [a.name for a in node.names if a.name.startswith("_")]
+                assert not private, f"{path.name} imports {private} from .{node.module}"
+
+
+def test_primitives_come_from_the_opcode_table():
+    t = table()
+    for f in t.functions:  # every FN1/FN2 entry is a primitive under its spelling
+        info = prims.info(f.spelling)
+        assert info is not None and info.op == f.name, f
+        assert info.kind.startswith("pointwise") or info.kind in ("arith", "minmax", "compare", "logic")
+    assert prims.HOODS == {h.spelling: h.name for h in t.hoods}
+    assert all(prims.ALIASES[s + "+"] == s for s in prims.HOODS)
+    for name in prims.SENSORS.split() + prims.ACTUATORS.split():
+        info = prims.info(name)
+        op = t.op(info.op)
+        assert info.width == op.effect("push" if info.kind == "sense" else "pop", ()), name
+    assert prims.info("coord").width == 2 and prims.info("rgb").width == 3

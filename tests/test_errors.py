@@ -87,6 +87,40 @@ def test_every_error_is_reported_and_counted(tmp_path: Path) -> None:
     assert r.stderr.splitlines()[-1] == "3 errors"
 
 
+# Two independent errors that one pass finds: each pass reports both, with file:line:col.
+PASSES = {
+    "parse": ("(+ 1 #q\n   2..3)", [(1, 6, "unknown literal '#q'"), (2, 4, "bad number '2..3'")]),
+    "expand": ("(+ a\n   (* 2 b))", [(1, 4, "unknown name 'a'"), (2, 9, "unknown name 'b'")]),
+    "inline": ("(def f (g) (g g))\n(tup (f f) (1 2))",
+               [(1, 12, "calls nest more than 64 deep while inlining (f -> f"),
+                (2, 13, "this is not a function, so it cannot be called")]),
+    "infer": ("(tup (elt (tup 1 2) 5)\n     (mov 1))",
+              [(1, 21, "index 5 is out of range"), (2, 11, "'mov' takes a 2-tuple (tup number number), not a number")]),
+    "lower": ("(tup (min-hood (rep x 0 (+ x (nbr 1))))\n     (max-hood (rnd 0 (nbr 1))))",
+              [(1, 16, "a rep inside a neighbourhood operation cannot depend on the neighbours"),
+               (2, 16, "'rnd' cannot be applied to a neighbour field here")]),
+}
+
+
+@pytest.mark.parametrize("stage", sorted(PASSES))
+def test_each_pass_reports_every_error(tmp_path: Path, stage: str) -> None:
+    src, want = PASSES[stage]
+    r = compile_text(tmp_path, src)
+    assert_clean_failure(r)
+    heads = [ln for ln in r.stderr.splitlines() if ": error: " in ln]
+    for (line, col, text), head in zip(want, heads):
+        assert head.startswith(f"prog.proto:{line}:{col}: error: ") and text in head, r.stderr
+    assert len(heads) == len(want) and r.stderr.splitlines()[-1] == f"{len(want)} errors", r.stderr
+
+
+def test_an_error_does_not_bring_its_consequences(tmp_path: Path) -> None:
+    """x's shape is unknown after the first error: using it is not a second one."""
+    r = compile_text(tmp_path, "(let ((x (elt (tup 1) 5)))\n  (tup (mov x) (+ x 1) (if x 1 2)))")
+    assert_clean_failure(r)
+    assert "prog.proto:1:23: error: index 5 is out of range" in r.stderr
+    assert r.stderr.splitlines()[-1] == "1 error", r.stderr
+
+
 def test_empty_file(tmp_path: Path) -> None:
     r = compile_text(tmp_path, "")
     assert_clean_failure(r)

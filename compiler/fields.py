@@ -1,0 +1,312 @@
+"""Part of pass 6, lower: a neighbourhood operation becomes a field section.
+
+Everything in its body that does not depend on a neighbour is evaluated first, on S, by the
+scalar code generator ("hoisted"), and so are the values `nbr` exports; then the section,
+between FBEGIN (or FBEGINIF, inside a branch that owns a domain) and the fold, computes one
+float per neighbour on F and folds them into the result. Sections never nest: a neighbourhood
+operation inside another's body does not depend on the neighbours, so it is hoisted too.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from . import ast as A
+from . import prims
+from .asm import Ins
+from .errors import CompileError
+from .opcodes import table
+from .shapes import NUM, TupShape, pair_components
+from .slots import MAX_SLOT, Loc, TooMany
+from .walk import children
+
+if TYPE_CHECKING:
+    from .lower import FnGen
+
+_ZERO = A.Const(0.0, shape=NUM)
+
+
+def lower_hood(gen: FnGen, n: A.Hood) -> None:
+    """Lower the neighbourhood operation n in place of gen's next value: its hoisted code, then
+    its field section."""
+    w = n.shape.width  # type: ignore[union-attr]
+    sec = FieldSection(gen, gen.slots.new_hood())
+    bad = mark_fields(n.body, set(), sec.fieldy)
+    if n.key is not None:
+        assert n.key_binding is not None
+        bad += mark_fields(n.key, {n.key_binding}, sec.fieldy)
+    if bad:
+        for e in bad:
+            gen.diag.add(e)
+        gen.sp += w  # as if its value were pushed: no code is made once there are errors
+        return
+    kind = table().hood(n.kind).kind
+    outer, gen.out = gen.out, []  # gen.out collects the hoisted code
+    sp0 = gen.sp
+    try:
+        sec.fgen(n.body)
+        if n.key is not None:
+            gen.env[n.key_binding] = Loc("F", 0, w, hood=sec.uid)  # type: ignore[index]
+            sec.fgen(n.key)
+            fold = Ins("FOLDKEY", (kind, n.key.shape.width, w), gen.pos)  # type: ignore[union-attr]
+        elif w == 1:
+            fold = Ins("FOLD", (kind,), gen.pos)
+        else:
+            fold = Ins("FOLDN", (kind, w), gen.pos)
+    finally:
+        hoisted_code, gen.out = gen.out, outer
+    hoisted = gen.sp - sp0
+    gen.out.extend(hoisted_code)
+    gen.out.append(Ins("FBEGIN", (), gen.pos) if gen.domain is None else Ins("FBEGINIF", (gen.domain,), gen.pos))
+    gen.out.extend(sec.code)
+    gen.out.append(fold)
+    gen.sp += w
+    gen.slide(w, hoisted)
+
+
+def mark_fields(n: A.Node, fieldvars: set, out: dict[int, bool]) -> list[CompileError]:
+    """Record in `out`, for each node of a neighbourhood body, whether it differs per neighbour;
+    return the errors: state that would depend on the neighbours."""
+    bad: list[CompileError] = []
+    _mark(n, fieldvars, out, bad)
+    return bad
+
+
+def _mark(n: A.Node, fieldvars: set, out: dict[int, bool], bad: list[CompileError]) -> bool:
+    if isinstance(n, A.Nbr):
+        _mark(n.value, set(), {}, bad)
+        r = True
+    elif isinstance(n, A.NbrSense):
+        r = True
+    elif isinstance(n, A.Var):
+        r = n.binding in fieldvars
+    elif isinstance(n, A.Hood):
+        r = False
+    elif isinstance(n, A.Let):
+        fv = _mark(n.value, fieldvars, out, bad)
+        r = _mark(n.body, fieldvars | {n.binding} if fv else fieldvars, out, bad)
+    elif isinstance(n, A.Rep):
+        if _mark(n.init, fieldvars, out, bad) or _mark(n.update, fieldvars, out, bad):
+            bad.append(CompileError(n.span, "a rep inside a neighbourhood operation cannot depend on the neighbours"))
+        r = False
+    else:
+        r = False
+        for c in children(n):
+            r = _mark(c, fieldvars, out, bad) or r
+        if r and isinstance(n, A.Loop):
+            bad.append(CompileError(n.span, "a loop cannot depend on the neighbours"))
+    out[id(n)] = r
+    return r
+
+
+class FieldSection:
+    """The field code of one neighbourhood operation; gen, the function's scalar code
+    generator, evaluates what is hoisted out of it."""
+
+    def __init__(self, gen: FnGen, uid: int):
+        self.gen = gen
+        self.uid = uid
+        self.code: list = []
+        self.fsp = 0  # F depth
+        self.fieldy: dict[int, bool] = {}  # node id: does it differ per neighbour?
+        self.hoisted: dict[int, Loc] = {}  # node id: where its hoisted value is on S
+
+    def emit(self, op: str, *args: int) -> None:
+        self.code.append(Ins(op, tuple(args), self.gen.pos))
+        o = table().op(op)
+        self.fsp += o.effect("fpush", args) - o.effect("fpop", args)
+        if self.fsp > MAX_SLOT:
+            raise TooMany(None, "a neighbourhood expression is too wide for the VM (over 256 fields)")
+
+    def hoist(self, n: A.Node) -> Loc:
+        """Evaluate a neighbour-independent value before the field section (once)."""
+        loc = self.gen.simple_loc(n)
+        if loc is not None and loc.kind == "S":
+            return loc
+        if id(n) not in self.hoisted:
+            pos = self.gen.sp
+            self.gen.gen(n)
+            self.hoisted[id(n)] = Loc("S", pos, n.shape.width)  # type: ignore[union-attr]
+        return self.hoisted[id(n)]
+
+    def scalar(self, loc: Loc, i: int) -> None:
+        """Push a field equal everywhere to component i of a hoisted value."""
+        if loc.pos + i >= MAX_SLOT:
+            raise TooMany(None, "too many local values in one function for the VM (over 256)")
+        self.emit("FSCALAR", loc.pos + i)
+
+    def zero(self) -> None:
+        self.scalar(self.hoist(_ZERO), 0)
+
+    def fgen(self, n: A.Node) -> None:
+        """Push n's components as fields. An error is reported and the section goes on as if
+        n's fields were pushed, to find more."""
+        saved = self.gen.pos
+        if n.span is not None:
+            self.gen.pos = (n.span.file, n.span.line, n.span.col)
+        start = self.fsp
+        try:
+            if not self.fieldy.get(id(n), False):
+                loc = self.hoist(n)
+                for i in range(n.shape.width):  # type: ignore[union-attr]
+                    self.scalar(loc, i)
+            else:
+                m = getattr(self, "f_" + type(n).__name__, None)
+                if m is None:
+                    raise CompileError(n.span, "this cannot be computed for each neighbour; "
+                                       "move it outside the neighbourhood operation")
+                m(n)
+        except TooMany:
+            raise
+        except CompileError as e:
+            self.gen.diag.add(e)
+            self.fsp = start + n.shape.width  # type: ignore[union-attr]
+        assert self.fsp == start + n.shape.width, (type(n).__name__, self.fsp, start)  # type: ignore[union-attr]
+        self.gen.pos = saved
+
+    def components(self, n: A.Node) -> int:
+        """Push n as fields and return the F position of its first component."""
+        pos = self.fsp
+        self.fgen(n)
+        return pos
+
+    def f_Nbr(self, n: A.Nbr) -> None:
+        gen = self.gen
+        w = n.shape.width  # type: ignore[union-attr]
+        slot = gen.slots.alloc("export", w, n.span)
+        loc = gen.simple_loc(n.value)
+        if loc is not None and loc.kind == "REP":
+            # (nbr x) of a rep variable sends x as the round leaves it: its new state
+            gen.slots.mirrors += [(slot + i, loc.pos + i) for i in range(w)]
+            for i in range(w):
+                self.emit("FNBR", slot + i)
+            return
+        gen.gen(n.value)
+        gen.emit("EXPORT", slot) if w == 1 else gen.emit("EXPORTN", slot, w) if w else None
+        for i in range(w):
+            self.emit("FNBR", slot + i)
+
+    def f_NbrSense(self, n: A.NbrSense) -> None:
+        self.emit(prims.NBR_SENSE[n.what])
+
+    def f_Var(self, n: A.Var) -> None:
+        loc = self.gen.env[n.binding]
+        if loc.kind != "F" or loc.hood != self.uid:
+            raise CompileError(n.span, "a neighbour field of one neighbourhood operation cannot be used "
+                               "inside another")
+        for i in range(n.shape.width):  # type: ignore[union-attr]
+            self.emit("FLOCAL", loc.pos + i)
+
+    def f_Tup(self, n: A.Tup) -> None:
+        for x in n.items:
+            self.fgen(x)
+
+    def f_Let(self, n: A.Let) -> None:
+        env = self.gen.env
+        outer = env.get(n.binding)
+        if self.fieldy.get(id(n.value), False):
+            pos = self.fsp
+            self.fgen(n.value)
+            w = n.value.shape.width  # type: ignore[union-attr]
+            env[n.binding] = Loc("F", pos, w, hood=self.uid)
+            self.fgen(n.body)
+            if w:
+                self.emit("FSLIDE", n.body.shape.width, w)  # type: ignore[union-attr]
+        else:
+            env[n.binding] = self.hoist(n.value)
+            self.fgen(n.body)
+        if outer is not None:
+            env[n.binding] = outer
+
+    def f_Prim(self, n: A.Prim) -> None:
+        info = prims.info(n.name)
+        assert info is not None
+        if info.kind in ("arith", "pointwise2", "logic") or (info.kind in ("compare", "minmax")
+                                                              and n.args[0].shape.width == 1
+                                                              and n.args[1].shape.width == 1):
+            a, b = n.args
+            fid = table().function(info.op).fid  # type: ignore[arg-type]
+            if a.shape.width == 1 and b.shape.width == 1:  # type: ignore[union-attr]
+                self.fgen(a)
+                self.fgen(b)
+                self.emit("FBIN", fid)
+                return
+            pa, pb = self.components(a), self.components(b)
+            base = self.fsp
+            for ia, ib in pair_components(a.shape, b.shape):
+                self.emit("FLOCAL", pa + ia) if ia is not None else self.zero()
+                self.emit("FLOCAL", pb + ib) if ib is not None else self.zero()
+                self.emit("FBIN", fid)
+            self.emit("FSLIDE", self.fsp - base, base - pa)
+            return
+        if info.kind == "pointwise1":
+            fid = table().function(info.op).fid  # type: ignore[arg-type]
+            w = n.shape.width  # type: ignore[union-attr]
+            if w == 1:
+                self.fgen(n.args[0])
+                self.emit("FUN", fid)
+                return
+            p = self.components(n.args[0])
+            for i in range(w):
+                self.emit("FLOCAL", p + i)
+                self.emit("FUN", fid)
+            self.emit("FSLIDE", w, w)
+            return
+        if info.kind == "elt" and isinstance(n.args[1], A.Const):
+            t = n.args[0]
+            ts: TupShape = t.shape  # type: ignore[assignment]
+            off, w = ts.offset(int(n.args[1].value)), n.shape.width  # type: ignore[union-attr]
+            loc = self.gen.env.get(t.binding) if isinstance(t, A.Var) else None
+            if loc is not None and loc.kind == "F" and loc.hood == self.uid:
+                for i in range(w):
+                    self.emit("FLOCAL", loc.pos + off + i)
+                return
+            self.fgen(t)
+            if ts.width - off - w:
+                self.emit("FSLIDE", 0, ts.width - off - w)
+            if off:
+                self.emit("FSLIDE", w, off)
+            return
+        if info.kind == "all":
+            base = self.fsp
+            for a in n.args:
+                self.fgen(a)
+            w = n.shape.width  # type: ignore[union-attr]
+            if self.fsp - base - w:
+                self.emit("FSLIDE", w, self.fsp - base - w)
+            return
+        raise CompileError(n.span, f"'{n.name}' cannot be applied to a neighbour field here; "
+                           "compute it outside the neighbourhood operation")
+
+    def mux(self, c: A.Node, a: A.Node, b: A.Node, w: int) -> None:
+        if w == 1:
+            self.fgen(c)
+            self.fgen(a)
+            self.fgen(b)
+            self.emit("FMUX")
+            return
+        pc, pa, pb = self.components(c), self.components(a), self.components(b)
+        for i in range(w):
+            self.emit("FLOCAL", pc)
+            self.emit("FLOCAL", pa + i)
+            self.emit("FLOCAL", pb + i)
+            self.emit("FMUX")
+        self.emit("FSLIDE", w, 1 + 2 * w)
+
+    def f_If(self, n: A.If) -> None:  # per neighbour both sides are computed: they are pure
+        self.mux(n.cond, n.then, n.orelse, n.shape.width)  # type: ignore[union-attr]
+
+    def f_Mux(self, n: A.Mux) -> None:
+        self.mux(n.cond, n.then, n.orelse, n.shape.width)  # type: ignore[union-attr]
+
+    def f_MakeStream(self, n: A.MakeStream) -> None:
+        self.fgen(n.active)
+        self.fgen(n.value)
+
+    def f_StreamPart(self, n: A.StreamPart) -> None:
+        w = n.stream.shape.value.width  # type: ignore[union-attr]
+        self.fgen(n.stream)
+        if n.part == "value":
+            self.emit("FSLIDE", w, 1)
+        else:
+            self.emit("FSLIDE", 0, w)

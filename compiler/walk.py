@@ -1,0 +1,92 @@
+"""Walks over the core AST that several passes share (no pass of its own): a node's
+sub-expressions, whether a tree is pure or holds a neighbourhood operation, and the copy of a
+first-order tree with fresh variables that unrolling `fold` needs.
+
+Function values (FnVal) are data, not sub-expressions: nothing here walks into them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+from . import ast as A
+from . import prims
+
+_NOT_CHILDREN = ("span", "shape", "instance")
+# the fields of a node that bind variables (in the node's other fields)
+_BINDERS: dict[type, tuple[str, ...]] = {A.Let: ("binding",), A.Rep: ("target",), A.Hood: ("key_binding",),
+                                         A.Fold: ("acc", "elt")}
+_EFFECTS = ("actuate", "probe", "rnd")  # primitive kinds that act, show or draw
+
+
+def children(n: A.Node) -> list[A.Node]:
+    """n's sub-expressions, in field order."""
+    out: list[A.Node] = []
+    for k, v in vars(n).items():
+        if k in _NOT_CHILDREN:
+            continue
+        for x in v if isinstance(v, list) else [v]:
+            if isinstance(x, A.Node) and not isinstance(x, A.FnVal):
+                out.append(x)
+    return out
+
+
+def replace_children(n: A.Node, f: Callable[[A.Node], A.Node]) -> None:
+    """Replace, in place, each sub-expression c of n by f(c)."""
+    for k, v in vars(n).items():
+        if k in _NOT_CHILDREN:
+            continue
+        if isinstance(v, list):
+            setattr(n, k, [f(x) if isinstance(x, A.Node) and not isinstance(x, A.FnVal) else x for x in v])
+        elif isinstance(v, A.Node) and not isinstance(v, A.FnVal):
+            setattr(n, k, f(v))
+
+
+def pure(n: A.Node) -> bool:
+    """No effects and no state: safe to skip or to compute in another order."""
+    if isinstance(n, (A.Rep, A.Hood, A.Nbr, A.Loop, A.CallRec, A.If)):
+        return False
+    if isinstance(n, A.Prim) and prims.info(n.name).kind in _EFFECTS:  # type: ignore[union-attr]
+        return False
+    return all(pure(c) for c in children(n))
+
+
+def contains_hood(n: A.Node, memo: dict[int, bool]) -> bool:
+    """Whether n holds a neighbourhood operation; `memo` (by node id) keeps repeated asks linear."""
+    if id(n) in memo:
+        return memo[id(n)]
+    r = isinstance(n, A.Hood) or any(contains_hood(c, memo) for c in children(n))
+    memo[id(n)] = r
+    return r
+
+
+def instantiate(n: A.Node, values: dict[A.Binding, A.Node]) -> A.Node:
+    """A copy of the first-order tree n (after inline) in which each variable of `values` is
+    replaced by its node and each variable n binds is a fresh one, so that the copies can sit
+    side by side in one program: what inlining a call's body once more would give."""
+    fresh: dict[A.Binding, A.Binding] = {}
+
+    def bind(t: A.Binding | list) -> A.Binding | list:
+        if isinstance(t, list):
+            return [bind(x) for x in t]
+        fresh[t] = A.Binding(t.name, t.span)
+        return fresh[t]
+
+    def copy(n: A.Node) -> A.Node:
+        if isinstance(n, A.Var):
+            return values[n.binding] if n.binding in values else A.Var(fresh.get(n.binding, n.binding), span=n.span)
+        if isinstance(n, A.FnVal):
+            return n
+        # binders first: a Hood's key_binding is named in its key, a field before it
+        changed = {k: bind(getattr(n, k)) for k in _BINDERS.get(type(n), ()) if getattr(n, k) is not None}
+        for k, v in vars(n).items():
+            if k in _NOT_CHILDREN or k in changed:
+                continue
+            if isinstance(v, list):
+                changed[k] = [copy(x) if isinstance(x, A.Node) else x for x in v]
+            elif isinstance(v, A.Node):
+                changed[k] = copy(v)
+        return replace(n, **changed)
+
+    return copy(n)
