@@ -7,11 +7,10 @@ import difflib
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
-from pathlib import Path
 
 from . import ast as A
 from . import prims
-from .errors import CompileError, Diagnostics, Span
+from .errors import Diagnostics, Span
 from .parse import Atom, Quoted, SExpr, SList, parse
 
 
@@ -21,10 +20,10 @@ class Def:
     lam: A.Lambda | None
     span: Span
     origin: str  # "user" or "library"
-    form: SList | None = None
+    form: SList  # (def name (params ...) body ...)
 
     def arity(self) -> tuple[int, int]:
-        params = self.form.items[2].items if self.form and isinstance(self.form.items[2], SList) else ()
+        params = self.form.items[2].items if isinstance(self.form.items[2], SList) else ()
         required = sum(1 for p in params if not isinstance(p, SList))
         return required, len(params)
 
@@ -90,12 +89,14 @@ class _Expander:
         return None
 
     def body(self, forms: tuple[SExpr, ...], scope: _Scope, span: Span) -> A.Node:
+        """The body of a fun, def or let: one form or more (each caller checks there is one)."""
         nodes = [self.expr(f, scope) for f in forms]
-        if not nodes:
-            return self.fail(span, "missing body")
         return nodes[0] if len(nodes) == 1 else A.Prim("all", nodes, span=span)
 
     def params(self, sx: SExpr, scope: _Scope, what: str) -> list[A.Param]:
+        """Bind the parameters in `scope`, the function's own; defaults see the scope around it."""
+        outer = scope.parent
+        assert outer is not None
         if not isinstance(sx, SList):
             self.diag.error(sx.span, f"expected a parameter list for {what}, like (x y)")
             return []
@@ -105,7 +106,7 @@ class _Expander:
             default = None
             if isinstance(p, SList) and len(p.items) == 2:
                 name = self.name_of(p.items[0], "a parameter")
-                default = self.expr(p.items[1], scope.parent or scope)
+                default = self.expr(p.items[1], outer)
             else:
                 name = self.name_of(p, "a parameter")
             if name is None:
@@ -158,8 +159,6 @@ class _Expander:
                 if not self.check_arity(sx, head, info.min_args, info.max_args):
                     return A.Const(0.0, span=sx.span)
                 return A.Prim(head, [self.expr(a, scope) for a in sx.items[1:]], span=sx.span)
-            if head == "def":
-                return self.fail(sx.span, "'def' is allowed only at the top level")
             return self.fail(sx.items[0].span, f"unknown function '{head}'{self.suggest(head, scope)}")
         fn = self.expr(sx.items[0], scope)
         return A.Apply(fn, [self.expr(a, scope) for a in sx.items[1:]], span=sx.span)
@@ -174,8 +173,6 @@ class _Expander:
             return A.Prim(name, [], span=span)
         if prims.info(name) is not None:
             return A.PrimRef(name, span=span)
-        if name in ("#t", "#f"):
-            return A.Const(1.0 if name == "#t" else 0.0, span=span)
         return self.fail(span, f"unknown name '{name}'{self.suggest(name, scope)}")
 
     def call_def(self, sx: SList, d: Def, scope: _Scope) -> A.Node:
@@ -270,14 +267,15 @@ class _Expander:
         return A.Nbr(self.expr(sx.items[1], scope), span=sx.span)
 
     def _nbr_sense(self, sx: SList, scope: _Scope) -> A.Node:
-        if not self.check_arity(sx, sx.head_name() or "", 0, 0):
+        if not self.check_arity(sx, str(sx.head_name()), 0, 0):
             return A.Const(0.0, span=sx.span)
         return A.NbrSense(sx.head_name(), span=sx.span)  # type: ignore[arg-type]
 
     form_nbr_range = form_nbr_vec = form_nbr_lag = _nbr_sense
 
     def _hood(self, sx: SList, scope: _Scope) -> A.Node:
-        head = prims.ALIASES.get(sx.head_name() or "", sx.head_name() or "")
+        head = str(sx.head_name())
+        head = prims.ALIASES.get(head, head)
         kind = prims.HOODS[head]
         keyed = kind in ("MIN", "MAX")
         if not self.check_arity(sx, head, 1, 2 if keyed else 1):
@@ -344,7 +342,7 @@ def _collect_defs(forms: list[SExpr], origin: str, diag: Diagnostics) -> tuple[d
                 diag.error(f.span, "a definition is (def name (params ...) body)")
                 continue
             name = f.items[1].value
-            if name in prims.SPECIAL_FORMS or name in ("def", "probe"):
+            if name in (*prims.SPECIAL_FORMS, "probe"):
                 diag.error(f.items[1].span, f"'{name}' is a special form and cannot be redefined")
                 continue
             if name in defs:
@@ -360,25 +358,15 @@ def _collect_defs(forms: list[SExpr], origin: str, diag: Diagnostics) -> tuple[d
 def _expand_defs(defs: dict[str, Def], visible: dict[str, Def], diag: Diagnostics) -> None:
     ex = _Expander(diag, visible)
     for d in defs.values():
-        form = d.form
-        assert form is not None
-        d.lam = ex.lam(form.items[2], form.items[3:], _Scope(), form.span, d.name)
-
-
-def _library_source() -> tuple[str, str]:
-    try:
-        text = (resources.files("protoswarm.compiler") / "library.proto").read_text()
-    except (ModuleNotFoundError, FileNotFoundError):
-        text = (Path(__file__).parent / "library.proto").read_text()
-    return text, "<library>"
+        d.lam = ex.lam(d.form.items[2], d.form.items[3:], _Scope(), d.form.span, d.name)
 
 
 @cache
 def library() -> tuple[dict[str, Def], str]:
     """The paper's library, written in Protoswarm (library.proto), expanded once."""
-    text, name = _library_source()
+    text = (resources.files(__package__) / "library.proto").read_text(encoding="utf-8")
     diag = Diagnostics()
-    defs, rest = _collect_defs(parse(text, name, diag), "library", diag)
+    defs, rest = _collect_defs(parse(text, "<library>", diag), "library", diag)
     if rest:
         diag.error(rest[0].span, "the library holds only definitions")
     _expand_defs(defs, defs, diag)
@@ -405,4 +393,4 @@ def expand_program(forms: list[SExpr], diag: Diagnostics, file: str) -> Expanded
     return Expanded(main, visible)
 
 
-__all__ = ["CompileError", "Def", "Expanded", "expand_program", "library"]
+__all__ = ["Def", "Expanded", "expand_program", "library"]
