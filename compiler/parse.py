@@ -95,6 +95,9 @@ def _convert(file: str, node: lark.Tree | lark.Token, diag: Diagnostics) -> SExp
     return SList(items, Span(file, lpar.line, lpar.column, rpar.end_line, rpar.end_column))
 
 
+_BREAK = " \t\r\n\f()'"  # what ends an atom
+
+
 def _unbalanced(text: str, file: str) -> CompileError | None:
     """A clearer message than the parser's for the commonest mistake: unbalanced parentheses."""
     stack: list[tuple[int, int]] = []
@@ -105,6 +108,12 @@ def _unbalanced(text: str, file: str) -> CompileError | None:
         if ch == ";":
             while i < len(text) and text[i] != "\n":
                 i += 1
+            continue
+        end = text.find("|#", i + 2) if text.startswith("#|", i) and (i == 0 or text[i - 1] in _BREAK) else -1
+        if end != -1:  # a block comment, as the grammar reads it (at a token's start)
+            skipped, i = text[i:end + 2], end + 2
+            line, col = (line + skipped.count("\n"), len(skipped) - skipped.rfind("\n")) if "\n" in skipped \
+                else (line, col + len(skipped))
             continue
         if ch == "(":
             stack.append((line, col))

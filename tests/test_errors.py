@@ -121,6 +121,14 @@ def test_an_error_does_not_bring_its_consequences(tmp_path: Path) -> None:
     assert r.stderr.splitlines()[-1] == "1 error", r.stderr
 
 
+def test_parentheses_in_comments_are_not_counted(tmp_path: Path) -> None:
+    r = compile_text(tmp_path, "; (\n#| ) (\n  ( |# (+ 1 #|(|# 2)")
+    assert r.returncode == 0, r.stderr
+    r = compile_text(tmp_path, "#| ( |# (+ 1 2")  # the control
+    assert_clean_failure(r)
+    assert "prog.proto:1:9: error: '(' is never closed" in r.stderr
+
+
 def test_empty_file(tmp_path: Path) -> None:
     r = compile_text(tmp_path, "")
     assert_clean_failure(r)
