@@ -26,7 +26,11 @@ class Ins:
 
 
 class AsmError(Exception):
-    pass
+    """Code that cannot be assembled; `ins` is the instruction, when one is to blame."""
+
+    def __init__(self, message: str, ins: Ins | None = None):
+        super().__init__(message)
+        self.ins = ins
 
 
 def encode_operand(kind: str, value: int) -> bytes:
@@ -72,7 +76,10 @@ def assemble(items: list[Ins | Label], base: int = 0) -> tuple[bytes, list[tuple
                     raise AsmError(f"backward jump to {arg.name}")
                 out += encode_operand(kind, offset)
             else:
-                out += encode_operand(kind, arg)
+                try:
+                    out += encode_operand(kind, arg)
+                except AsmError as e:
+                    raise AsmError(f"{op.name} {' '.join(map(str, it.args))}: {e}", it) from None
         pc = nxt
     return bytes(out), lines
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from .asm import Ins, assemble, stack_depths
+from .asm import AsmError, Ins, assemble, stack_depths
 from .bytecode import Bytecode, Debug, FunctionEntry
-from .errors import Diagnostics
+from .errors import Diagnostics, Span
 from .lower import Lowered
 from .shapes import to_json
 
@@ -24,16 +24,27 @@ def _merge_slides(items: list) -> list:
     return out
 
 
+def _assemble(items: list, base: int, diag: Diagnostics) -> tuple[bytes, list]:
+    """assemble(), an operand the VM cannot encode reported where its instruction came from."""
+    try:
+        return assemble(items, base)
+    except AsmError as e:
+        pos = e.ins.pos if e.ins is not None else None
+        span = Span(pos[0], pos[1], pos[2], pos[1], pos[2] + 1) if pos else None
+        diag.error(span, f"the VM cannot encode this: {e} (a value of more than 255 scalars?)")
+        return b"", []
+
+
 def emit_program(low: Lowered, file: str, diag: Diagnostics, max_depth: int = MAX_DEPTH_DEFAULT) -> Bytecode | None:
-    """The program's bytecode; None if it exceeds what the VM can address (the errors in diag)."""
+    """The program's bytecode; None if it exceeds what the VM can encode (the errors in diag)."""
     low.main = _merge_slides(low.main)
     low.functions = [(_merge_slides(items), nargs, nret) for items, nargs, nret in low.functions]
     calls = {i: (nargs, nret) for i, (_, nargs, nret) in enumerate(low.functions)}
-    code, lines = assemble(low.main)
+    code, lines = _assemble(low.main, 0, diag)
     main_stack, max_f = stack_depths(low.main, 0, calls)
     entries = []
     for items, nargs, nret in low.functions:
-        fcode, flines = assemble(items, len(code))
+        fcode, flines = _assemble(items, len(code), diag)
         depth, fdepth = stack_depths(items, nargs, calls)
         entries.append(FunctionEntry(len(code), nargs, nret, depth))
         code += fcode

@@ -129,6 +129,12 @@ def test_parentheses_in_comments_are_not_counted(tmp_path: Path) -> None:
     assert "prog.proto:1:9: error: '(' is never closed" in r.stderr
 
 
+def test_what_the_vm_cannot_encode_is_an_error_not_a_traceback(tmp_path: Path) -> None:
+    r = compile_text(tmp_path, "(all (tup" + " (id)" * 300 + ") 1)")  # drops 300 scalars: a one-byte operand
+    assert_clean_failure(r)
+    assert "prog.proto:1:1: error: the VM cannot encode this: SLIDE 1 300" in r.stderr
+
+
 def test_empty_file(tmp_path: Path) -> None:
     r = compile_text(tmp_path, "")
     assert_clean_failure(r)
