@@ -45,11 +45,12 @@ demo: setup
 		--rounds 60 --seed 1 --json out/demo.json --rerun out/demo.rrd
 	@echo "wrote out/demo.json and out/demo.rrd; see the run with: .venv/bin/psc view out/demo.rrd (add --web for a browser)"
 
-# The simulator against the hand-written C loop at 1k..1M robots, then the VM alone
-# (docs/performance.md). Both tables also go to out/bench.txt.
+# The simulator against the hand-written C loop at 1k..1M robots, then the VM alone, then the
+# emulated SwarmBots beside native (docs/performance.md). The tables also go to out/bench.txt.
 bench: setup
 	mkdir -p out
-	{ $(PY) benchmarks/bench_sim.py && $(PY) benchmarks/bench_vm.py; } 2>&1 | tee out/bench.txt
+	{ $(PY) benchmarks/bench_sim.py && $(PY) benchmarks/bench_vm.py && $(PY) benchmarks/bench_emulated.py; } 2>&1 \
+		| tee out/bench.txt
 
 # The paper's experiments, one per figure and behaviour (docs/experiments.md): out/experiments/NAME/
 # NAME.png, .csv, .json and .rrd each. EXPERIMENT=fig7 runs one; EXPERIMENT_FLAGS="--quick" the

@@ -2,9 +2,9 @@
 
 Each examples/*.proto runs on a 40-robot sync world (random layout, comm range 2 m, a lit disk so
 the light programs have work, seed 1) twice: on the native VM and on emulated SwarmBots
-(sim/emulated.py: the firmware image under unicorn, firmware_port/emulator/), checked equal every round (outputs, LEDs,
-velocity goals, positions) bit for bit, NaNs included (the VM gives every NaN it lets out the
-bits 0x7FC00000, where x86 would make 0xFFC00000 and ARM's soft-float 0x7FC00000). The
+(firmware_port/emulated.py: the firmware image under unicorn, firmware_port/emulator/), checked
+equal every round (outputs, LEDs, velocity goals, positions) bit for bit, NaNs included (the VM
+gives every NaN it lets out the bits 0x7FC00000, where x86 would make 0xFFC00000 and ARM's soft-float 0x7FC00000). The
 emulated instructions per robot per round come from the emulator's own counting
 (EmulatedSwarm(count=True): every executed basic block's instructions). The cycle model hooks
 the same engines through unicorn's own C API (its Python package's library), as a tool may.

@@ -206,7 +206,7 @@ def handled(run: Callable[..., int], *args: Any) -> int:
         return 1
     except (PscError, BytecodeError) as e:
         print(f"psc: error: {e}", file=sys.stderr)
-        return getattr(e, "status", 1)
+        return e.status if isinstance(e, PscError) else 1  # a LoadError's .status is the VM's
     except BrokenPipeError:  # stdout closed early (| head): nothing more to say
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # and nothing at exit's flush
         return 0

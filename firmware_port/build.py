@@ -25,12 +25,12 @@ HERE = Path(__file__).resolve().parent
 
 
 def _find(name: str) -> Path:
-    """A source folder next to this package: firmware_port/../vm in a checkout, or the
-    installed protoswarm.vm / protoswarm.hal package folders."""
-    for cand in (HERE.parent / name, HERE.parent / {"vm": "vm", "hal": "hal"}[name]):
-        if cand.is_dir():
-            return cand
-    raise FileNotFoundError(f"cannot find the {name}/ sources next to {HERE}")
+    """A source folder beside this package's: firmware_port/../vm in a checkout, and the
+    installed protoswarm.vm / protoswarm.hal package folders alike."""
+    cand = HERE.parent / name
+    if not cand.is_dir():
+        raise FileNotFoundError(f"cannot find the {name}/ sources next to {HERE}")
+    return cand
 
 
 VM_SOURCES = ["program.c", "opcodes.c", "verify.c", "vm.c", "field.c", "pointwise.c", "packet.c", "ps_libm.c"]
@@ -199,8 +199,7 @@ def build(program: bytes | str | os.PathLike, target: str, out_dir: str | os.Pat
         objects = []
         jobs = []
         for src in VM_SOURCES:
-            if (vm_dir / src).exists():
-                jobs.append((vm_dir / src, obj / f"vm_{src[:-2]}.o", CFLAGS))
+            jobs.append((vm_dir / src, obj / f"vm_{src[:-2]}.o", CFLAGS))
         for src in FW_SOURCES:
             jobs.append((HERE / src, obj / f"fw_{src[:-2]}.o", CFLAGS))
         for src in [board / "startup.S", *(HERE / s for s in ASM_SOURCES)]:

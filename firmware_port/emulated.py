@@ -2,7 +2,7 @@
 
 It is a Swarm in every way but who runs the rounds: the world's C (clocks, the radio's delay,
 loss, noise and timeouts, motion, contact, lights, buttons, failures, reboots, arrivals) runs
-unchanged, and at each robot's round its seam (sim/world.h ps_machine_ops) hands the firmware
+unchanged, and at each robot's round its seam (sim/engine/world.h ps_machine_ops) hands the firmware
 what its radio hears, as packets in vm/packet.c's format with their measurements, and takes
 back what it transmits as bytes (firmware_port/emulator/). So for the same program, world and
 seed every robot's output, LED, velocity goal and position equal the native Swarm's bit for

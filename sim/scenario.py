@@ -3,7 +3,7 @@
 load(path) reads and checks a file and returns a Scenario: the program (a file relative to the
 scenario, or an expression), the run (seed, rounds or seconds) and the world's fields. The
 world's keys are protoswarm.World's field names, each checked by World's own rule for it
-(sim/world.py), which `psc sim`'s option of the same name (sim/cli.py) and the Python API use
+(sim/world.py), which `psc sim`'s option of the same name (sim/cli/simulate.py) and the Python API use
 too, so a bad value reads the same wherever it came from; errors name the file and the key.
 What is JSON's alone is here: relative paths, waypoint files, {"robot": ..} objects, a bare
 number naming robots (a fraction). layout_of() reads a positions file.

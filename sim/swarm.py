@@ -1,6 +1,6 @@
 """Swarm: a World of robots running one program, stepped by C over numpy arrays.
 
-Python allocates every array once (sim/world.h says which) and never loops over robots: a run
+Python allocates every array once (sim/engine/world.h says which) and never loops over robots: a run
 is a few C calls (ps_world_run, many ticks each), broken only where an event, a callback, a
 breakpoint or a trace needs Python between ticks. The arrays are exposed as numpy views;
 results are read without copying, and positions, headings, sensors and `alive` may be written

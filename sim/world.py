@@ -12,7 +12,7 @@ World is also the one place where the simulator's values are checked. Each field
 all check, and a bad value is a FieldError naming the field ("drift must be ..., got 0.7").
 The rules that join fields (one period per robot in a sync world, one value per robot, robot ids
 below the count) run at construction and again in Swarm, once the count is known. The scenario
-loader (sim/scenario.py) and psc sim's options (sim/cli.py) check each value with
+loader (sim/scenario.py) and psc sim's options (sim/cli/simulate.py) check each value with
 World.check(name, value) and put the key or the option in front of the message.
 """
 
@@ -32,7 +32,7 @@ from . import layouts
 
 U32_MAX = 0xFFFFFFFF
 MAX_SECONDS = U32_MAX / 1e6     # periods, ticks, delays and timeouts are 32-bit microseconds in C
-MAX_DRIFT = 0.5                 # clock rates 1 + drift stay in (0.5, 1.5), as sim/clock.c needs
+MAX_DRIFT = 0.5                 # clock rates 1 + drift stay in (0.5, 1.5), as sim/engine/clock.c needs
 MAX_HISTORY = 1 << 16
 MAX_NBR_CAPACITY = (1 << 24) - 1
 ACTIONS = ("fail", "revive", "arrive")   # what an event does to its robots (Swarm._apply_due)

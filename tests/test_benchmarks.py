@@ -41,3 +41,18 @@ def test_bench_vm_runs(capsys):
     (line,) = [ln for ln in out.splitlines() if ln.split() and ln.split()[0] == "1000"]
     deg = float(line.split()[2])
     assert 10 < deg < 22
+
+
+def test_bench_emulated_runs(capsys):
+    """bench_emulated prints a row per program, world and size with both rates and their ratio."""
+    if shutil.which("arm-none-eabi-gcc") is None:
+        pytest.skip("no ARM cross compiler")
+    bench = load("bench_emulated")
+    assert bench.main(["--sizes", "6", "--rounds", "2", "--reps", "1"]) == 0
+    rows = [ln.split("|")[1:-1] for ln in capsys.readouterr().out.splitlines() if ln.startswith("| ") and
+            not ln.startswith("| program")]
+    assert {(r[0].strip(), r[1].strip()) for r in rows} == {(p, w) for p in ("distance-to", "dilate-leader")
+                                                              for w in ("sync", "swarmbot")}
+    for r in rows:
+        emulated, native, times = (float(c.replace(",", "")) for c in r[4:7])
+        assert emulated > 0 and native > 0 and times == pytest.approx(native / emulated, rel=0.02, abs=1)

@@ -1,4 +1,4 @@
-"""`psc sim`'s metrics and probes (sim/cli.py): in the summary, the JSON (--json) and the CSV time
+"""`psc sim`'s metrics and probes (sim/cli/simulate.py): in the summary, the JSON (--json) and the CSV time
 series (--csv), all from the same recording.metric functions; --metric on the command line."""
 
 from __future__ import annotations

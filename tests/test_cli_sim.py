@@ -1,4 +1,4 @@
-"""`psc sim`'s options (sim/cli.py): JSON results, summaries, and clean errors."""
+"""`psc sim`'s options (sim/cli/simulate.py): JSON results, summaries, and clean errors."""
 
 from __future__ import annotations
 

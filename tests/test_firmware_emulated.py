@@ -212,7 +212,7 @@ def test_register_map_documented_as_regs_h():
 
 
 def test_contact_and_a_scripted_robot_equal_native():
-    """The emulated swarm moves through the simulator's own physics (ps_world_move): robots that
+    """The emulated swarm moves through the simulator's own physics (the same C world): robots that
     gather until they touch, and a scripted robot pushing among them, equal native every round."""
     world = protoswarm.World(robots=14, layout="random", comm_range=1.2, sync=True, radius=0.12, max_speed=0.6,
                              arena=(0, 0, 2.5, 2.5), drive=[(3, [(0, 0.3, 0.3), (1.5, 2.0, 2.0), (3.0, 0.3, 2.0)])])

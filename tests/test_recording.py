@@ -209,7 +209,7 @@ def test_colour_map_marks_unset_and_infinite_values():
     assert recording.colour_map(np.array([np.nan]))[1:] == (pytest.approx(np.nan, nan_ok=True),) * 2
 
 
-# the command-line options sim/cli.py adds -----------------------------------------------------
+# the command-line options sim/cli/simulate.py adds -----------------------------------------------------
 
 def options(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser()

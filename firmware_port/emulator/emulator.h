@@ -10,7 +10,7 @@
  * retranslate the code there after every run), so translated blocks stay cached across rounds
  * and reboots (flash never changes).
  *
- * ps_emu_machines() is the world's seam (sim/world.h ps_machine_ops) over ps_emu_swarm: a round
+ * ps_emu_machines() is the world's seam (sim/engine/world.h ps_machine_ops) over ps_emu_swarm: a round
  * delivers what the world's radio hears into the receive ring, runs, and hands the transmit
  * ring's packets back to the world as bytes. bindings/ffi_build.py reads this header.
  */

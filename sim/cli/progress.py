@@ -1,7 +1,7 @@
 """A progress bar on stderr for long `psc sim` runs.
 
 Drawn in place with a carriage return, and only when its stream is a terminal: piped or
-redirected stderr (logs, CI, tests) gets nothing, so a bar never ends up in a file. sim/cli.py
+redirected stderr (logs, CI, tests) gets nothing, so a bar never ends up in a file. sim/cli/simulate.py
 updates it from the run callback every few rounds and closes it (one newline) at the end.
 """
 

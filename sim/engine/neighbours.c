@@ -88,8 +88,8 @@ static uint32_t insert_sorted(uint32_t *idx, float *d2, uint32_t count, uint32_t
     return count + 1;
 }
 
-uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float range,
-                       ps_nbr_filter accept, void *env, uint32_t cap, uint32_t *idx, float *d2) {
+uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float range, uint32_t cap, uint32_t *idx,
+                       float *d2) {
     const float *p = pos + 2 * (size_t)i;
     const float r2 = range * range;
     uint32_t home = g->cell_of[i], cx, cy, x, y, count = 0;
@@ -113,7 +113,6 @@ uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float ran
                 dy = q[1] - p[1];
                 dd = dx * dx + dy * dy;
                 if (!(dd <= r2)) continue;
-                if (accept && !accept(env, i, j)) continue;
                 if (idx)
                     count = insert_sorted(idx, d2, count, cap, j, dd);
                 else

@@ -20,18 +20,15 @@ typedef struct ps_grid {
 
 #define PS_GRID_NOWHERE 0xFFFFFFFFu
 
-/* A veto on a candidate neighbour j of robot i (NULL: accept all within range). */
-typedef int (*ps_nbr_filter)(void *env, uint32_t i, uint32_t j);
-
 /* Sort the n robots at pos (n x 2 floats) into cells for queries within `range`. */
 void ps_grid_build(ps_grid *g, const float *pos, uint32_t n, float range);
 
-/* The robots j != i with squared distance <= range^2 (in float, as the VM will see it) that
- * `accept` lets through: the `cap` smallest indices, written in increasing order to idx with
+/* The robots j != i with squared distance <= range^2 (in float, as the VM will see it): the
+ * `cap` smallest indices, written in increasing order to idx with
  * their squared distances in d2 (unless d2 is NULL). Returns how many were written. With idx NULL it only counts
  * them all (no cap). The grid must have been built with the same pos, n and range. */
-uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float range,
-                       ps_nbr_filter accept, void *env, uint32_t cap, uint32_t *idx, float *d2);
+uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float range, uint32_t cap, uint32_t *idx,
+                       float *d2);
 
 /* flags[i] = 1 where robot i's centre is closer than `clearance` to a robot of lower index, else
  * 0 (disks of diameter clearance that overlap an earlier one); returns how many. The grid must

@@ -411,7 +411,7 @@ void ps_radio_gather(void *ctx, ps_nbr_table *table) {
 void ps_csr_count(ps_world *w, uint32_t lo, uint32_t hi) {
     uint32_t i;
     for (i = lo; i < hi; i++)
-        w->csr_start[i + 1] = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, NULL, NULL, 0, NULL, NULL);
+        w->csr_start[i + 1] = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, 0, NULL, NULL);
 }
 
 void ps_csr_fill(ps_world *w, uint32_t lo, uint32_t hi) {
@@ -420,7 +420,7 @@ void ps_csr_fill(ps_world *w, uint32_t lo, uint32_t hi) {
         const uint32_t start = w->csr_start[i], count = w->csr_start[i + 1] - start;
         float *range = w->csr_range + start;
         uint32_t k;
-        (void)ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, NULL, NULL, count, w->csr_list + start, range);
+        (void)ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, count, w->csr_list + start, range);
         for (k = 0; k < count; k++) range[k] = sqrtf(range[k]);
     }
 }

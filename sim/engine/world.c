@@ -233,13 +233,6 @@ static void phase_commit(void *arg, uint32_t part, uint32_t parts) {
     propose_chunk(w, &w->workers[part], lo, hi);
 }
 
-static void phase_propose(void *arg, uint32_t part, uint32_t parts) {
-    ps_world *w = arg;
-    uint32_t lo, hi;
-    chunk(w, part, parts, &lo, &hi);
-    propose_chunk(w, &w->workers[part], lo, hi);
-}
-
 static void phase_settle(void *arg, uint32_t part, uint32_t parts) {
     ps_world *w = arg;
     uint32_t lo, hi, i;
@@ -260,12 +253,6 @@ static void settle(ps_world *w) {
         if (w->workers[k].max_step > most) most = w->workers[k].max_step;
     w->max_step = most;
     run_phase(w, phase_settle);
-}
-
-void ps_world_move(ps_world *w) {
-    (void)regrid(w);  /* settle reads the positions at the tick's start from the grid's copy */
-    run_phase(w, phase_propose);
-    settle(w);
 }
 
 /* The facts of the world a run can count on until the host next has control: a perfect radio,
@@ -321,7 +308,7 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
 uint32_t ps_world_neighbours(ps_world *w, uint32_t i, uint32_t *idx, float *range, uint32_t cap) {
     uint32_t m, k;
     ps_world_regrid(w);
-    m = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, NULL, NULL, cap, idx, range);
+    m = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, cap, idx, range);
     if (idx)
         for (k = 0; k < m; k++) range[k] = sqrtf(range[k]);
     return m;
@@ -332,7 +319,7 @@ uint32_t ps_world_max_degree(ps_world *w, uint64_t *total) {
     uint64_t sum = 0;
     ps_world_regrid(w);
     for (i = 0; i < w->n; i++) {
-        const uint32_t d = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, NULL, NULL, 0, NULL, NULL);
+        const uint32_t d = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, 0, NULL, NULL);
         if (d > most) most = d;
         sum += d;
     }

@@ -233,12 +233,6 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks);
  * within one period, its actuators cleared. Its ring stays: messages already sent stay sent. */
 void ps_world_reset_robot(ps_world *w, uint32_t i);
 
-/* Move the robots for the tick [now_us, now_us + tick_us) as a tick's third phase does (their
- * velocity goals and scripts, walls, obstacles, contact, bump, lights), running no rounds and
- * committing no messages, and leave now_us be: for a host that runs the robots' rounds itself
- * (the emulated SwarmBots) and reuses the world's physics. */
-void ps_world_move(ps_world *w);
-
 /* Rebuild the neighbour grid if a position changed since it was built. */
 void ps_world_regrid(ps_world *w);
 

@@ -17,7 +17,7 @@
  *       max_speed 0 with scripts, a script of one waypoint; comm range 0 and infinite; no
  *       neighbour room, a budget of 1, a history of 1 behind a long delay; lists that outgrow
  *       their arrays; microsecond ticks, the widest clocks, world time past 2^32 us; a radius
- *       whose square overflows; a single robot. ps_world_run, ps_world_move,
+ *       whose square overflows; a single robot. ps_world_run,
  *       ps_world_neighbours, ps_world_max_degree and ps_world_reset_robot must neither crash
  *       nor trip a sanitizer, and what the world promises for such robots still holds (finite
  *       stays finite, overlapping never closer).
@@ -888,8 +888,8 @@ static uint32_t poke_check(const host *h, const float *before, const pair *pairs
     return bad;
 }
 
-/* Steps a poked world: ps_world_move once, then ticks, each followed by the checks and
- * the host's work; then the queries on every robot. */
+/* Steps a poked world: ticks, each followed by the checks and the host's work; then the
+ * queries on every robot. */
 static uint32_t poke_steps(host *h, const pair *pairs, uint32_t npairs, uint32_t ticks, const char *what)
 {
     ps_world *w = &h->w;
@@ -902,16 +902,12 @@ static uint32_t poke_steps(host *h, const pair *pairs, uint32_t npairs, uint32_t
     for (t = 0; t <= ticks; t++) {
         uint32_t failed = 0;
         memcpy(before, w->pos, 2 * (size_t)w->n * sizeof(float));
-        if (t == 0) {
-            ps_world_move(w);
-        } else {
-            failed = ps_world_run(w, 1);
-            if (failed != w->failed) {
-                fprintf(stderr, "violation: %s: ps_world_run returned %u, w->failed is %u\n", what, failed, w->failed);
-                bad++;
-            }
-            after_run(h);
+        failed = ps_world_run(w, 1);
+        if (failed != w->failed) {
+            fprintf(stderr, "violation: %s: ps_world_run returned %u, w->failed is %u\n", what, failed, w->failed);
+            bad++;
         }
+        after_run(h);
         bad += poke_check(h, before, pairs, npairs, what);
     }
     most = ps_world_max_degree(w, &total);
