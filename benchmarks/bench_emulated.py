@@ -3,9 +3,10 @@ simulator's C world) beside the native simulator, on the same world.
 
 For distance-to and the paper's dilate-leader on 40, 160 and 1,000 robots (random layout, one
 robot per m² as layouts.random spreads them, comm range 2 m: ~12 neighbours each), in a sync
-world and in the SwarmBot setting (own clocks, 5% loss, 2 cm noise), one thread: the emulated
-rate, the native one measured in the same run (interleaved repetitions, the best of each), and
-how many times slower emulation is. A 100 ms round in real time at 1,000 robots is 10,000
+world and in the SwarmBot setting (own clocks, 5% loss, 2 cm noise): the emulated rate on one
+thread and on two (an emulated world's rounds use the threads however few its robots), the
+native one on one thread measured in the same run (interleaved repetitions, the best of each),
+and how many times slower emulation is on one thread. A 100 ms round in real time at 1,000 robots is 10,000
 robot-rounds a second. Building the swarm (one unicorn engine per robot, each booting the image)
 is timed apart. No thresholds: it measures.
 
@@ -48,10 +49,11 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
                 if ln.startswith("model name")), platform.processor()) if Path("/proc/cpuinfo").exists() else "?"
-    print(f"# emulated swarmbot beside native, 1 thread; {cpu}, {os.cpu_count()} cores, Python "
+    print(f"# emulated swarmbot beside native; {cpu}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}, unicorn {unicorn.__version__}")
-    print("| program | world | robots | build s | emulated robot-rounds/s | native robot-rounds/s | x native |")
-    print("|---|---|---:|---:|---:|---:|---:|")
+    print("| program | world | robots | build s | emulated robot-rounds/s | emulated, 2 threads | "
+          "native robot-rounds/s | x native |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
     for name, src in PROGRAMS.items():
         data = compile_source(src).to_bytes(strip=True)
         for wname, fields in WORLDS.items():
@@ -60,15 +62,18 @@ def main(argv: list[str] | None = None) -> int:
                 t = time.perf_counter()
                 emu = EmulatedSwarm(data, world, seed=1)
                 build = time.perf_counter() - t
+                two = EmulatedSwarm(data, world.replace(threads=2), seed=1)
                 nat = protoswarm.Swarm(data, world, seed=1, nbr_capacity=emu.nbr_capacity)
-                emu.run(2)
-                nat.run(2)
-                es, ks = [], []
-                for _ in range(args.reps):  # interleaved, so both see the same machine
+                for s in (emu, two, nat):
+                    s.run(2)
+                es, e2, ks = [], [], []
+                for _ in range(args.reps):  # interleaved, so all see the same machine
                     es.append(rate(emu, args.rounds))
+                    e2.append(rate(two, args.rounds))
                     ks.append(rate(nat, args.rounds * 20))
                 e, k = max(es), max(ks)
-                print(f"| {name} | {wname} | {n:,} | {build:.1f} | {e:,.0f} | {k:,.0f} | {k / e:,.0f} |", flush=True)
+                print(f"| {name} | {wname} | {n:,} | {build:.1f} | {e:,.0f} | {max(e2):,.0f} | {k:,.0f} "
+                      f"| {k / e:,.0f} |", flush=True)
     return 0
 
 

@@ -48,11 +48,12 @@ def test_bench_emulated_runs(capsys):
     if shutil.which("arm-none-eabi-gcc") is None:
         pytest.skip("no ARM cross compiler")
     bench = load("bench_emulated")
-    assert bench.main(["--sizes", "6", "--rounds", "2", "--reps", "1"]) == 0
+    assert bench.main(["--sizes", "70", "--rounds", "2", "--reps", "1"]) == 0
     rows = [ln.split("|")[1:-1] for ln in capsys.readouterr().out.splitlines() if ln.startswith("| ") and
             not ln.startswith("| program")]
     assert {(r[0].strip(), r[1].strip()) for r in rows} == {(p, w) for p in ("distance-to", "dilate-leader")
                                                               for w in ("sync", "swarmbot")}
     for r in rows:
-        emulated, native, times = (float(c.replace(",", "")) for c in r[4:7])
-        assert emulated > 0 and native > 0 and times == pytest.approx(native / emulated, rel=0.02, abs=1)
+        emulated, two, native, times = (float(c.replace(",", "")) for c in r[4:8])
+        assert emulated > 0 and two > 0 and native > 0
+        assert times == pytest.approx(native / emulated, rel=0.02, abs=1)

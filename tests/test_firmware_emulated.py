@@ -238,13 +238,14 @@ def test_async_lossy_world_with_failures_equal_native(threads):
     """Own clocks (phases, jitter, drift), 10% loss growing with distance, a delay, noise, moving
     robots, failures, a reboot and late arrivals: both backends hear the same radio events, so
     every robot equals native at every check, and the same on one thread and two."""
-    world = protoswarm.World(robots=60, layout="random", comm_range=1.5, sync=False, jitter=0.1, drift=0.02,
+    world = protoswarm.World(robots=70, layout="random", comm_range=1.5, sync=False, jitter=0.1, drift=0.02,
                              loss=0.1, loss_growth=0.2, delay=0.03, noise=0.02, max_speed=0.2, radius=0.05,
                              events=[(1.0, "fail", [0, 3, 9]), (2.0, "revive", [3]), (1.5, "arrive", [20, 21])],
                              threads=threads)
     data = psb("(2nd (tup (mov (disperse)) (tup (distance-to (= (id) 0)) (max-hood (nbr-lag)))))")
     emu = emulated.EmulatedSwarm(data, world, seed=5)
-    nat = protoswarm.Swarm(data, world, seed=5, nbr_capacity=emu.nbr_capacity)
+    nat = protoswarm.Swarm(data, world.replace(threads=1), seed=5, nbr_capacity=emu.nbr_capacity)
+    assert emu.threads == threads        # an emulated world's rounds use the threads however few the robots
     for k in range(12):
         nat.run(seconds=0.25)
         emu.run(seconds=0.25)
@@ -252,6 +253,6 @@ def test_async_lossy_world_with_failures_equal_native(threads):
             a, b = getattr(emu, what), getattr(nat, what)
             assert np.array_equal(bits(a) if a.dtype == np.float32 else a, bits(b) if b.dtype == np.float32 else b), \
                 f"{(k + 1) * 0.25} s: {what} differ"
-    assert nat.alive.sum() == 60 - 2 and emu.counters()["rx_accepted"] > 0 and emu.refused == 0
+    assert nat.alive.sum() == 70 - 2 and emu.counters()["rx_accepted"] > 0 and emu.refused == 0
     lags = nat.outputs[:, 1][np.isfinite(nat.outputs[:, 1])]
     assert lags.size > 40 and lags.max() > 0.05                # neighbours heard late, as the lag says

@@ -57,6 +57,14 @@ static void run_phase(ps_world *w, ps_pool_fn fn) {
     (w->n < PS_POOL_MIN_ROBOTS ? ps_pool_run_here : ps_pool_run)(w->pool, fn, w);
 }
 
+static void phase_rounds(void *arg, uint32_t part, uint32_t parts);
+
+/* The rounds: as any phase, but a machine's round (an emulated core's, ~100 us) is worth the
+ * threads however few the robots. */
+static void run_rounds(ps_world *w) {
+    (w->n < PS_POOL_MIN_ROBOTS && !w->machine ? ps_pool_run_here : ps_pool_run)(w->pool, phase_rounds, w);
+}
+
 static void chunk(const ps_world *w, uint32_t part, uint32_t parts, uint32_t *lo, uint32_t *hi) {
     *lo = (uint32_t)((uint64_t)w->n * part / parts);
     *hi = (uint32_t)((uint64_t)w->n * (part + 1u) / parts);
@@ -287,7 +295,7 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
         last = w->now_us + w->tick_us - 1u;
         if (w->latest_next < last) last = w->latest_next > w->now_us ? w->latest_next : w->now_us;
         w->all_fresh = w->fast && (int64_t)last - w->oldest_sent <= (int64_t)w->timeout_us;
-        run_phase(w, phase_rounds);
+        run_rounds(w);
         w->latest_next = 0;
         for (k = 0; k < w->nworkers; k++) {
             w->failed = (uint32_t)((int64_t)w->failed + w->workers[k].failed_delta);
