@@ -9,16 +9,13 @@ compile errors are listed as a C compiler lists them (`file:line:col: error: ...
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
-from ..errors import PscError
+from ..errors import Parser, PscError, handled
 from ..firmware.build import TARGETS as FIRMWARE_TARGETS
 from ..native import Program
-from . import CompileErrors, compile_source
+from . import compile_source
 from .bytecode import Bytecode, BytecodeError
 from .disasm import listing
 
@@ -133,15 +130,6 @@ def cmd_firmware(args: argparse.Namespace) -> int:
     return 0
 
 
-class Parser(argparse.ArgumentParser):
-    """argparse, its usage errors in psc's one format (after the usage line), exit status 2.
-    Subcommands' parsers are of the same class."""
-
-    def error(self, message: str) -> Any:
-        self.print_usage(sys.stderr)
-        self.exit(2, f"psc: error: {message}\n")
-
-
 def parser() -> argparse.ArgumentParser:
     p = Parser(prog="psc", description="The Protoswarm compiler and simulator.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
@@ -191,27 +179,6 @@ def parser() -> argparse.ArgumentParser:
                     help=f"neighbour table size (default {NBR_CAPACITY_REPORTED})")
     fb.set_defaults(run=cmd_firmware)
     return p
-
-
-def handled(run: Callable[..., int], *args: Any) -> int:
-    """run(*args)'s exit status, with what the user got wrong reported: the one place psc (and
-    python -m protoswarm.sim.cli.record) turns errors into messages. BytecodeError is the
-    compiler's reader's (compiler/bytecode.py), reported as a PscError is."""
-    try:
-        return run(*args)
-    except CompileErrors as e:
-        print(e.format(), file=sys.stderr)
-        n = len(e.errors)
-        print(f"{n} error{'s' if n != 1 else ''}", file=sys.stderr)
-        return 1
-    except (PscError, BytecodeError) as e:
-        print(f"psc: error: {e}", file=sys.stderr)
-        return e.status if isinstance(e, PscError) else 1  # a LoadError's .status is the VM's
-    except BrokenPipeError:  # stdout closed early (| head): nothing more to say
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # and nothing at exit's flush
-        return 0
-    except KeyboardInterrupt:
-        return 130
 
 
 def main(argv: list[str] | None = None) -> int:

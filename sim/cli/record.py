@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ...errors import Parser, handled
 from ..recording import Recorder, RecordingError, record
 
 
@@ -47,7 +48,6 @@ def main(argv: list[str] | None = None) -> int:
     """python -m protoswarm.sim.cli.record SRC.proto -o RUN.rrd: run a program on a random layout
     (the world `psc sim --robots N --comm-range R --seed S` builds) and record it; prints what
     recording cost per recorded round. Errors are psc's (compiler/psc.py reports them)."""
-    from ...compiler.psc import Parser, handled
 
     p = Parser(prog="python -m protoswarm.sim.cli.record", description=main.__doc__)
     p.add_argument("program", nargs="?", metavar="SRC.proto")
