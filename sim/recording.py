@@ -496,15 +496,21 @@ def _spawn_viewer() -> str:
                                   start_new_session=True)
     except PscError as e:  # no viewer installed, no free port
         raise RecordingError(str(e)) from None
-    deadline = time.monotonic() + 20
-    while not listening(port):
-        if viewer.poll() is not None:
-            raise RecordingError(f"the rerun viewer stopped at once (exit status {viewer.returncode})")
-        if time.monotonic() > deadline:
-            viewer.terminate()
-            raise RecordingError("the rerun viewer did not start within 20 s")
-        time.sleep(0.1)
+    wait_listening(viewer, (port,), 20, "the rerun viewer")
     return f"rerun+http://{HOST}:{port}/proxy"
+
+
+def wait_listening(proc: Any, ports: tuple[int, ...], seconds: float, what: str) -> None:
+    """Wait until the process `proc` (a viewer just started) listens on every port on HOST;
+    RecordingError if it stops first or is not listening within `seconds` (then it is stopped)."""
+    deadline = time.monotonic() + seconds
+    while not all(listening(p) for p in ports):
+        if proc.poll() is not None:
+            raise RecordingError(f"{what} stopped at once (exit status {proc.returncode})")
+        if time.monotonic() > deadline:
+            proc.terminate()
+            raise RecordingError(f"{what} did not start within {seconds:g} s")
+        time.sleep(0.1)
 
 
 def _check_writable(path: Path) -> None:

@@ -412,9 +412,9 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
-def _probes(swarm: Any) -> dict[str, np.ndarray]:
+def _probes(swarm: Swarm) -> dict[str, np.ndarray]:
     """Each probe's (N, width) values (none on the emulated backend)."""
-    return {p: np.asarray(swarm.probe(p)) for p in getattr(swarm, "probe_names", ())}
+    return {p: np.asarray(swarm.probe(p)) for p in swarm.probe_names}
 
 
 def _probe_json(row: np.ndarray) -> float | str | list[float | str]:
@@ -423,16 +423,14 @@ def _probe_json(row: np.ndarray) -> float | str | list[float | str]:
     return values[0] if len(values) == 1 else values
 
 
-def results(swarm: Any) -> list[dict[str, Any]]:
-    pos, rgb = swarm.positions, swarm.rgb
-    alive = getattr(swarm, "alive", None)
+def results(swarm: Swarm) -> list[dict[str, Any]]:
+    pos, rgb, alive = swarm.positions, swarm.rgb, swarm.alive
     probes = _probes(swarm)
     out = []
     for i in range(swarm.n):
         r = {"id": i, "position": [json_number(float(pos[i, 0])), json_number(float(pos[i, 1]))],
-             "value": _jsonable(swarm.value(i)), "rgb": [json_number(float(c)) for c in rgb[i]]}
-        if alive is not None:
-            r["alive"] = bool(alive[i])
+             "value": _jsonable(swarm.value(i)), "rgb": [json_number(float(c)) for c in rgb[i]],
+             "alive": bool(alive[i])}
         if probes:
             r["probes"] = {p: _probe_json(v[i]) for p, v in probes.items()}
         out.append(r)
@@ -443,13 +441,10 @@ def _fmt(v: np.ndarray) -> str:
     return " ".join(f"{x:.4g}" for x in v)
 
 
-def _finite_stats(swarm: Any, values: np.ndarray) -> str | None:
+def _finite_stats(swarm: Swarm, values: np.ndarray) -> str | None:
     """'K; min .., mean .., max ..' over the K robots that are alive (not failed by an event) and
     whose columns are all finite, or None when there are none."""
-    v = np.asarray(values)
-    alive = getattr(swarm, "alive", None)
-    if alive is not None:
-        v = v[np.asarray(alive, bool)]
+    v = np.asarray(values)[np.asarray(swarm.alive, bool)]
     finite = v[np.isfinite(v).all(axis=1)]
     if not len(finite):
         return None
@@ -473,11 +468,10 @@ def _metrics_json(swarm: Any, metrics: Metrics) -> dict[str, float | str]:
 
 def _summary(swarm: Any, mode: str, metrics: Metrics, out: Any) -> None:
     o = swarm.outputs
-    t = getattr(swarm, "time", None)
-    when = f", {t:.4g} s simulated" if isinstance(t, (int, float)) else ""
-    print(f"{swarm.n} robots, {swarm.round} rounds ({mode}){when}, output width {o.shape[1]}", file=out)
-    alive = getattr(swarm, "alive", None)
-    if alive is not None and not np.all(alive):
+    print(f"{swarm.n} robots, {swarm.round} rounds ({mode}), {swarm.time:.4g} s simulated, output width "
+          f"{o.shape[1]}", file=out)
+    alive = swarm.alive
+    if not np.all(alive):
         print(f"failed robots: {swarm.n - int(np.count_nonzero(alive))}", file=out)
     if swarm.failed:
         errs = ", ".join(f"{k} x{v}" for k, v in swarm.errors().items())
@@ -511,7 +505,7 @@ class Series:
 
     def __init__(self, path: Path, swarm: Any, metrics: Metrics, every: int) -> None:
         self.metrics, self.every = metrics, every
-        self.probes = list(getattr(swarm, "probe_names", ()))
+        self.probes = list(swarm.probe_names)
         header = ["round", "seconds", "failed", "alive", *metrics,
                   *_stat_names("output", np.asarray(swarm.outputs).shape[1])]
         for p in self.probes:
@@ -537,9 +531,8 @@ class Series:
 
     def _write(self, swarm: Any) -> None:
         live = recording.live(swarm)
-        alive = getattr(swarm, "alive", None)
         row: list[Any] = [int(swarm.round), round(float(swarm.time), 6), int(swarm.failed),
-                          swarm.n if alive is None else int(np.count_nonzero(alive)),
+                          int(np.count_nonzero(swarm.alive)),
                           *_metric_values(swarm, self.metrics).values(),
                           *recording.summary(np.asarray(swarm.outputs)[live])]
         for p in self.probes:
@@ -620,9 +613,7 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
     def on_snapshot(s: Any) -> None:
         if args.json is not None:
             snap = {"round": s.round, "results": results(s)}
-            t = getattr(s, "time", None)
-            if isinstance(t, (int, float)):
-                snap["seconds"] = json_number(t)
+            snap["seconds"] = json_number(s.time)
             if metrics:
                 snap["metrics"] = _metrics_json(s, metrics)
             snapshots.append(snap)
@@ -658,9 +649,7 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
     doc: dict[str, Any] = {"robots": swarm.n, "rounds": swarm.round, "seed": seed, "mode": mode,
                            "comm_range": world.comm_range,
                            "layout": layout if isinstance(layout, str) else "positions"}
-    t = getattr(swarm, "time", None)
-    if isinstance(t, (int, float)):
-        doc["seconds"] = json_number(t)
+    doc["seconds"] = json_number(swarm.time)
     if sc is not None:
         doc["scenario"] = str(sc.path)
     if metrics:

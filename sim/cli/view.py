@@ -14,12 +14,11 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 from urllib.parse import quote
 
 from ...errors import PscError, UsageError
-from ..recording import HOST, free_port, listening, rerun_program
+from ..recording import HOST, free_port, rerun_program, wait_listening
 
 DEFAULT_WEB_PORT = 9090
 MAGIC = b"RRF"  # every .rrd starts with it (RRF2 in rerun 0.41)
@@ -81,14 +80,7 @@ def run(args: argparse.Namespace) -> int:
     web_port = free_port(web_port)
     grpc_port = free_port(0)
     proc = subprocess.Popen(web_command(rerun, path, web_port, grpc_port), env=env)
-    deadline = time.monotonic() + 30
-    while not (listening(web_port) and listening(grpc_port)):
-        if proc.poll() is not None:
-            raise PscError(f"the rerun web viewer stopped at once (exit status {proc.returncode})")
-        if time.monotonic() > deadline:
-            proc.terminate()
-            raise PscError("the rerun web viewer did not start within 30 s")
-        time.sleep(0.1)
+    wait_listening(proc, (web_port, grpc_port), 30, "the rerun web viewer")
     print(f"psc view: serving {path} at {viewer_url(web_port, grpc_port)} (Ctrl-C stops)", file=sys.stderr,
           flush=True)
     return _wait(proc)
