@@ -293,9 +293,15 @@ class Swarm:
             a["drive_path"] = np.ascontiguousarray(np.concatenate([path for _, path in scripts]), np.float32)
             a["driven"] = np.zeros(n, np.uint8)
             a["driven"][a["drive_robot"]] = 1
-        if max_speed > 0 or scripts:  # motion.c's proposed moves, and how far each turns aside
+        moving = max_speed > 0 or bool(scripts)
+        if moving:  # motion.c's proposed moves, and how far each turns aside
             a["goal"] = np.zeros((n, 2), np.float32)
             a["avoid"] = np.zeros((n, 2), np.float32)
+        skin = (world.comm_range / 5 if world.skin is None else float(world.skin)) if moving else 0.0
+        if skin > 0:  # the moving world's lists (Verlet lists): where the robots were, binned
+            a["list_pos"] = np.zeros((n, 2), np.float32)
+            for name in ("cell_start", "order", "cell_of"):
+                a[f"list_{name}"] = np.zeros_like(a[name])
         self._a = a
 
         w = ffi.new("ps_world *")
@@ -340,6 +346,12 @@ class Swarm:
         w.grid.cap_cells = cap_cells
         for name in ("cell_start", "order", "cell_of"):
             setattr(w.grid, name, ptr("uint32_t *", a[name]))
+        w.skin = skin
+        if skin > 0:
+            w.list_pos = ptr("float *", a["list_pos"])
+            w.list_grid.cap_cells = cap_cells
+            for name in ("cell_start", "order", "cell_of"):
+                setattr(w.list_grid, name, ptr("uint32_t *", a[f"list_{name}"]))
         self._w = w
 
         most = int(lib.ps_world_max_degree(w, total := ffi.new("uint64_t *")))

@@ -392,6 +392,7 @@ RULES: dict[str, Rule] = {
     "events": listof(event),
     "radius": number(),
     "max_speed": number(),
+    "skin": optional(number()),
     "heading": per_robot(named_or(STARTS, Number("a finite number", np.isfinite), "random, zero or a number of "
                                   "radians"), Number("a finite number of radians", np.isfinite)),
     "drive": scripts,
@@ -431,6 +432,9 @@ class World:
     events: Any = ()                # (time, one of ACTIONS, robots)
     radius: float = 0.05            # metres
     max_speed: float = 0.5          # metres per second; 0: robots never move
+    skin: float | None = None       # metres a moving world's neighbour lists reach beyond comm_range (they
+                                    # are rebuilt once a robot has moved half of it); None: comm_range / 5;
+                                    # 0: no lists while robots move (every round queries the grid)
     heading: Any = "random"         # "random", "zero", radians, or per robot
     drive: Any = ()                 # scripted robots: (robot, [(t, x, y), ...]) each, t increasing
     # running

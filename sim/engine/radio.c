@@ -220,17 +220,21 @@ static uint32_t gather_grid(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_u
     return m;
 }
 
-/* The cached path: robot i's neighbour list, already in increasing index. */
+/* The cached path: robot i's neighbour list, already in increasing index, the robots within
+ * range now (a moving world's lists hold more: the skin). */
 static uint32_t gather_csr(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us) {
     const float *pos = w->pos, px = pos[2 * (size_t)i], py = pos[2 * (size_t)i + 1];
     const uint32_t *l = w->csr_list + w->csr_start[i], *end = w->csr_list + w->csr_start[i + 1];
     const uint32_t cap = w->nbr_capacity, t = (uint32_t)t_us;
+    const float r2 = w->comm_range * w->comm_range;
     uint32_t m = 0;
     for (; l < end && m < cap; l++) {
         const uint32_t j = *l;
-        const float dx = pos[2 * (size_t)j] - px, dy = pos[2 * (size_t)j + 1] - py;
+        const float dx = pos[2 * (size_t)j] - px, dy = pos[2 * (size_t)j + 1] - py, d2 = dx * dx + dy * dy;
         uint32_t lag = 0;
-        const uint32_t *e = visible(w, wk, i, j, t, dx * dx + dy * dy, &lag, t_us);
+        const uint32_t *e;
+        if (!(d2 <= r2)) continue;
+        e = visible(w, wk, i, j, t, d2, &lag, t_us);
         if (!e) continue;
         wk->nbr_index[m] = j;
         wk->nbr_vec_x[m] = dx;
@@ -275,12 +279,57 @@ static uint32_t fresh_only(const ps_world *w, ps_worker *wk, uint32_t s, uint32_
     return m;
 }
 
+/* A perfect radio over a moving world's lists: the listed robots within range now whose newest
+ * message is fresh, as fresh_only, their ranges measured now (the grid path's arithmetic). */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static void gather_near(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
+    const uint32_t s = w->csr_start[i], deg = w->csr_start[i + 1] - s, cap = w->nbr_capacity;
+    const uint32_t *l = w->csr_list + s;
+    const float *restrict pos = w->pos;
+    const float px = pos[2 * (size_t)i], py = pos[2 * (size_t)i + 1], r2 = w->comm_range * w->comm_range;
+    const int64_t t = (int64_t)t_us, timeout = w->timeout_us;
+    const int64_t *restrict sent = w->pub_sent;
+    const uint32_t nexport = w->prog->nexport;
+    const float *restrict pub = w->pub;
+    uint32_t *idx = wk->nbr_index, k, m = 0;
+    float *restrict rg = wk->nbr_range;
+    for (k = 0; k < deg && m < cap; k++) {
+        const uint32_t j = l[k];
+        const float dx = pos[2 * (size_t)j] - px, dy = pos[2 * (size_t)j + 1] - py, d2 = dx * dx + dy * dy;
+        if (!(d2 <= r2) || t - sent[j] > timeout) continue;
+        idx[m] = j;
+        rg[m] = sqrtf(d2);
+#if !PS_NBR_INDEX
+        wk->nbr_exports[m] = pub + (size_t)j * nexport;
+#endif
+        m++;
+    }
+    table->count = m;
+    table->range = rg;
+    table->vec_x = wk->nbr_vec_x;
+    table->vec_y = wk->nbr_vec_y;
+    table->lag = wk->nbr_lag;
+    table->exports = wk->nbr_exports;
+#if PS_NBR_INDEX
+    table->export_base = pub;
+    table->export_stride = nexport;
+    table->export_index = idx;
+#endif
+    if (w->uses & (PS_USES_VEC | PS_USES_LAG)) fill_columns(w, wk, i, t_us, idx, m);
+}
+
 /* A perfect radio without delay, noise or tracing, over the lists: the newest committed
  * message (pub) of each listed neighbour whose message is fresh. When every robot's is (the
  * world's all_fresh), the table is the list itself: its ranges are read in place, and only the
  * columns the program reads are filled. */
 static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
     const uint32_t s = w->csr_start[i], deg = w->csr_start[i + 1] - s, cap = w->nbr_capacity;
+    if (!w->lists_exact) {
+        gather_near(w, wk, i, t_us, table);
+        return;
+    }
     const uint32_t *l = w->csr_list + s;  /* then the heard ones, for the columns below */
     const uint32_t nexport = w->prog->nexport;
     const float *restrict pub = w->pub;
@@ -408,19 +457,40 @@ void ps_radio_gather(void *ctx, ps_nbr_table *table) {
         gather_slow(c->w, c->wk, c->id, c->t_us, table);
 }
 
+/* The grid, positions and range the lists are built from: exact lists from the tick's grid,
+ * a moving world's from the positions at its build, with the skin. */
+static void list_source(const ps_world *w, const ps_grid **g, const float **pos, float *range) {
+    if (w->lists_exact) {
+        *g = &w->grid;
+        *pos = w->grid_pos;
+        *range = w->comm_range;
+    } else {
+        *g = &w->list_grid;
+        *pos = w->list_pos;
+        *range = w->comm_range + w->skin;
+    }
+}
+
 void ps_csr_count(ps_world *w, uint32_t lo, uint32_t hi) {
+    const ps_grid *g;
+    const float *pos;
+    float range;
     uint32_t i;
-    for (i = lo; i < hi; i++)
-        w->csr_start[i + 1] = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, 0, NULL, NULL);
+    list_source(w, &g, &pos, &range);
+    for (i = lo; i < hi; i++) w->csr_start[i + 1] = ps_grid_query(g, pos, i, range, 0, NULL, NULL);
 }
 
 void ps_csr_fill(ps_world *w, uint32_t lo, uint32_t hi) {
+    const ps_grid *g;
+    const float *pos;
+    float range;
     uint32_t i;
+    list_source(w, &g, &pos, &range);
     for (i = lo; i < hi; i++) {
         const uint32_t start = w->csr_start[i], count = w->csr_start[i + 1] - start;
-        float *range = w->csr_range + start;
+        float *d = w->csr_range + start;
         uint32_t k;
-        (void)ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, count, w->csr_list + start, range);
-        for (k = 0; k < count; k++) range[k] = sqrtf(range[k]);
+        (void)ps_grid_query(g, pos, i, range, count, w->csr_list + start, d);
+        for (k = 0; k < count; k++) d[k] = sqrtf(d[k]);
     }
 }

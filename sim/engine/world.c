@@ -26,6 +26,8 @@ ps_status ps_world_init(ps_world *w) {
     w->grid_valid = 0;
     w->csr_valid = 0;
     w->csr_needed = 0;
+    w->lists_exact = 1;
+    w->list_builds = 0;
     w->failed = 0;
     w->fast = w->all_fresh = 0;
     return PS_OK;
@@ -84,10 +86,16 @@ static void phase_fill(void *arg, uint32_t part, uint32_t parts) {
     ps_csr_fill(w, lo, hi);
 }
 
-/* The neighbour lists, once the positions have stayed put for a tick. */
-static void build_csr(ps_world *w) {
+/* The neighbour lists: exact ones (exact: the positions have stayed put for a tick), or a
+ * moving world's, with the skin, from the positions now. */
+static void build_csr(ps_world *w, int exact) {
     uint64_t total = 0;
     uint32_t i;
+    w->lists_exact = (uint32_t)exact;
+    if (!exact) {
+        memcpy(w->list_pos, w->pos, 2 * (size_t)w->n * sizeof(float));
+        ps_grid_build(&w->list_grid, w->list_pos, w->n, w->comm_range + w->skin);
+    }
     run_phase(w, phase_count);
     w->csr_start[0] = 0;
     for (i = 0; i < w->n; i++) {
@@ -101,6 +109,20 @@ static void build_csr(ps_world *w) {
     }
     run_phase(w, phase_fill);
     w->csr_valid = 1;
+    w->list_builds++;
+}
+
+/* Whether no robot has moved 0.49 skin since the lists were built, so no pair has come within
+ * range unlisted (the margin below a half covers float rounding). */
+static int within_skin(const ps_world *w) {
+    const float lim = 0.49f * w->skin, lim2 = lim * lim;
+    const float *p = w->pos, *q = w->list_pos;
+    uint32_t i;
+    for (i = 0; i < 2 * w->n; i += 2) {
+        const float dx = p[i] - q[i], dy = p[i + 1] - q[i + 1];
+        if (!(dx * dx + dy * dy <= lim2)) return 0;
+    }
+    return 1;
 }
 
 /* Rebuild the grid if a position changed since it was built; 1 if it did. */
@@ -110,7 +132,7 @@ static int regrid(ps_world *w) {
     memcpy(w->grid_pos, w->pos, bytes);
     ps_grid_build(&w->grid, w->grid_pos, w->n, w->comm_range);
     w->grid_valid = 1;
-    w->csr_valid = 0;
+    if (!(w->csr_valid && !w->lists_exact && within_skin(w))) w->csr_valid = 0;
     return 1;
 }
 
@@ -286,8 +308,15 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
     uint64_t last;
     run_facts(w);
     for (t = 0; t < ticks; t++) {
-        /* moving robots query the fresh grid; still ones get lists, built once */
-        if (!regrid(w) && !w->csr_valid && w->csr_needed <= w->csr_cap) build_csr(w);
+        /* still robots get exact lists, built once; moving ones lists with the skin, built again
+         * once a robot has moved half of it (or, with no skin, they query the fresh grid) */
+        const int moved = regrid(w);
+        if (w->csr_needed <= w->csr_cap && (!w->csr_valid || (!moved && !w->lists_exact))) {
+            if (!moved)
+                build_csr(w, 1);
+            else if (w->skin > 0.0f && w->list_pos)
+                build_csr(w, 0);
+        }
         w->fast = w->perfect && w->csr_valid && !w->machine;
         /* the latest round of the tick is at tick_end - 1 at most, and at no robot's next
          * round time later than its start (a sync world: every round is at the start): if even

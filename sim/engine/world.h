@@ -3,9 +3,12 @@
  * The host (protoswarm.sim, over numpy) allocates every array and fills a ps_world; the C here
  * allocates nothing but the thread pool (pool.h). ps_world_run advances the world tick by tick,
  * each tick [now_us, now_us + tick_us) in four phases (docs/simulator.md has the model):
- *   1. neighbours: if any position changed since the grid was built, rebuild the grid (the
- *      robots that run this tick query it); if none changed since, build the neighbour lists
- *      once (CSR) and use them until a position changes;
+ *   1. neighbours: if any position changed since the grid was built, rebuild the grid (motion
+ *      and the robots that run this tick query it); if none changed since, build the neighbour
+ *      lists once (CSR) and use them until a position changes. Robots that move keep lists
+ *      with a skin instead (Verlet lists, skin > 0): everyone within comm_range + skin of where
+ *      the robots were at the lists' build, rebuilt only once a robot has moved skin / 2, the
+ *      rounds keeping those within comm_range now;
  *   2. rounds: every alive robot whose next round time falls in the tick runs one round: a
  *      native VM round (sim_hal.c), or with a machine (ps_machine_ops below) one round of the
  *      host's machine, which hears the same neighbours as packets. Either reads committed
@@ -197,6 +200,15 @@ typedef struct ps_world {
     uint32_t csr_cap;
     uint32_t csr_valid;
     uint64_t csr_needed;        /* entries the lists needed when they did not fit (host: grow) */
+    /* moving robots' lists (Verlet lists): with skin > 0 and list_pos, lists built while robots
+     * move hold every robot within comm_range + skin of list_pos (the positions at the build,
+     * binned in list_grid, whose arrays the host gives as grid's); a round keeps the listed
+     * robots within comm_range now, which are all of them while no robot has moved skin / 2 */
+    float skin;                 /* metres; 0: while robots move, the rounds query the grid */
+    float *list_pos;            /* n x 2, or NULL */
+    ps_grid list_grid;
+    uint32_t lists_exact;       /* the lists hold exactly the robots within comm_range (still robots) */
+    uint64_t list_builds;       /* lists built so far */
 
     /* threads */
     ps_worker *workers;         /* nworkers, one per thread */
