@@ -22,4 +22,21 @@ void ps_baseline_round(const uint32_t *start, const uint32_t *list, const float 
 void ps_baseline_run(ps_pool *pool, uint32_t n, const uint32_t *start, const uint32_t *list, const float *range,
                      uint32_t cap, const uint8_t *source, float *a, float *b, uint32_t rounds);
 
+/* The naive floor when robots move: ps_baseline_moving_run runs `rounds` rounds, each moving
+ * every robot `step` metres in a direction drawn for it that round, building the cell grid
+ * (cells of at least `range`, over x0, y0 .. cols x rows; robots outside are clamped into the
+ * edge cells) from scratch, and computing distance-to over the robots within range through it
+ * (no cap, one thread): what a simulator pays that rebuilds neighbours every round. */
+typedef struct ps_moving_grid {
+    uint32_t cols, rows;
+    float x0, y0, cell;
+    uint32_t *cell_start;       /* cols * rows + 1 */
+    uint32_t *fill;             /* cols * rows */
+    uint32_t *order;            /* n */
+    uint32_t *cell_of;          /* n */
+} ps_moving_grid;
+
+void ps_baseline_moving_run(ps_moving_grid *g, uint32_t n, float *pos, float step, float range,
+                            const uint8_t *source, float *a, float *b, uint32_t rounds);
+
 #endif

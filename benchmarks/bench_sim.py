@@ -170,6 +170,8 @@ def measure(program: str, source: str, n: int, threads: int, pos: np.ndarray, ar
 
 
 MOVING = "(2nd (tup (mov (brownian 0.5)) (distance-to (= (id) 0))))"  # moving robots: a grid every tick
+MOVERS = {"brownian+dist": MOVING, "disperse": "(mov (disperse))"}
+MOVING_ROBOTS = 10_000    # the moving table's robots, when the sizes include it (else the smallest)
 
 
 def measure_contact(n: int, threads: int, pos: np.ndarray, args: argparse.Namespace) -> dict:
@@ -190,6 +192,61 @@ def measure_contact(n: int, threads: int, pos: np.ndarray, args: argparse.Namesp
     return {"robots": n, "threads": swarms[0.0].threads, "points": n / statistics.median(times[0.0]),
             "disks": n / statistics.median(times[0.05]), "ratio": statistics.median(ratios),
             "lo": min(ratios), "hi": max(ratios), "bumped": float(np.mean(swarms[0.05].bump))}
+
+
+class NaiveFloor:
+    """Hand-written distance-to over robots that all move every round (benchmarks/baseline.c's
+    ps_baseline_moving_run): a step of 0.05 m (0.5 m/s for a 0.1 s round), the cell grid rebuilt,
+    the robots within range read through it; one thread."""
+
+    def __init__(self, pos: np.ndarray, range_: float) -> None:
+        f = BASELINE.ffi
+        self.n = len(pos)
+        self.pos = np.ascontiguousarray(pos, np.float32).copy()
+        lo, hi = self.pos.min(axis=0) - 2 * range_, self.pos.max(axis=0) + 2 * range_
+        cols, rows = (int(np.ceil((hi[k] - lo[k]) / range_)) for k in (0, 1))
+        self.arrays = {"cell_start": np.zeros(cols * rows + 1, np.uint32), "fill": np.zeros(cols * rows, np.uint32),
+                       "order": np.zeros(self.n, np.uint32), "cell_of": np.zeros(self.n, np.uint32)}
+        g = self.grid = f.new("ps_moving_grid *")
+        g.cols, g.rows, g.x0, g.y0, g.cell = cols, rows, float(lo[0]), float(lo[1]), range_
+        for k, v in self.arrays.items():
+            setattr(g, k, b_ptr("uint32_t *", v))
+        self.range = range_
+        self.source = np.zeros(self.n, np.uint8)
+        self.source[0] = 1
+        self.a = np.full(self.n, np.inf, np.float32)
+        self.b = np.full(self.n, np.inf, np.float32)
+
+    def run(self, rounds: int) -> None:
+        BASELINE.lib.ps_baseline_moving_run(self.grid, self.n, b_ptr("float *", self.pos), 0.05, self.range,
+                                            b_ptr("uint8_t *", self.source), b_ptr("float *", self.a),
+                                            b_ptr("float *", self.b), rounds)
+
+
+def measure_moving(n: int, pos: np.ndarray, args: argparse.Namespace) -> list[dict]:
+    """Each moving program on one thread: its robots still (max_speed 0), moving with the lists
+    (the default skin), moving with no lists (skin 0: the grid every round), and, for distance-to,
+    the naive floor in C; rates from interleaved runs."""
+    out = []
+    r = comm_range(NEIGHBOURS)
+    for name, src in MOVERS.items():
+        runs = {}
+        for label, speed, skin in (("still", 0.0, None), ("moving", 0.5, None), ("no lists", 0.5, 0.0)):
+            world = World(layout=pos, sync=True, comm_range=r, max_speed=speed, skin=skin, threads=1)
+            sw = Swarm(protoswarm.compile(src), world, seed=1)
+            sw.run(rounds=2)
+            runs[label] = (lambda k, sw=sw: sw.run(rounds=k))
+        if name == "brownian+dist":
+            runs["C floor"] = NaiveFloor(pos, r).run
+        rounds = {k: calibrate(fn, n, args.seconds) for k, fn in runs.items()}
+        times: dict[str, list[float]] = {k: [] for k in runs}
+        for _ in range(args.reps):
+            for k, fn in runs.items():
+                times[k].append(timed(fn, rounds[k]) / rounds[k])
+        rate = {k: n / statistics.median(v) for k, v in times.items()}
+        out.append({"program": name, "robots": n, **rate,
+                    "of_still": statistics.median([s / m for s, m in zip(times["still"], times["moving"])])})
+    return out
 
 
 HEADER = (f"{'program':<5} {'robots':>9} {'thr':>3} {'nbrs':>5} {'robot-rounds/s':>15} {'ns/rr':>7} "
@@ -265,6 +322,19 @@ def main(argv: list[str]) -> int:
                 print(f"{c['robots']:>9,} {c['threads']:>3} {c['points']:>13,.0f} {c['disks']:>13,.0f} "
                       f"{c['ratio']:>8.2f} {'(' + format(c['lo'], '.2f') + '-' + format(c['hi'], '.2f') + ')':>11} "
                       f"{c['bumped']:>7.3f}", flush=True)
+
+    if args.contact:
+        print()
+        print(f"robots that move (max_speed 0.5, sync, ~{NEIGHBOURS} neighbours, one thread), interleaved: still "
+              "(max_speed 0), moving with neighbour lists (skin comm_range/5), moving with no lists (skin 0), "
+              "and the naive floor in C (all move, the grid rebuilt every round)")
+        print(f"{'program':<14} {'robots':>7} {'still rr/s':>12} {'moving rr/s':>12} {'of still':>8} "
+              f"{'no lists':>11} {'C floor':>11}")
+        for n in [s for s in sizes if s == MOVING_ROBOTS] or sizes[:1]:
+            for m in measure_moving(n, layouts.random(n, seed=1), args):
+                floor = f"{m['C floor']:>11,.0f}" if "C floor" in m else f"{'':>11}"
+                print(f"{m['program']:<14} {n:>7,} {m['still']:>12,.0f} {m['moving']:>12,.0f} {m['of_still']:>8.2f} "
+                      f"{m['no lists']:>11,.0f} {floor}", flush=True)
 
     print()
     for r in results:

@@ -167,6 +167,11 @@ def _uses(prog: Program) -> int:
     return uses
 
 
+# A moving world runs at most this many ticks per C call: its lists can outgrow their arrays (robots
+# that gather), and only the host can grow them, between calls; until then rounds query the grid.
+LIST_TICKS = 16
+
+
 class Swarm:
     """Robots of `world` running `program` (.psb bytes or a compiled program).
 
@@ -355,7 +360,8 @@ class Swarm:
         self._w = w
 
         most = int(lib.ps_world_max_degree(w, total := ffi.new("uint64_t *")))
-        self._grow_csr(int(total[0]))
+        reach = (1 + skin / world.comm_range) ** 2 if skin > 0 and math.isfinite(skin / world.comm_range) else 1
+        self._grow_csr(int(total[0] * reach))  # a moving world's lists reach comm_range + skin
         nbr_capacity = world.nbr_capacity if world.nbr_capacity is not None else max(1, most)
         w.nbr_capacity = nbr_capacity
 
@@ -487,6 +493,8 @@ class Swarm:
                 k = min(k, max(1, -(-(next_call - now) // tick)))
             if until is not None or self._trace is not None:
                 k = 1
+            elif w.list_pos != ffi.NULL:
+                k = min(k, LIST_TICKS)  # lists that outgrow their arrays wait at most this long
             lib.ps_world_run(w, k)
             if w.csr_needed > w.csr_cap:
                 self._grow_csr(int(w.csr_needed))

@@ -31,6 +31,12 @@ def test_bench_sim_runs_and_checks_the_vm_against_the_loop(capsys):
         assert cols[1] == "1,000" and float(cols[4].replace(",", "")) > 0
         assert 20 < float(cols[3]) < 60    # neighbours per robot: ~30, ~45 for dist50
     assert "MIT Proto" in out and "the hand-written loop" in out
+    moving = {ln.split()[0]: ln.split() for ln in out.splitlines() if ln.split() and
+              ln.split()[0] in ("brownian+dist", "disperse")}
+    assert set(moving) == {"brownian+dist", "disperse"}
+    for name, cols in moving.items():   # still, moving, of still, no lists (and the C floor)
+        rates = [float(c.replace(",", "")) for c in cols[2:]]
+        assert len(rates) == (5 if name == "brownian+dist" else 4) and min(rates) > 0, cols
 
 
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="no gcc")
