@@ -104,6 +104,14 @@ uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float ran
     for (y = ylo; y <= yhi; y++) {
         for (x = xlo; x <= xhi; x++) {
             uint32_t c = y * g->cols + x, k;
+            if (!idx) {  /* counting only: branch-free (about half the candidates are out of range) */
+                for (k = g->cell_start[c]; k < g->cell_start[c + 1]; k++) {
+                    const uint32_t j = g->order[k];
+                    const float dx = pos[2 * (size_t)j] - p[0], dy = pos[2 * (size_t)j + 1] - p[1];
+                    count += (j != i) & (dx * dx + dy * dy <= r2);
+                }
+                continue;
+            }
             for (k = g->cell_start[c]; k < g->cell_start[c + 1]; k++) {
                 uint32_t j = g->order[k];
                 const float *q = pos + 2 * (size_t)j;
@@ -113,10 +121,7 @@ uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float ran
                 dy = q[1] - p[1];
                 dd = dx * dx + dy * dy;
                 if (!(dd <= r2)) continue;
-                if (idx)
-                    count = insert_sorted(idx, d2, count, cap, j, dd);
-                else
-                    count++;
+                count = insert_sorted(idx, d2, count, cap, j, dd);
             }
         }
     }
@@ -160,4 +165,35 @@ uint32_t ps_grid_crowded(const ps_grid *g, const float *pos, uint32_t n, float c
             }
     }
     return count;
+}
+
+uint32_t ps_grid_list(const ps_grid *g, const float *pos, uint32_t i, float range, uint32_t count, uint32_t *idx) {
+    const float *p = pos + 2 * (size_t)i;
+    const float r2 = range * range;
+    uint32_t home = g->cell_of[i], x, y, m = 0, k;
+    uint32_t xlo, xhi, ylo, yhi;
+    if (home == PS_GRID_NOWHERE || count == 0) return 0;
+    xlo = home % g->cols > 0 ? home % g->cols - 1 : 0;
+    ylo = home / g->cols > 0 ? home / g->cols - 1 : 0;
+    xhi = home % g->cols + 1 < g->cols ? home % g->cols + 1 : home % g->cols;
+    yhi = home / g->cols + 1 < g->rows ? home / g->cols + 1 : home / g->cols;
+    /* branch-free: each candidate is written at m, which advances past those in range; once all
+     * `count` are found the rest are out of range (the same arithmetic counted them) */
+    for (y = ylo; y <= yhi && m < count; y++)
+        for (x = xlo; x <= xhi && m < count; x++) {
+            const uint32_t c = y * g->cols + x;
+            for (k = g->cell_start[c]; k < g->cell_start[c + 1] && m < count; k++) {
+                const uint32_t j = g->order[k];
+                const float dx = pos[2 * (size_t)j] - p[0], dy = pos[2 * (size_t)j + 1] - p[1];
+                idx[m] = j;
+                m += (j != i) & (dx * dx + dy * dy <= r2);
+            }
+        }
+    for (k = 1; k < m; k++) {  /* into increasing index */
+        const uint32_t j = idx[k];
+        uint32_t q = k;
+        for (; q > 0 && idx[q - 1] > j; q--) idx[q] = idx[q - 1];
+        idx[q] = j;
+    }
+    return m;
 }

@@ -280,36 +280,45 @@ static uint32_t fresh_only(const ps_world *w, ps_worker *wk, uint32_t s, uint32_
 }
 
 /* A perfect radio over a moving world's lists: the listed robots within range now whose newest
- * message is fresh, as fresh_only, their ranges measured now (the grid path's arithmetic). */
+ * message is fresh (every one, when the world's all_fresh says so), as fresh_only, with the
+ * columns the program reads measured now in the grid path's and fill_columns's arithmetic. */
 #if defined(__GNUC__)
 __attribute__((noinline))
 #endif
 static void gather_near(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
     const uint32_t s = w->csr_start[i], deg = w->csr_start[i + 1] - s, cap = w->nbr_capacity;
-    const uint32_t *l = w->csr_list + s;
+    const uint32_t *l = w->csr_list + s, uses = w->uses;
     const float *restrict pos = w->pos;
     const float px = pos[2 * (size_t)i], py = pos[2 * (size_t)i + 1], r2 = w->comm_range * w->comm_range;
+    const int every_fresh = (int)w->all_fresh, range = (uses & PS_USES_RANGE) != 0, vec = (uses & PS_USES_VEC) != 0;
+    const float h = vec ? w->heading[i] : 0.0f, cs = h == 0.0f ? 1.0f : cosf(h), sn = h == 0.0f ? 0.0f : sinf(h);
     const int64_t t = (int64_t)t_us, timeout = w->timeout_us;
     const int64_t *restrict sent = w->pub_sent;
     const uint32_t nexport = w->prog->nexport;
     const float *restrict pub = w->pub;
     uint32_t *idx = wk->nbr_index, k, m = 0;
-    float *restrict rg = wk->nbr_range;
+    float *restrict rg = wk->nbr_range, *restrict vx = wk->nbr_vec_x, *restrict vy = wk->nbr_vec_y;
+    /* branch-free: each candidate is written at m, and m advances past it if it is heard (about a
+     * third of a list is not in range, at random: a branch on it mispredicts) */
     for (k = 0; k < deg && m < cap; k++) {
         const uint32_t j = l[k];
         const float dx = pos[2 * (size_t)j] - px, dy = pos[2 * (size_t)j + 1] - py, d2 = dx * dx + dy * dy;
-        if (!(d2 <= r2) || t - sent[j] > timeout) continue;
+        const uint32_t heard = (d2 <= r2) & (every_fresh | (t - sent[j] <= timeout));
         idx[m] = j;
-        rg[m] = sqrtf(d2);
+        if (range) rg[m] = sqrtf(d2);
+        if (vec) {
+            vx[m] = cs * dx + sn * dy;
+            vy[m] = cs * dy - sn * dx;
+        }
 #if !PS_NBR_INDEX
         wk->nbr_exports[m] = pub + (size_t)j * nexport;
 #endif
-        m++;
+        m += heard;
     }
     table->count = m;
     table->range = rg;
-    table->vec_x = wk->nbr_vec_x;
-    table->vec_y = wk->nbr_vec_y;
+    table->vec_x = vx;
+    table->vec_y = vy;
     table->lag = wk->nbr_lag;
     table->exports = wk->nbr_exports;
 #if PS_NBR_INDEX
@@ -317,7 +326,10 @@ static void gather_near(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
     table->export_stride = nexport;
     table->export_index = idx;
 #endif
-    if (w->uses & (PS_USES_VEC | PS_USES_LAG)) fill_columns(w, wk, i, t_us, idx, m);
+    if (uses & PS_USES_LAG) {
+        const double lag_scale = (1.0 + (double)w->drift[i]) * 1e-6;
+        for (k = 0; k < m; k++) wk->nbr_lag[k] = (float)((double)(t - sent[idx[k]]) * lag_scale);
+    }
 }
 
 /* A perfect radio without delay, noise or tracing, over the lists: the newest committed
@@ -490,6 +502,10 @@ void ps_csr_fill(ps_world *w, uint32_t lo, uint32_t hi) {
         const uint32_t start = w->csr_start[i], count = w->csr_start[i + 1] - start;
         float *d = w->csr_range + start;
         uint32_t k;
+        if (!w->lists_exact) {  /* a moving world's lists: the rounds measure each distance themselves */
+            (void)ps_grid_list(g, pos, i, range, count, w->csr_list + start);
+            continue;
+        }
         (void)ps_grid_query(g, pos, i, range, count, w->csr_list + start, d);
         for (k = 0; k < count; k++) d[k] = sqrtf(d[k]);
     }
