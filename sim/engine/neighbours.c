@@ -37,6 +37,7 @@ void ps_grid_build(ps_grid *g, const float *pos, uint32_t n, float range) {
     }
     g->cols = (uint32_t)cols;
     g->rows = (uint32_t)rows;
+    g->inv = 1.0 / g->cell;
     ncells = g->cols * g->rows;
 
     for (c = 0; c <= ncells; c++) g->cell_start[c] = 0;
@@ -128,17 +129,17 @@ uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float ran
     return count;
 }
 
-static uint32_t cell_index(double v, double v0, double cell, uint32_t count) {
-    const double f = floor((v - v0) / cell);
+static uint32_t cell_index(double v, double v0, double inv, uint32_t count) {
+    const double f = floor((v - v0) * inv);
     return f <= 0.0 ? 0u : f < (double)count ? (uint32_t)f : count - 1u;
 }
 
 void ps_grid_cells(const ps_grid *g, float x, float y, float reach, uint32_t span[4]) {
     const double r = (double)reach * PS_GRID_SLACK + 1e-6;
-    span[0] = cell_index((double)x - r, g->x0, g->cell, g->cols);
-    span[1] = cell_index((double)y - r, g->y0, g->cell, g->rows);
-    span[2] = cell_index((double)x + r, g->x0, g->cell, g->cols);
-    span[3] = cell_index((double)y + r, g->y0, g->cell, g->rows);
+    span[0] = cell_index((double)x - r, g->x0, g->inv, g->cols);
+    span[1] = cell_index((double)y - r, g->y0, g->inv, g->rows);
+    span[2] = cell_index((double)x + r, g->x0, g->inv, g->cols);
+    span[3] = cell_index((double)y + r, g->y0, g->inv, g->rows);
 }
 
 uint32_t ps_grid_crowded(const ps_grid *g, const float *pos, uint32_t n, float clearance, uint8_t *flags) {

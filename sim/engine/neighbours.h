@@ -16,6 +16,7 @@ typedef struct ps_grid {
     uint32_t cap_cells;     /* the most cells the grid may use, >= 1 (cells grow to fit) */
     uint32_t cols, rows;    /* set by ps_grid_build */
     double x0, y0, cell;
+    double inv;             /* 1 / cell: spans are found by multiplying, with slack for its rounding */
 } ps_grid;
 
 #define PS_GRID_NOWHERE 0xFFFFFFFFu
