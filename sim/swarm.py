@@ -302,6 +302,9 @@ class Swarm:
         if moving:  # motion.c's proposed moves, and how far each turns aside
             a["goal"] = np.zeros((n, 2), np.float32)
             a["avoid"] = np.zeros((n, 2), np.float32)
+        if moving and radius > 0:  # contact's own grid, of cells as wide as a contact reaches
+            for name in ("cell_start", "order", "cell_of"):
+                a[f"contact_{name}"] = np.zeros_like(a[name])
         skin = (world.comm_range / 5 if world.skin is None else float(world.skin)) if moving else 0.0
         if skin > 0:  # the moving world's lists (Verlet lists): where the robots were, binned
             a["list_pos"] = np.zeros((n, 2), np.float32)
@@ -351,6 +354,10 @@ class Swarm:
         w.grid.cap_cells = cap_cells
         for name in ("cell_start", "order", "cell_of"):
             setattr(w.grid, name, ptr("uint32_t *", a[name]))
+        if "contact_cell_start" in a:
+            w.contact_grid.cap_cells = cap_cells
+            for name in ("cell_start", "order", "cell_of"):
+                setattr(w.contact_grid, name, ptr("uint32_t *", a[f"contact_{name}"]))
         w.skin = skin
         if skin > 0:
             w.list_pos = ptr("float *", a["list_pos"])

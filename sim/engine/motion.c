@@ -76,13 +76,19 @@ static int blocks(float ox, float oy, float nx, float ny, const float *q, float 
     return now < d2 && now < bx * bx + by * by;
 }
 
-/* The first robot (in the grid's order) whose disk robot i's move from o to (nx, ny) would newly
- * overlap: where it stands (at[] = grid_pos) and, when goals is not NULL, where its goal is; or
- * PS_GRID_NOWHERE. `beyond` is how far the others may move this tick (0 for where they stand). */
+/* The first robot (in the neighbour grid's order: by its cell there, then by index) whose disk
+ * robot i's move from o to (nx, ny) would newly overlap: where it stands (at[] = grid_pos) and,
+ * when goals is not NULL, where its goal is; or PS_GRID_NOWHERE. `beyond` is how far the others
+ * may move this tick (0 for where they stand). Every robot that blocks is within the reach
+ * below, so the contact grid's few candidates give the same first one as the neighbour grid's
+ * cells in order. */
 static uint32_t blocker(const ps_world *w, uint32_t i, const float *o, float nx, float ny, const float *goals,
                         float beyond) {
-    const ps_grid *g = &w->grid;
+    const int fine = w->contact_grid.cell_start != NULL;
+    const ps_grid *g = fine ? &w->contact_grid : &w->grid;
+    const uint32_t *order_cell = w->grid.cell_of;
     const float *at = w->grid_pos;
+    uint32_t best = PS_GRID_NOWHERE, best_cell = PS_GRID_NOWHERE;
     const float contact = 2.0f * w->radius, d2 = contact * contact, dx = nx - o[0], dy = ny - o[1];
     uint32_t span[4], cx, cy, k;
     if (g->cell_of[i] == PS_GRID_NOWHERE) return PS_GRID_NOWHERE;
@@ -93,15 +99,22 @@ static uint32_t blocker(const ps_world *w, uint32_t i, const float *o, float nx,
             for (k = g->cell_start[c]; k < g->cell_start[c + 1]; k++) {
                 const uint32_t j = g->order[k];
                 const float *q = at + 2 * (size_t)j;
+                int hit;
                 if (j == i) continue;
-                if (blocks(o[0], o[1], nx, ny, q, d2)) return j;
-                if (goals) {
+                hit = blocks(o[0], o[1], nx, ny, q, d2);
+                if (!hit && goals) {
                     const float *qg = goals + 2 * (size_t)j;
-                    if ((qg[0] != q[0] || qg[1] != q[1]) && blocks(o[0], o[1], nx, ny, qg, d2)) return j;
+                    hit = (qg[0] != q[0] || qg[1] != q[1]) && blocks(o[0], o[1], nx, ny, qg, d2);
+                }
+                if (!hit) continue;
+                if (!fine) return j;  /* the neighbour grid's cells in order: the first is it */
+                if (order_cell[j] < best_cell || (order_cell[j] == best_cell && j < best)) {
+                    best_cell = order_cell[j];
+                    best = j;
                 }
             }
         }
-    return PS_GRID_NOWHERE;
+    return best;
 }
 
 /* Robot i's move by (dx, dy), slid along what it would run into (robots where they stand, walls,

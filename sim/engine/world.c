@@ -131,6 +131,9 @@ static int regrid(ps_world *w) {
     if (w->grid_valid && memcmp(w->pos, w->grid_pos, bytes) == 0) return 0;
     memcpy(w->grid_pos, w->pos, bytes);
     ps_grid_build(&w->grid, w->grid_pos, w->n, w->comm_range);
+    if (w->contact_grid.cell_start)  /* a contact reaches 2 radius plus a step of each robot */
+        ps_grid_build(&w->contact_grid, w->grid_pos, w->n,
+                      2.0f * w->radius + 2.0f * w->max_speed * (float)w->tick_us * 1e-6f);
     w->grid_valid = 1;
     if (!(w->csr_valid && !w->lists_exact && within_skin(w))) w->csr_valid = 0;
     return 1;

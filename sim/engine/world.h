@@ -190,6 +190,10 @@ typedef struct ps_world {
     const float *drive_path;      /* drive_start[ndriven] waypoints of 3 floats */
     const uint8_t *driven;        /* n flags (1: robot i is scripted), or NULL when ndriven is 0 */
 
+    /* contact: with cell_start given (moving disks), the robots binned by cells as wide as a
+     * contact can reach, so a move tests the few robots near it; else contact reads grid */
+    ps_grid contact_grid;
+
     /* neighbours */
     ps_grid grid;               /* the host gives its arrays (n, n and cap_cells + 1 entries) */
     float *grid_pos;            /* n x 2: the positions the grid was built from */

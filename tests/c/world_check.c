@@ -540,6 +540,12 @@ static void build(host *h, const config *c, const char *path)
     if (c->speed > 0.0f || c->script) {
         w->goal = (float *)take(h, n, 2 * sizeof(float));
         w->avoid = (float *)take(h, n, 2 * sizeof(float));
+        if (w->radius > 0.0f) {  /* contact's own grid, as Swarm gives it */
+            w->contact_grid.cap_cells = cap_cells;
+            w->contact_grid.cell_start = (uint32_t *)take(h, (size_t)cap_cells + 1, sizeof(uint32_t));
+            w->contact_grid.order = (uint32_t *)take(h, n, sizeof(uint32_t));
+            w->contact_grid.cell_of = (uint32_t *)take(h, n, sizeof(uint32_t));
+        }
         /* the moving world's lists, with Swarm's default skin */
         w->skin = w->comm_range / 5.0f;
         if (w->skin > 0.0f) {
