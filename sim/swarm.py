@@ -366,13 +366,7 @@ class Swarm:
                 setattr(w.list_grid, name, ptr("uint32_t *", a[f"list_{name}"]))
         self._w = w
 
-        most = int(lib.ps_world_max_degree(w, total := ffi.new("uint64_t *")))
-        reach = (1 + skin / world.comm_range) ** 2 if skin > 0 and math.isfinite(skin / world.comm_range) else 1
-        self._grow_csr(int(total[0] * reach))  # a moving world's lists reach comm_range + skin
-        nbr_capacity = world.nbr_capacity if world.nbr_capacity is not None else max(1, most)
-        w.nbr_capacity = nbr_capacity
-
-        pool = ffi.NULL
+        pool = ffi.NULL  # first: the neighbour count runs on its threads
         if threads > 1:
             pool = lib.ps_pool_create(threads)
             if pool == ffi.NULL:
@@ -380,6 +374,12 @@ class Swarm:
             else:
                 weakref.finalize(self, lib.ps_pool_destroy, pool)
         w.pool = pool
+        most = int(lib.ps_world_max_degree(w, total := ffi.new("uint64_t *")))
+        reach = (1 + skin / world.comm_range) ** 2 if skin > 0 and math.isfinite(skin / world.comm_range) else 1
+        self._grow_csr(int(total[0] * reach))  # a moving world's lists reach comm_range + skin
+        nbr_capacity = world.nbr_capacity if world.nbr_capacity is not None else max(1, most)
+        w.nbr_capacity = nbr_capacity
+
         self.threads = threads
         self._workers = ffi.new("ps_worker[]", threads)
         self._worker_arrays = [self._make_worker(self._workers[k], nbr_capacity) for k in range(threads)]
@@ -394,6 +394,7 @@ class Swarm:
         st = lib.ps_world_init(w)
         if st != lib.PS_OK:
             raise self._refused(st)
+        lib.ps_world_lists(w)  # the first round reads lists, not the grid
         self._apply_due()  # events at time 0, and the absent arrivals
 
     def _attach(self, w: Any) -> None:

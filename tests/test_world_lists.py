@@ -78,3 +78,15 @@ def test_the_skin_is_a_world_field():
     with pytest.raises(FieldError, match="skin"):
         World(skin=-1.0)
     assert World(skin=0.5).skin == 0.5
+
+
+def test_a_world_starts_with_its_lists():
+    """Lists are built at construction, so the first round reads them rather than the grid, and
+    counting the neighbours afterwards reads them rather than invalidating them."""
+    world = World(layout=layouts.random(2000, seed=6), comm_range=3.0, sync=True, max_speed=0.0, threads=1)
+    s = Swarm(protoswarm.compile("(distance-to (= (id) 0))"), world, seed=1)
+    assert s._w.csr_valid == 1 and s._w.lists_exact == 1 and s._w.list_builds == 1
+    s.run(3)
+    most = protoswarm.native.lib.ps_world_max_degree(s._w, protoswarm.native.ffi.NULL)
+    assert most == s.nbr_capacity            # the default capacity: the most neighbours any robot has
+    assert s._w.list_builds == 1 and s._w.csr_valid == 1

@@ -357,14 +357,35 @@ uint32_t ps_world_neighbours(ps_world *w, uint32_t i, uint32_t *idx, float *rang
 uint32_t ps_world_max_degree(ps_world *w, uint64_t *total) {
     uint32_t i, most = 0;
     uint64_t sum = 0;
-    ps_world_regrid(w);
-    for (i = 0; i < w->n; i++) {
-        const uint32_t d = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, 0, NULL, NULL);
-        if (d > most) most = d;
-        sum += d;
+    const int moved = regrid(w);
+    if (!moved && w->csr_valid && w->lists_exact) {  /* the lists say it */
+        for (i = 0; i < w->n; i++) {
+            const uint32_t d = w->csr_start[i + 1] - w->csr_start[i];
+            if (d > most) most = d;
+        }
+        sum = w->csr_start[w->n];
+    } else if (w->csr_valid) {  /* a moving world's lists stay: count by the grid here */
+        for (i = 0; i < w->n; i++) {
+            const uint32_t d = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, 0, NULL, NULL);
+            if (d > most) most = d;
+            sum += d;
+        }
+    } else {  /* no lists to keep: count into csr_start, on the pool's threads */
+        w->lists_exact = 1;
+        run_phase(w, phase_count);
+        for (i = 0; i < w->n; i++) {
+            const uint32_t d = w->csr_start[i + 1];
+            if (d > most) most = d;
+            sum += d;
+        }
     }
     if (total) *total = sum;
     return most;
+}
+
+void ps_world_lists(ps_world *w) {
+    if (!regrid(w) && w->csr_valid) return;
+    if (w->csr_needed <= w->csr_cap) build_csr(w, 1);
 }
 
 const ps_vm *ps_world_vm(const ps_world *w, uint32_t i) {

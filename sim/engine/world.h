@@ -256,8 +256,13 @@ void ps_world_regrid(ps_world *w);
  * distances. With idx NULL: how many there are, uncapped. Calls ps_world_regrid. */
 uint32_t ps_world_neighbours(ps_world *w, uint32_t i, uint32_t *idx, float *range, uint32_t cap);
 
-/* The largest and the total neighbour count (by position, uncapped). Calls ps_world_regrid. */
+/* The largest and the total neighbour count (by position, uncapped): from valid exact lists, or
+ * counted (with no lists, on the pool's threads into csr_start). Calls ps_world_regrid. */
 uint32_t ps_world_max_degree(ps_world *w, uint64_t *total);
+
+/* Build the exact neighbour lists of the positions now (if they fit csr_cap), so a world's first
+ * round reads lists rather than querying the grid; the host calls it after ps_world_init. */
+void ps_world_lists(ps_world *w);
 
 /* A machine's transmission (ps_round_io.radio): a packet in vm/packet.c's format from the robot
  * itself goes out as its round's message; anything else is counted in refused and dropped. */
