@@ -168,7 +168,8 @@ uint32_t ps_grid_crowded(const ps_grid *g, const float *pos, uint32_t n, float c
     return count;
 }
 
-uint32_t ps_grid_list(const ps_grid *g, const float *pos, uint32_t i, float range, uint32_t count, uint32_t *idx) {
+uint32_t ps_grid_list(const ps_grid *g, const float *pos, uint32_t i, float range, uint32_t count, uint32_t *idx,
+                      float *d2) {
     const float *p = pos + 2 * (size_t)i;
     const float r2 = range * range;
     uint32_t home = g->cell_of[i], x, y, m = 0, k;
@@ -186,15 +187,22 @@ uint32_t ps_grid_list(const ps_grid *g, const float *pos, uint32_t i, float rang
             for (k = g->cell_start[c]; k < g->cell_start[c + 1] && m < count; k++) {
                 const uint32_t j = g->order[k];
                 const float dx = pos[2 * (size_t)j] - p[0], dy = pos[2 * (size_t)j + 1] - p[1];
+                const float dd = dx * dx + dy * dy;
                 idx[m] = j;
-                m += (j != i) & (dx * dx + dy * dy <= r2);
+                if (d2) d2[m] = dd;
+                m += (j != i) & (dd <= r2);
             }
         }
     for (k = 1; k < m; k++) {  /* into increasing index */
         const uint32_t j = idx[k];
+        const float dj = d2 ? d2[k] : 0.0f;
         uint32_t q = k;
-        for (; q > 0 && idx[q - 1] > j; q--) idx[q] = idx[q - 1];
+        for (; q > 0 && idx[q - 1] > j; q--) {
+            idx[q] = idx[q - 1];
+            if (d2) d2[q] = d2[q - 1];
+        }
         idx[q] = j;
+        if (d2) d2[q] = dj;
     }
     return m;
 }

@@ -32,8 +32,10 @@ uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float ran
                        float *d2);
 
 /* The robots ps_grid_query would list with no cap, when it has counted `count` of them: into
- * idx in increasing index, faster (branch-free, one sort at the end). Returns how many. */
-uint32_t ps_grid_list(const ps_grid *g, const float *pos, uint32_t i, float range, uint32_t count, uint32_t *idx);
+ * idx in increasing index with their squared distances in d2 (unless NULL), faster (branch-free,
+ * one sort at the end). Returns how many. */
+uint32_t ps_grid_list(const ps_grid *g, const float *pos, uint32_t i, float range, uint32_t count, uint32_t *idx,
+                      float *d2);
 
 /* flags[i] = 1 where robot i's centre is closer than `clearance` to a robot of lower index, else
  * 0 (disks of diameter clearance that overlap an earlier one); returns how many. The grid must

@@ -502,11 +502,9 @@ void ps_csr_fill(ps_world *w, uint32_t lo, uint32_t hi) {
         const uint32_t start = w->csr_start[i], count = w->csr_start[i + 1] - start;
         float *d = w->csr_range + start;
         uint32_t k;
-        if (!w->lists_exact) {  /* a moving world's lists: the rounds measure each distance themselves */
-            (void)ps_grid_list(g, pos, i, range, count, w->csr_list + start);
-            continue;
-        }
-        (void)ps_grid_query(g, pos, i, range, count, w->csr_list + start, d);
-        for (k = 0; k < count; k++) d[k] = sqrtf(d[k]);
+        /* a moving world's lists: the rounds measure each distance themselves */
+        (void)ps_grid_list(g, pos, i, range, count, w->csr_list + start, w->lists_exact ? d : NULL);
+        if (w->lists_exact)
+            for (k = 0; k < count; k++) d[k] = sqrtf(d[k]);
     }
 }

@@ -27,7 +27,7 @@ ps_status ps_world_init(ps_world *w) {
     w->csr_valid = 0;
     w->csr_needed = 0;
     w->lists_exact = 1;
-    w->list_builds = 0;
+    w->list_builds = 0;  /* counts_valid stays: the count of ps_world_max_degree before init */
     w->failed = 0;
     w->fast = w->all_fresh = 0;
     return PS_OK;
@@ -96,7 +96,8 @@ static void build_csr(ps_world *w, int exact) {
         memcpy(w->list_pos, w->pos, 2 * (size_t)w->n * sizeof(float));
         ps_grid_build(&w->list_grid, w->list_pos, w->n, w->comm_range + w->skin);
     }
-    run_phase(w, phase_count);
+    if (!(exact && w->counts_valid)) run_phase(w, phase_count);  /* ps_world_max_degree may have */
+    w->counts_valid = 0;  /* csr_start becomes offsets */
     w->csr_start[0] = 0;
     for (i = 0; i < w->n; i++) {
         total += w->csr_start[i + 1];
@@ -128,7 +129,9 @@ static int within_skin(const ps_world *w) {
 /* Rebuild the grid if a position changed since it was built; 1 if it did. */
 static int regrid(ps_world *w) {
     const size_t bytes = 2 * (size_t)w->n * sizeof(float);
-    if (w->grid_valid && memcmp(w->pos, w->grid_pos, bytes) == 0) return 0;
+    const int same = (w->grid_valid || w->counts_valid) && memcmp(w->pos, w->grid_pos, bytes) == 0;
+    if (w->grid_valid && same) return 0;
+    if (!same) w->counts_valid = 0;  /* counted at other positions */
     memcpy(w->grid_pos, w->pos, bytes);
     ps_grid_build(&w->grid, w->grid_pos, w->n, w->comm_range);
     if (w->contact_grid.cell_start)  /* a contact reaches 2 radius plus a step of each robot */
@@ -370,9 +373,10 @@ uint32_t ps_world_max_degree(ps_world *w, uint64_t *total) {
             if (d > most) most = d;
             sum += d;
         }
-    } else {  /* no lists to keep: count into csr_start, on the pool's threads */
+    } else {  /* no lists to keep: count into csr_start, on the pool's threads, for build_csr */
         w->lists_exact = 1;
         run_phase(w, phase_count);
+        w->counts_valid = 1;
         for (i = 0; i < w->n; i++) {
             const uint32_t d = w->csr_start[i + 1];
             if (d > most) most = d;

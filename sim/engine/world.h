@@ -212,6 +212,7 @@ typedef struct ps_world {
     float *list_pos;            /* n x 2, or NULL */
     ps_grid list_grid;
     uint32_t lists_exact;       /* the lists hold exactly the robots within comm_range (still robots) */
+    uint32_t counts_valid;      /* csr_start[i + 1] holds robot i's degree at grid_pos (counted, unbuilt) */
     uint64_t list_builds;       /* lists built so far */
 
     /* threads */
