@@ -428,6 +428,13 @@ class Swarm:
         self._a["csr_range"] = np.zeros(cap, np.float32)
         self._w.csr_list = ptr("uint32_t *", self._a["csr_list"])
         self._w.csr_range = ptr("float *", self._a["csr_range"])
+        if self._w.uses & lib.PS_USES_VEC:  # still robots' vectors, turned once at the lists' build
+            for name in ("csr_vec_x", "csr_vec_y"):
+                self._a[name] = np.zeros(cap, np.float32)
+                setattr(self._w, name, ptr("float *", self._a[name]))
+            if "list_heading" not in self._a:
+                self._a["list_heading"] = np.zeros(self.n, np.float32)
+                self._w.list_heading = ptr("float *", self._a["list_heading"])
         self._w.csr_cap = cap
         self._w.csr_needed = 0 if needed <= U32_MAX else needed
 

@@ -90,3 +90,21 @@ def test_a_world_starts_with_its_lists():
     most = protoswarm.native.lib.ps_world_max_degree(s._w, protoswarm.native.ffi.NULL)
     assert most == s.nbr_capacity            # the default capacity: the most neighbours any robot has
     assert s._w.list_builds == 1 and s._w.csr_valid == 1
+
+
+def test_still_robots_cached_vectors_follow_a_turned_robot():
+    """Still robots' lists keep each neighbour's vector turned once (csr_vec_x/y); the host
+    turning a robot rebuilds them. Equal every round to the same world computing them each round."""
+    world = World(layout=layouts.random(3000, seed=8), comm_range=3.0, sync=True, max_speed=0.0, threads=1)
+    program = protoswarm.compile("(tup (sum-hood (1st (nbr-vec))) (min-hood (2nd (nbr-vec))))")
+    cached, plain = Swarm(program, world, seed=1), Swarm(program, world, seed=1)
+    assert cached._w.csr_vec_x != protoswarm.native.ffi.NULL
+    plain._w.csr_vec_x = plain._w.csr_vec_y = protoswarm.native.ffi.NULL  # fill_columns every round
+    for k in range(12):
+        if k == 5:
+            for s in (cached, plain):
+                s.heading[[3, 40, 2999]] += np.float32(0.7)
+        cached.run(1)
+        plain.run(1)
+        assert np.array_equal(bits(cached.outputs), bits(plain.outputs)), f"round {k + 1}"
+    assert cached._w.list_builds == 2          # built, and built again after the turn

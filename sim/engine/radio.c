@@ -246,7 +246,8 @@ static uint32_t gather_csr(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us
     return m;
 }
 
-static void fill_columns(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const uint32_t *l, uint32_t m);
+static void fill_columns(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const uint32_t *l, uint32_t m,
+                         uint32_t uses);
 
 /* The listed neighbours (deg of them from csr_list + s) whose newest message is within the
  * timeout, capped, into the worker's index and range columns (and exports without
@@ -345,7 +346,7 @@ static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
     const uint32_t *l = w->csr_list + s;  /* then the heard ones, for the columns below */
     const uint32_t nexport = w->prog->nexport;
     const float *restrict pub = w->pub;
-    uint32_t m = 0;
+    uint32_t m = 0, uses = w->uses;
     table->vec_x = wk->nbr_vec_x;
     table->vec_y = wk->nbr_vec_y;
     table->lag = wk->nbr_lag;
@@ -366,6 +367,11 @@ static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
         }
 #endif
         table->range = w->csr_range + s;  /* sqrtf of the same float d2 as the other paths */
+        if (w->csr_vec_x) {  /* the vectors too, turned at the lists' build */
+            table->vec_x = w->csr_vec_x + s;
+            table->vec_y = w->csr_vec_y + s;
+            uses &= ~PS_USES_VEC;
+        }
     } else {
         m = fresh_only(w, wk, s, deg, t_us);
         table->range = wk->nbr_range;
@@ -375,7 +381,7 @@ static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
 #endif
     }
     table->count = m;
-    if (w->uses & (PS_USES_VEC | PS_USES_LAG)) fill_columns(w, wk, i, t_us, l, m);
+    if (uses & (PS_USES_VEC | PS_USES_LAG)) fill_columns(w, wk, i, t_us, l, m, uses);
 }
 
 /* The fast path's vector and lag columns for the m heard neighbours l[0 .. m), when the
@@ -383,8 +389,8 @@ static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
 #if defined(__GNUC__)
 __attribute__((noinline))
 #endif
-static void fill_columns(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const uint32_t *l, uint32_t m) {
-    const uint32_t uses = w->uses;
+static void fill_columns(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, const uint32_t *l, uint32_t m,
+                         uint32_t uses) {
     uint32_t k;
     if (uses & PS_USES_VEC) {
         const float *restrict pos = w->pos;
@@ -504,7 +510,18 @@ void ps_csr_fill(ps_world *w, uint32_t lo, uint32_t hi) {
         uint32_t k;
         /* a moving world's lists: the rounds measure each distance themselves */
         (void)ps_grid_list(g, pos, i, range, count, w->csr_list + start, w->lists_exact ? d : NULL);
-        if (w->lists_exact)
-            for (k = 0; k < count; k++) d[k] = sqrtf(d[k]);
+        if (!w->lists_exact) continue;
+        for (k = 0; k < count; k++) d[k] = sqrtf(d[k]);
+        if (w->csr_vec_x) {  /* turned as fill_columns turns them, from the same positions */
+            const uint32_t *l = w->csr_list + start;
+            const float px = pos[2 * (size_t)i], py = pos[2 * (size_t)i + 1], h = w->heading[i];
+            const float cs = h == 0.0f ? 1.0f : cosf(h), sn = h == 0.0f ? 0.0f : sinf(h);
+            float *vx = w->csr_vec_x + start, *vy = w->csr_vec_y + start;
+            for (k = 0; k < count; k++) {
+                const float dx = pos[2 * (size_t)l[k]] - px, dy = pos[2 * (size_t)l[k] + 1] - py;
+                vx[k] = cs * dx + sn * dy;
+                vy[k] = cs * dy - sn * dx;
+            }
+        }
     }
 }

@@ -96,6 +96,7 @@ static void build_csr(ps_world *w, int exact) {
         memcpy(w->list_pos, w->pos, 2 * (size_t)w->n * sizeof(float));
         ps_grid_build(&w->list_grid, w->list_pos, w->n, w->comm_range + w->skin);
     }
+    if (exact && w->csr_vec_x) memcpy(w->list_heading, w->heading, (size_t)w->n * sizeof(float));
     if (!(exact && w->counts_valid)) run_phase(w, phase_count);  /* ps_world_max_degree may have */
     w->counts_valid = 0;  /* csr_start becomes offsets */
     w->csr_start[0] = 0;
@@ -316,7 +317,11 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
     for (t = 0; t < ticks; t++) {
         /* still robots get exact lists, built once; moving ones lists with the skin, built again
          * once a robot has moved half of it (or, with no skin, they query the fresh grid) */
-        const int moved = regrid(w);
+        int moved;
+        if (w->csr_valid && w->lists_exact && w->csr_vec_x &&  /* the host turned a robot */
+            memcmp(w->heading, w->list_heading, (size_t)w->n * sizeof(float)) != 0)
+            w->csr_valid = 0;
+        moved = regrid(w);
         if (w->csr_needed <= w->csr_cap && (!w->csr_valid || (!moved && !w->lists_exact))) {
             if (!moved)
                 build_csr(w, 1);

@@ -201,6 +201,9 @@ typedef struct ps_world {
     uint32_t *csr_start;        /* n + 1: robot i's neighbours are csr_list[csr_start[i] ..] */
     uint32_t *csr_list;         /* csr_cap entries */
     float *csr_range;           /* csr_cap entries: the distance to each listed neighbour */
+    float *csr_vec_x;           /* csr_cap entries, or NULL: each listed neighbour's position in the */
+    float *csr_vec_y;           /* robot's frame, in exact lists (for programs that read nbr-vec) */
+    float *list_heading;        /* n, with csr_vec_x: the headings those were turned by */
     uint32_t csr_cap;
     uint32_t csr_valid;
     uint64_t csr_needed;        /* entries the lists needed when they did not fit (host: grow) */

@@ -186,6 +186,13 @@ static void grow_csr(host *h, uint64_t needed)
     w->csr_list = (uint32_t *)malloc((size_t)cap * sizeof(uint32_t));
     w->csr_range = (float *)malloc((size_t)cap * sizeof(float));
     if (!w->csr_list || !w->csr_range) die("out of memory");
+    if (w->uses & PS_USES_VEC) {  /* still robots' vectors, as Swarm gives them */
+        free(w->csr_vec_x);
+        free(w->csr_vec_y);
+        w->csr_vec_x = (float *)malloc((size_t)cap * sizeof(float));
+        w->csr_vec_y = (float *)malloc((size_t)cap * sizeof(float));
+        if (!w->csr_vec_x || !w->csr_vec_y) die("out of memory");
+    }
     w->csr_cap = (uint32_t)cap;
     w->csr_needed = needed <= U32_MAX ? 0 : needed;
 }
@@ -195,6 +202,8 @@ static void release(host *h)
     ps_pool_destroy(h->w.pool);  /* joins the helpers: LeakSanitizer checks they are gone */
     free(h->w.csr_list);
     free(h->w.csr_range);
+    free(h->w.csr_vec_x);
+    free(h->w.csr_vec_y);
     while (h->narrays) free(h->arrays[--h->narrays]);
     free(h->bytes);
 }
@@ -463,6 +472,7 @@ static void build(host *h, const config *c, const char *path)
     nprobe = h->prog.nprobe;
     widths = (uint32_t *)take(h, nprobe ? nprobe : 1, sizeof(uint32_t));
     w->uses = scan_code(&h->prog, widths);
+    if (w->uses & PS_USES_VEC) w->list_heading = (float *)take(h, n, sizeof(float));
     h->probe_width = widths;
     h->probe_offset = (uint32_t *)take(h, nprobe ? nprobe : 1, sizeof(uint32_t));
     for (k = 0; k < nprobe; k++) {
