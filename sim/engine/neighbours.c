@@ -187,22 +187,19 @@ uint32_t ps_grid_list(const ps_grid *g, const float *pos, uint32_t i, float rang
             for (k = g->cell_start[c]; k < g->cell_start[c + 1] && m < count; k++) {
                 const uint32_t j = g->order[k];
                 const float dx = pos[2 * (size_t)j] - p[0], dy = pos[2 * (size_t)j + 1] - p[1];
-                const float dd = dx * dx + dy * dy;
                 idx[m] = j;
-                if (d2) d2[m] = dd;
-                m += (j != i) & (dd <= r2);
+                m += (j != i) & (dx * dx + dy * dy <= r2);
             }
         }
     for (k = 1; k < m; k++) {  /* into increasing index */
         const uint32_t j = idx[k];
-        const float dj = d2 ? d2[k] : 0.0f;
         uint32_t q = k;
-        for (; q > 0 && idx[q - 1] > j; q--) {
-            idx[q] = idx[q - 1];
-            if (d2) d2[q] = d2[q - 1];
-        }
+        for (; q > 0 && idx[q - 1] > j; q--) idx[q] = idx[q - 1];
         idx[q] = j;
-        if (d2) d2[q] = dj;
+    }
+    for (k = 0; d2 && k < m; k++) {  /* the distances once sorted: the same arithmetic again */
+        const float dx = pos[2 * (size_t)idx[k]] - p[0], dy = pos[2 * (size_t)idx[k] + 1] - p[1];
+        d2[k] = dx * dx + dy * dy;
     }
     return m;
 }
