@@ -354,6 +354,8 @@ class Swarm:
         w.grid.cap_cells = cap_cells
         for name in ("cell_start", "order", "cell_of"):
             setattr(w.grid, name, ptr("uint32_t *", a[name]))
+        a["grid_at"] = np.zeros((n, 2), np.float32)  # positions in the grid's order: queries read them in a row
+        w.grid.at = ptr("float *", a["grid_at"])
         if "contact_cell_start" in a:
             w.contact_grid.cap_cells = cap_cells
             for name in ("cell_start", "order", "cell_of"):
@@ -364,6 +366,8 @@ class Swarm:
             w.list_grid.cap_cells = cap_cells
             for name in ("cell_start", "order", "cell_of"):
                 setattr(w.list_grid, name, ptr("uint32_t *", a[f"list_{name}"]))
+            a["list_at"] = np.zeros((n, 2), np.float32)
+            w.list_grid.at = ptr("float *", a["list_at"])
         self._w = w
 
         pool = ffi.NULL  # first: the neighbour count runs on its threads

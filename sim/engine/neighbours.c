@@ -70,6 +70,14 @@ void ps_grid_build(ps_grid *g, const float *pos, uint32_t n, float range) {
         if (g->cell_of[i] != PS_GRID_NOWHERE) g->order[g->cell_start[g->cell_of[i]]++] = i;
     for (c = ncells; c > 0; c--) g->cell_start[c] = g->cell_start[c - 1];
     g->cell_start[0] = 0;
+    if (g->at) {
+        const uint32_t placed = g->cell_start[ncells];
+        uint32_t k;
+        for (k = 0; k < placed; k++) {
+            g->at[2 * (size_t)k] = pos[2 * (size_t)g->order[k]];
+            g->at[2 * (size_t)k + 1] = pos[2 * (size_t)g->order[k] + 1];
+        }
+    }
 }
 
 /* Insert j into the increasing list idx[0..count) of capacity cap, dropping the largest
@@ -108,7 +116,8 @@ uint32_t ps_grid_query(const ps_grid *g, const float *pos, uint32_t i, float ran
             if (!idx) {  /* counting only: branch-free (about half the candidates are out of range) */
                 for (k = g->cell_start[c]; k < g->cell_start[c + 1]; k++) {
                     const uint32_t j = g->order[k];
-                    const float dx = pos[2 * (size_t)j] - p[0], dy = pos[2 * (size_t)j + 1] - p[1];
+                    const float *q = g->at ? g->at + 2 * (size_t)k : pos + 2 * (size_t)j;
+                    const float dx = q[0] - p[0], dy = q[1] - p[1];
                     count += (j != i) & (dx * dx + dy * dy <= r2);
                 }
                 continue;
@@ -186,7 +195,8 @@ uint32_t ps_grid_list(const ps_grid *g, const float *pos, uint32_t i, float rang
             const uint32_t c = y * g->cols + x;
             for (k = g->cell_start[c]; k < g->cell_start[c + 1] && m < count; k++) {
                 const uint32_t j = g->order[k];
-                const float dx = pos[2 * (size_t)j] - p[0], dy = pos[2 * (size_t)j + 1] - p[1];
+                const float *q = g->at ? g->at + 2 * (size_t)k : pos + 2 * (size_t)j;
+                const float dx = q[0] - p[0], dy = q[1] - p[1];
                 idx[m] = j;
                 m += (j != i) & (dx * dx + dy * dy <= r2);
             }

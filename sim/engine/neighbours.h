@@ -13,6 +13,8 @@ typedef struct ps_grid {
     uint32_t *cell_start;   /* cap_cells + 1: cell c holds order[cell_start[c] .. cell_start[c+1]) */
     uint32_t *order;        /* n: robot indices grouped by cell, increasing within a cell */
     uint32_t *cell_of;      /* n: each robot's cell, PS_GRID_NOWHERE for a non-finite position */
+    float *at;              /* n x 2, or NULL: the positions in `order`'s order (at[2k] is robot
+                             * order[k]'s x), so a cell's candidates are read one after another */
     uint32_t cap_cells;     /* the most cells the grid may use, >= 1 (cells grow to fit) */
     uint32_t cols, rows;    /* set by ps_grid_build */
     double x0, y0, cell;

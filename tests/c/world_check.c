@@ -496,6 +496,7 @@ static void build(host *h, const config *c, const char *path)
     w->grid.cell_start = (uint32_t *)take(h, (size_t)cap_cells + 1, sizeof(uint32_t));
     w->grid.order = (uint32_t *)take(h, n, sizeof(uint32_t));
     w->grid.cell_of = (uint32_t *)take(h, n, sizeof(uint32_t));
+    w->grid.at = (float *)take(h, n, 2 * sizeof(float));  /* as Swarm gives it */
     w->csr_start = (uint32_t *)take(h, (size_t)n + 1, sizeof(uint32_t));
     vm_stride = (ps_vm_size(&h->prog) + PS_ALIGN - 1u) / PS_ALIGN * PS_ALIGN;
     w->vm_stride = vm_stride;
@@ -564,6 +565,7 @@ static void build(host *h, const config *c, const char *path)
             w->list_grid.cell_start = (uint32_t *)take(h, (size_t)cap_cells + 1, sizeof(uint32_t));
             w->list_grid.order = (uint32_t *)take(h, n, sizeof(uint32_t));
             w->list_grid.cell_of = (uint32_t *)take(h, n, sizeof(uint32_t));
+            w->list_grid.at = (float *)take(h, n, 2 * sizeof(float));
         }
     }
 
