@@ -379,7 +379,8 @@ class Swarm:
                 weakref.finalize(self, lib.ps_pool_destroy, pool)
         w.pool = pool
         most = int(lib.ps_world_max_degree(w, total := ffi.new("uint64_t *")))
-        reach = (1 + skin / world.comm_range) ** 2 if skin > 0 and math.isfinite(skin / world.comm_range) else 1
+        r = world.comm_range
+        reach = ((r + skin) / r) ** 2 if skin > 0 and r > 0 and math.isfinite((r + skin) / r) else 1
         self._grow_csr(int(total[0] * reach))  # a moving world's lists reach comm_range + skin
         nbr_capacity = world.nbr_capacity if world.nbr_capacity is not None else max(1, most)
         w.nbr_capacity = nbr_capacity

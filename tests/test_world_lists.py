@@ -108,3 +108,11 @@ def test_still_robots_cached_vectors_follow_a_turned_robot():
         plain.run(1)
         assert np.array_equal(bits(cached.outputs), bits(plain.outputs)), f"round {k + 1}"
     assert cached._w.list_builds == 2          # built, and built again after the turn
+
+
+def test_a_skin_with_no_comm_range():
+    """comm_range 0 and a skin: lists of robots at the same spot, no error."""
+    world = World(layout=[[0, 0], [0, 0], [3, 0]], comm_range=0.0, skin=1.0, max_speed=0.5, sync=True, threads=1)
+    s = Swarm(protoswarm.compile("(2nd (tup (mov (brownian 1)) (sum-hood 1)))"), world, seed=1)
+    s.run(3)
+    assert s.outputs.shape == (3, 1) and np.isfinite(s.outputs).all()

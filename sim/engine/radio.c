@@ -339,10 +339,6 @@ static void gather_near(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
  * columns the program reads are filled. */
 static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, ps_nbr_table *table) {
     const uint32_t s = w->csr_start[i], deg = w->csr_start[i + 1] - s, cap = w->nbr_capacity;
-    if (!w->lists_exact) {
-        gather_near(w, wk, i, t_us, table);
-        return;
-    }
     const uint32_t *l = w->csr_list + s;  /* then the heard ones, for the columns below */
     const uint32_t nexport = w->prog->nexport;
     const float *restrict pub = w->pub;
@@ -469,8 +465,8 @@ static void gather_slow(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, p
 
 void ps_radio_gather(void *ctx, ps_nbr_table *table) {
     const ps_sim_ctx *c = ctx;
-    if (c->w->fast)  /* ps_world_run: a perfect radio over valid lists */
-        gather_fast(c->w, c->wk, c->id, c->t_us, table);
+    if (c->w->fast)  /* ps_world_run: a perfect radio over valid lists, exact or a moving world's */
+        (c->w->lists_exact ? gather_fast : gather_near)(c->w, c->wk, c->id, c->t_us, table);
     else
         gather_slow(c->w, c->wk, c->id, c->t_us, table);
 }
