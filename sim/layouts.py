@@ -20,9 +20,14 @@ class LayoutError(PscError, ValueError):
     """A layout that cannot be made: a bad count or arena, or a bad positions file."""
 
 
+MAX_COUNT = 0xFFFFFFFF - 1  # robot ids are uint32 in the simulator
+
+
 def _count(n: int) -> int:
-    if isinstance(n, bool) or int(n) != n or n < 1:
-        raise LayoutError(f"a layout needs at least one robot, got {n!r}")
+    whole = isinstance(n, (int, np.integer)) or isinstance(n, float) and n.is_integer()
+    if isinstance(n, bool) or not whole or not 1 <= n <= MAX_COUNT:
+        text = "a number of more than 20 digits" if isinstance(n, int) and n.bit_length() > 64 else _quote(repr(n))
+        raise LayoutError(f"a layout places 1 to {MAX_COUNT} robots, got {text}")
     return int(n)
 
 
@@ -124,7 +129,10 @@ def grid(n: int, arena: float | None = None) -> np.ndarray:
 
 
 def _spacing(spacing: float) -> float:
-    s = float(spacing)
+    try:
+        s = float(spacing)
+    except (TypeError, ValueError, OverflowError):
+        s = math.nan
     if not (math.isfinite(s) and s > 0):
         raise LayoutError(f"the spacing must be a positive number of metres, got {spacing!r}")
     return s
@@ -188,47 +196,72 @@ def by_name(name: str, n: int, seed: int = 0, spacing: float | None = None,
 
 
 def from_csv(path: str | Path) -> np.ndarray:
-    """Positions from a file of `x,y` lines (robot ids 0..N-1 in file order). The first line may be
-    a header; blank lines are skipped. Errors name the file and the line."""
-    return _csv(path, ("x", "y"), "positions", "one 'x,y' line per robot")
+    """Positions from a file of `x,y` lines (robot ids 0..N-1 in file order). Errors name the
+    file and the line (read_csv has the rules: a header, comments, blank lines)."""
+    return read_csv(path, ("x", "y"), "positions", "one 'x,y' line per robot")
 
 
 def path_from_csv(path: str | Path) -> np.ndarray:
     """A scripted robot's waypoints (World.drive) from a file of `t,x,y` lines: seconds, metres."""
-    return _csv(path, ("t", "x", "y"), "waypoints", "one 't,x,y' line per waypoint")
+    return read_csv(path, ("t", "x", "y"), "waypoints", "one 't,x,y' line per waypoint")
 
 
-def _csv(path: str | Path, columns: tuple[str, ...], what: str, form: str) -> np.ndarray:
+F32_MAX = float(np.finfo(np.float32).max)  # the simulator's positions are float32
+
+
+def _quote(text: str) -> str:
+    """A line or a field as a message quotes it: cut when long (a line may be megabytes)."""
+    return repr(text) if len(text) <= 60 else f"{text[:40]!r}... ({len(text)} characters)"
+
+
+def _number(field: str) -> float | None:
+    try:
+        return float(field)
+    except ValueError:
+        return None
+
+
+def read_csv(path: str | Path, columns: tuple[str, ...], what: str, form: str) -> np.ndarray:
+    """Rows of numbers, one per line of `columns` comma-separated fields (the simulator keeps them
+    as float32, so each is finite and at most F32_MAX in size). A UTF-8 byte-order mark is
+    skipped, as are blank lines and lines starting with '#'. The first other line is a header
+    when none of its fields is a number (`x,y`); any other line that does not read is an error
+    at FILE:LINE naming the field, never a row dropped."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as e:
-        raise LayoutError(f"{path}: cannot read: {e}") from None
+        raise LayoutError(f"{path}: cannot read: {getattr(e, 'strerror', None) or e}") from None
     rows: list[list[float]] = []
+    lines: list[int] = []
     pattern = ",".join(columns)
-    for lineno, line in enumerate(text.splitlines(), 1):
-        if not line.strip():
+    first = True
+    for lineno, line in enumerate(text.split("\n"), 1):
+        line = line.strip()
+        if not line or line.startswith("#"):
             continue
         fields = [f.strip() for f in line.split(",")]
-        try:
-            if len(fields) != len(columns):
-                raise ValueError
-            row = [float(f) for f in fields]
-        except ValueError:
-            if not rows and lineno == _first_line(text):
-                continue  # a header
-            msg = f"{path}:{lineno}: expected '{pattern}' ({len(columns)} numbers), got {line.strip()!r}"
-            raise LayoutError(msg) from None
-        if not all(math.isfinite(v) for v in row):
-            raise LayoutError(f"{path}:{lineno}: {what} must be finite, got {line.strip()!r}")
-        rows.append(row)
+        values = [_number(f) for f in fields]
+        if first and all(v is None for v in values):
+            first = False
+            continue  # a header
+        first = False
+        if len(fields) != len(columns):
+            raise LayoutError(f"{path}:{lineno}: expected {len(columns)} numbers '{pattern}', got {len(fields)} "
+                              f"fields: {_quote(line)}")
+        for name, field, v in zip(columns, fields, values):
+            if v is None:
+                raise LayoutError(f"{path}:{lineno}: {name} is not a number: {_quote(field)}")
+        rows.append(values)  # type: ignore[arg-type]
+        lines.append(lineno)
     if not rows:
         raise LayoutError(f"{path}: no {what} (expected {form})")
-    return np.array(rows, dtype=np.float64)
-
-
-def _first_line(text: str) -> int:
-    for lineno, line in enumerate(text.splitlines(), 1):
-        if line.strip():
-            return lineno
-    return 0
+    a = np.array(rows, dtype=np.float64)
+    with np.errstate(over="ignore"):
+        bad = ~np.isfinite(a.astype(np.float32))
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        v = a[row, col]
+        why = "must be finite" if not np.isfinite(v) else f"must be at most {F32_MAX:.6g} in size (float32)"
+        raise LayoutError(f"{path}:{lines[row]}: {columns[col]} {why}, got {v:g}")
+    return a

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import PscError
 from . import layouts
-from .world import Bad, FieldError, Rule, World, checked, is_number, listof, number, show, whole
+from .world import RUN, Bad, FieldError, Number, World, checked, integer, is_number, listof, robots, show
 
 
 class ScenarioError(PscError, ValueError):
@@ -51,13 +51,7 @@ def _fractions(v: Any) -> Any:
     return [[*x[:2], float(x[2])] if isinstance(x, list) and len(x) == 3 and is_number(x[2]) else x for x in v]
 
 
-# The run, besides the world (the world's keys are World's fields, checked by World's rules).
-RUN: dict[str, Rule] = {
-    "seed": whole(0),
-    "rounds": whole(0),
-    "seconds": number(positive=True),
-    "every": whole(1),
-}
+# The run's keys (seed, rounds, seconds, every) are world.RUN's, the world's World's fields.
 WORLD = tuple(f.name for f in dataclasses.fields(World))
 OTHER = ("program", "expr", "description", "metrics")
 KEYS = (*OTHER, *RUN, *WORLD)
@@ -104,18 +98,46 @@ class Scenario:
         return compile_file(self.program).to_bytes()
 
 
+class _Twice(Exception):
+    """A JSON object that gives a key twice (json keeps the last, silently)."""
+
+
+def _object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _Twice(key)
+        out[key] = value
+    return out
+
+
 def load(path: str | Path) -> Scenario:
-    """Read and check a scenario file (ScenarioError names the file and the key)."""
+    """Read and check a scenario file (ScenarioError names the file and the key). A byte-order
+    mark is allowed; a key given twice in one object, or nesting deeper than Python's JSON reader
+    goes, is an error."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as e:
         raise ScenarioError(f"{path}: cannot read: {getattr(e, 'strerror', None) or e}") from None
     try:
-        doc = json.loads(text)
+        doc = parse_json(text, str(path))
     except json.JSONDecodeError as e:
         raise ScenarioError(f"{path}:{e.lineno}:{e.colno}: not JSON: {e.msg}") from None
     return from_dict(doc, path)
+
+
+def parse_json(text: str, where: str) -> Any:
+    """JSON as a scenario reads it (and psc sim --metric): integers of any length (a rule then
+    refuses them by their size), a key given twice in one object or nesting deeper than Python's
+    JSON reader goes refused (ScenarioError, after `where`); json.JSONDecodeError else."""
+    try:
+        return json.loads(text, parse_int=integer, object_pairs_hook=_object)
+    except _Twice as e:
+        raise ScenarioError(f"{where}: the key {show(e.args[0])} is given twice in one object") from None
+    except RecursionError:
+        raise ScenarioError(f"{where}: lists or objects nested too deeply for Python's JSON reader (a scenario "
+                            "needs a few levels)") from None
 
 
 def from_dict(doc: Any, path: str | Path = "<scenario>") -> Scenario:
@@ -129,7 +151,7 @@ def from_dict(doc: Any, path: str | Path = "<scenario>") -> Scenario:
         if key not in KEYS:
             close = difflib.get_close_matches(key, KEYS, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else f" (keys: {', '.join(KEYS)})"
-            raise ScenarioError(f"{path}: unknown key {key!r}{hint}")
+            raise ScenarioError(f"{path}: unknown key {show(key)}{hint}")
         if key == "metrics":
             sc.metrics = _metrics(value, path)
             continue
@@ -180,37 +202,84 @@ def _metrics(value: Any, path: Path) -> dict[str, Callable[[Any], float]]:
         try:
             out[str(name)] = metric_of(name, spec)
         except FieldError as e:
-            raise ScenarioError(f"{path}: {e}") from None
+            raise ScenarioError(f"{path}: 'metrics': {e}") from None
     return out
 
 
-def metric_of(name: Any, spec: Any) -> Callable[[Any], float]:
+@dataclass(frozen=True)
+class Metric:
+    """A metric (recording.metric's function) and what it reads, so that a run can check it
+    against the program's probes and the robot count before it starts (check_metric)."""
+
+    fn: Callable[[Any], float]
+    column: str                 # "output" or a probe's name
+    sources: tuple[int, ...]    # the robots an error metric measures the distance to
+
+    def __call__(self, swarm: Any) -> float:
+        return self.fn(swarm)
+
+
+EQUALS = Number("a finite number", np.isfinite)
+
+
+def metric_of(name: Any, spec: Any) -> Metric:
     """The metric NAME: SPEC of a scenario's "metrics" (or psc sim --metric), as recording.metric
-    builds it; FieldError names the metric."""
+    builds it, its values checked first; FieldError("metric", "'NAME' ...")."""
     from .recording import RecordingError
     from .recording import metric as build
 
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", str(name)):
-        raise FieldError("metric", f"name {name!r}: use letters, digits, '_', '-' or '.' "
+        raise FieldError("metric", f"name {show(str(name))}: use letters, digits, '_', '-' or '.' "
                          "(it names a plot in the recording and a CSV column)")
     if not isinstance(spec, dict):
         raise FieldError("metric", f"{name!r} must be an object, got {show(spec)}")
+    column = next((spec[k] for k in ("count", "mean", "error") if k in spec), None)
     try:
-        return build(spec)
-    except RecordingError as e:
+        if column is not None and not (isinstance(column, str) and column):
+            raise Bad(f"must name \"output\" or a probe, got {show(column)}")
+        if "equals" in spec:
+            spec = {**spec, "equals": checked("equals", EQUALS, spec["equals"])}
+        sources: tuple[int, ...] = ()
+        if "distance_to" in spec:
+            ids = robots(spec["distance_to"])
+            if not isinstance(ids, (int, tuple)):
+                raise Bad(f"must have a distance_to that is a list of robot ids, got {show(spec['distance_to'])}")
+            sources = (ids,) if isinstance(ids, int) else ids
+        return Metric(build(spec), str(column), sources)
+    except (Bad, FieldError, RecordingError) as e:
         raise FieldError("metric", f"{name!r}: {e}") from None
+
+
+def check_metric(name: str, metric: Any, swarm: Any) -> None:
+    """A FieldError(NAME, problem) for a metric that cannot read this swarm: a probe the program
+    has not (or the emulated backend, which reports none), a distance_to robot beyond the count."""
+    if not isinstance(metric, Metric):
+        return
+    if metric.column != "output" and metric.column not in swarm.probe_names:
+        if metric.column in swarm.program.probe_names():
+            raise FieldError(name, f"probe {metric.column!r}: the emulated backend reports no probes")
+        raise FieldError(name, f"no probe named {metric.column!r} (the program's probes: "
+                         f"{', '.join(swarm.probe_names) or 'none'})")
+    far = [i for i in metric.sources if i >= swarm.n]
+    if far:
+        raise FieldError(name, f"measures the distance to robot {far[0]}, but there are {swarm.n} robots "
+                         f"(ids 0..{swarm.n - 1})")
 
 
 def layout_of(fields: dict[str, Any]) -> Any:
     """The World's layout for the fields: a layout name as it is, or the positions of a .csv file
     or inline list as an (N, 2) array (checked against robots when both are given). Raises
-    LayoutError, or FieldError (naming robots) for a count mismatch."""
+    FieldError naming layout (a file that cannot be read, or a bad line of it), or robots for a
+    count mismatch."""
     lay = fields.get("layout", "random")
     if isinstance(lay, str) and lay in layouts.NAMES:
         return lay
-    pos = np.asarray(lay if isinstance(lay, np.ndarray) else layouts.from_csv(lay), dtype=np.float64)
-    robots = fields.get("robots")
-    if robots is not None and robots != len(pos):
+    try:
+        pos = np.asarray(lay if isinstance(lay, np.ndarray) else layouts.from_csv(lay), dtype=np.float64)
+    except layouts.LayoutError as e:
+        raise FieldError("layout", str(e)) from None
+    count = fields.get("robots")
+    if count is not None and count != len(pos):
         where = "the layout" if isinstance(lay, np.ndarray) else lay
-        raise FieldError("robots", f"is {robots}, but {where} places {len(pos)} robots")
+        raise FieldError("robots", f"is {count}, but {where} places {len(pos)} robots")
     return pos

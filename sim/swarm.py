@@ -25,7 +25,7 @@ from ..compiler.opcodes import table
 from ..native import ALIGN, DEFAULT_BUDGET, Program, ffi, lib, ptr, status_name
 from ..native import aligned_zeros as _aligned
 from .recording import Recorder
-from .world import World
+from .world import MAX_NBR_CAPACITY, MAX_TIME, MAX_TIME_US, RUN, FieldError, Number, World, checked, show
 from .world import select_robots as _robots
 
 U32_MAX = 0xFFFFFFFF
@@ -167,6 +167,10 @@ def _uses(prog: Program) -> int:
     return uses
 
 
+# run()'s lengths: any number of rounds or seconds (fractions too), ending by world.MAX_TIME
+LENGTH = Number("a non-negative finite number", lambda x: np.isfinite(x) & (x >= 0))
+EVERY = Number("a positive finite number", lambda x: np.isfinite(x) & (x > 0))
+
 # A moving world runs at most this many ticks per C call: its lists can outgrow their arrays (robots
 # that gather), and only the host can grow them, between calls; until then rounds query the grid.
 LIST_TICKS = 16
@@ -195,8 +199,20 @@ class Swarm:
         if positions is not None:
             world = world.replace(layout=positions)
         self.world = world
-        self.seed = int(seed) & U32_MAX
-        self._build(world)
+        self.seed = checked("seed", RUN["seed"], seed)
+        try:
+            self._build(world)
+        except MemoryError as e:  # numpy's says how much one array wanted; this says for what
+            raise MemoryError(self._no_memory(world, e)) from None
+
+    def _no_memory(self, world: World, e: MemoryError) -> str:
+        n = getattr(self, "n", None) or world.count()
+        why = str(e) or "out of memory"
+        if not n:
+            return f"no memory for the swarm: {why}"
+        vm = -(-self.program.vm_size() // ALIGN) * ALIGN
+        return (f"no memory for {n:,} robots (their VM states alone take {n * vm / 1e9:.3g} GB, {vm:,} bytes a "
+                f"robot; docs/simulator.md has the memory a robot needs): {why}")
 
     # construction
 
@@ -382,7 +398,7 @@ class Swarm:
         r = world.comm_range
         reach = ((r + skin) / r) ** 2 if skin > 0 and r > 0 and math.isfinite((r + skin) / r) else 1
         self._grow_csr(int(total[0] * reach))  # a moving world's lists reach comm_range + skin
-        nbr_capacity = world.nbr_capacity if world.nbr_capacity is not None else max(1, most)
+        nbr_capacity = world.nbr_capacity if world.nbr_capacity is not None else min(max(1, most), MAX_NBR_CAPACITY)
         w.nbr_capacity = nbr_capacity
 
         self.threads = threads
@@ -483,23 +499,14 @@ class Swarm:
         first tick boundary where it holds (swarm.stopped says where). Returns how many robots'
         latest round has failed."""
         w = self._w
-        if (rounds is None) == (seconds is None):
-            raise ValueError("give either rounds or seconds")
         tick = int(w.tick_us)
-        if rounds is not None:
-            if not (rounds >= 0 and math.isfinite(rounds)):
-                raise ValueError(f"rounds must be >= 0, got {rounds}")
-            unit = self._period_us
-            target = int(round((self.round + rounds) * unit))
-        else:
-            if not (seconds >= 0 and math.isfinite(seconds)):  # type: ignore[operator]
-                raise ValueError(f"seconds must be >= 0, got {seconds}")
-            unit = 1_000_000
-            target = int(w.now_us) + int(round(seconds * 1e6))  # type: ignore[operator]
+        target, unit = self._span(rounds, seconds)
         end_tick = max(int(w.ticks), -(-target // tick))
-        every_us = None if every is None and callback is None else int(round((every or 1) * unit))
-        if every_us is not None and every_us < 1:
-            raise ValueError(f"every must be positive, got {every}")
+        every_us = None
+        if every is not None or callback is not None:
+            every_us = int(round(checked("every", EVERY, 1 if every is None else every) * unit))
+            if every_us < 1:
+                raise FieldError("every", f"must be at least a microsecond of world time, got {show(every)}")
         next_call = int(w.now_us) + every_us if every_us is not None else None
         until = until or self._breakpoint
         self.stopped = None
@@ -515,7 +522,7 @@ class Swarm:
                 k = 1
             elif w.list_pos != ffi.NULL:
                 k = min(k, LIST_TICKS)  # lists that outgrow their arrays wait at most this long
-            lib.ps_world_run(w, k)
+            lib.ps_world_run(w, min(k, U32_MAX))  # ps_world_run counts its ticks in 32 bits
             if w.csr_needed > w.csr_cap:
                 self._grow_csr(int(w.csr_needed))
             if self._trace is not None:
@@ -527,6 +534,30 @@ class Swarm:
                 break
         self._apply_due()
         return int(w.failed)
+
+    def span(self, rounds: float | None = None, seconds: float | None = None) -> float:
+        """The world time in seconds a run of `rounds` or `seconds` from now would end at; a
+        FieldError naming rounds or seconds when that is not a length or ends beyond the
+        simulator's clock (world.MAX_TIME). run() checks it; psc sim asks before it starts."""
+        return self._span(rounds, seconds)[0] * 1e-6
+
+    def _span(self, rounds: float | None, seconds: float | None) -> tuple[int, int]:
+        """(the end in world microseconds, the run's unit in microseconds: a round or a second)."""
+        if (rounds is None) == (seconds is None):
+            raise ValueError("give either rounds or seconds")
+        now = int(self._w.now_us)
+        if rounds is not None:
+            name, value, unit = "rounds", rounds, self._period_us
+            end = (self.round + checked(name, LENGTH, rounds)) * unit
+        else:
+            name, value, unit = "seconds", seconds, 1_000_000
+            end = now + checked(name, LENGTH, seconds) * 1e6
+        if not end <= MAX_TIME_US:  # (inf too: a length beyond even a double)
+            of = f" of {unit / 1e6:g} s" if name == "rounds" else ""
+            raise FieldError(name, f"must end the run within the simulator's clock, {MAX_TIME:.6g} s of world time "
+                             f"(about 285 years): {show(value)} {name}{of} from {now / 1e6:g} s end at "
+                             f"{end / 1e6:.6g} s")
+        return int(round(end)), unit
 
     def _check(self, until: Callable[[Swarm], Any]) -> bool:
         held = until(self)
@@ -704,9 +735,19 @@ class Swarm:
         off = int(self._a["probe_offset"][pid])
         return _readonly(self._a["probes"][:, off:off + self._probe_widths[pid]])
 
+    def robot(self, i: Any) -> int:
+        """i as a robot id: an int from 0 to n - 1 (TypeError for anything but an int, IndexError
+        naming the count for one out of range: -1 is no robot, as it is no id)."""
+        if not isinstance(i, (int, np.integer)) or isinstance(i, (bool, np.bool_)):
+            raise TypeError(f"a robot id is a whole number (an int), got {show(i)}")
+        if not 0 <= i < self.n:
+            raise IndexError(f"no robot {show(i)}: the swarm has {self.n} robots (ids 0..{self.n - 1})")
+        return int(i)
+
     def value(self, i: int) -> Any:
         """Robot i's output shaped as the program's output (debug section), for printing."""
         debug = self.program.debug
+        i = self.robot(i)
         return shaped(self._a["outputs"][i], debug.output if debug else None, debug.symbols if debug else ())
 
     def record(self, path: str | None = None, *, spawn: bool = False, every: int = 1, **options: Any) -> Any:
@@ -723,8 +764,7 @@ class Swarm:
 
     def neighbours(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Robot i's neighbours by position now (indices ascending, up to nbr_capacity) and ranges."""
-        if not 0 <= i < self.n:
-            raise IndexError(f"robot {i} out of range 0..{self.n - 1}")
+        i = self.robot(i)
         cap = max(self.nbr_capacity, 1)
         idx, rng = np.zeros(cap, np.uint32), np.zeros(cap, np.float32)
         m = lib.ps_world_neighbours(self._w, i, ptr("uint32_t *", idx), ptr("float *", rng), self.nbr_capacity)

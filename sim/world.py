@@ -32,6 +32,11 @@ from . import layouts
 
 U32_MAX = 0xFFFFFFFF
 MAX_SECONDS = U32_MAX / 1e6     # periods, ticks, delays and timeouts are 32-bit microseconds in C
+MAX_TIME_US = 1 << 53           # world time is uint64 microseconds, which sim/engine/clock.c computes in
+MAX_TIME = MAX_TIME_US / 1e6    # doubles, exact below 2^53: 9.007e9 s (285 years) ends every run
+F32_MAX = layouts.F32_MAX       # positions, ranges, speeds, headings are float32 in C
+MAX_ROBOTS = U32_MAX - 1        # robot ids are uint32, and U32_MAX is no robot
+MAX_ID = MAX_ROBOTS - 1
 MAX_DRIFT = 0.5                 # clock rates 1 + drift stay in (0.5, 1.5), as sim/engine/clock.c needs
 MAX_HISTORY = 1 << 16
 MAX_NBR_CAPACITY = (1 << 24) - 1
@@ -70,16 +75,53 @@ def checked(field: str, rule: Rule, value: Any) -> Any:
 # values: each rule takes a value (Python's, a scenario's JSON or a parsed option) and returns it
 # normalised, or raises Bad
 
-def show(v: Any) -> str:
-    """A value as a message quotes it: JSON-like where it can be, short for big arrays."""
+SHOW_ITEMS = 6      # a message quotes at most this many items of a list, then says how many more
+SHOW_CHARS = 60     # and at most about this many characters of a string
+
+
+def show(v: Any, depth: int = 0) -> str:
+    """A value as a message quotes it: JSON-like, short whatever its size (the first items of a
+    long list and how many more, a long string cut, a huge integer by its digits)."""
     if isinstance(v, str):
-        return repr(v)
+        cut = v if len(v) <= SHOW_CHARS else v[:SHOW_CHARS - 20]
+        text = repr(cut) if depth == 0 else json.dumps(cut)
+        return text if cut is v else f"{text}... ({len(v)} characters)"
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        v = int(v)
+        if v.bit_length() <= 64:
+            return str(v)
+        try:
+            digits = len(str(abs(v)))
+        except ValueError:  # more digits than str() makes (4300)
+            digits = math.floor(v.bit_length() * math.log10(2)) + 1
+        return f"a{' negative' if v < 0 else ''} {digits}-digit number"
+    if isinstance(v, (float, np.floating)):
+        return json.dumps(float(v)) if math.isfinite(v) else repr(float(v))
+    if isinstance(v, range):
+        return f"{show(v.start)}-{show(v.stop - 1)}" if v.start < v.stop else "[]"
     if isinstance(v, np.ndarray):
-        return f"an array of shape {v.shape}" if v.size > 8 else json.dumps(v.tolist())
-    try:
-        return json.dumps(v, allow_nan=False)
-    except (TypeError, ValueError):
-        return repr(v)
+        if v.size > 8:
+            return f"an array of shape {v.shape}"
+        v = v.tolist()
+    if isinstance(v, dict):
+        if depth >= 4:
+            return "{...}"
+        shown = [f"{show(str(k), 1)}: {show(x, depth + 1)}" for k, x in list(v.items())[:SHOW_ITEMS]]
+        return "{" + ", ".join(shown + [f"... and {len(v) - SHOW_ITEMS} more"] * (len(v) > SHOW_ITEMS)) + "}"
+    if isinstance(v, (list, tuple)):
+        if depth >= 4:
+            return "[...]"
+        shown = [show(x, depth + 1) for x in v[:SHOW_ITEMS]]
+        return "[" + ", ".join(shown + [f"... and {len(v) - SHOW_ITEMS} more"] * (len(v) > SHOW_ITEMS)) + "]"
+    text = repr(v)
+    return text if len(text) <= SHOW_CHARS else text[:SHOW_CHARS - 20] + f"... ({len(text)} characters)"
+
+
+def cut(text: str) -> str:
+    """Text a message repeats as it is (an option's, with its paths), cut when long: it may be megabytes."""
+    return text if len(text) <= 200 else f"{text[:160]}... ({len(text)} characters)"
 
 
 def is_number(v: Any) -> bool:
@@ -91,6 +133,71 @@ def scalar(v: Any) -> Any:
     return v.item() if isinstance(v, np.ndarray) and v.ndim == 0 else v
 
 
+def real(v: Any) -> float:
+    """A number as a float64: an integer too large for one is +-inf (so rules refuse it, as
+    they refuse inf, rather than fail converting it)."""
+    try:
+        return float(v)
+    except OverflowError:
+        return math.inf if v > 0 else -math.inf
+
+
+def integer(text: str) -> int:
+    """A decimal integer's text as an int, of any length: beyond Python's 4300 digits for str ->
+    int, one of the same sign and number of digits (every rule refuses it, by its size)."""
+    try:
+        return int(text, 10)
+    except ValueError:
+        digits = text.strip().lstrip("+-")
+        if not digits.isdigit():
+            raise
+        big = int(digits[:4000]) * 10 ** (len(digits) - 4000)
+        return -big if text.strip().startswith("-") else big
+
+
+def from_text(text: str) -> Any:
+    """An option's text as the number it reads as (a whole number as an int, of any length),
+    else the text itself, so the field's rule says what it expected."""
+    try:
+        return integer(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def float32_ok(x: Any) -> Any:
+    """Where float64 values stay finite as float32 (what the C keeps): |x| up to F32_MAX."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.isfinite(np.asarray(x, np.float64).astype(np.float32))
+
+
+def float_array(v: Any) -> np.ndarray | None:
+    """A list or array of numbers (no bools, no strings) as float64, integers too large for one
+    as +-inf; None when it is not one."""
+    if isinstance(v, np.ndarray):
+        return v.astype(np.float64) if v.dtype.kind in "iuf" else None
+    try:
+        a = np.array(v, dtype=np.float64)
+    except OverflowError:  # a huge int somewhere: convert the leaves one by one
+        a = np.array(_reals(v), dtype=np.float64)
+    except (TypeError, ValueError):
+        return None
+    return None if _has_bool(v) else a
+
+
+def _reals(v: Any) -> Any:
+    return [_reals(x) for x in v] if isinstance(v, (list, tuple)) else real(v) if is_number(v) else v
+
+
+def _has_bool(v: Any) -> bool:
+    if isinstance(v, (list, tuple)):
+        return any(_has_bool(x) for x in v)
+    return isinstance(v, (bool, np.bool_))
+
+
 @dataclass(frozen=True)
 class Number:
     """A number that `ok` (vectorised over float64) accepts, described by `what`."""
@@ -100,24 +207,31 @@ class Number:
 
     def __call__(self, v: Any) -> float:
         v = scalar(v)
-        if not (is_number(v) and self.ok(np.float64(v))):
+        if not (is_number(v) and self.ok(np.float64(real(v)))):
             raise Bad(f"must be {self.what}, got {show(v)}")
         return float(v)
 
 
 def number(positive: bool = False, below: float | None = None, at_most: float | None = None) -> Number:
-    """A finite number >= 0 (> 0 when positive), and < below or <= at_most when given."""
+    """A number >= 0 (> 0 when positive) that the C's float32 holds, and < below or <= at_most
+    when given."""
     kind = "positive" if positive else "non-negative"
-    bound = f" below {below:g}" if below is not None else f" at most {at_most:g}" if at_most is not None else ""
+    bound = (f" below {below:g}" if below is not None else f" at most {at_most:g}" if at_most is not None
+             else f" up to {F32_MAX:.6g} (float32)")
 
     def ok(x: Any) -> Any:
-        good = np.isfinite(x) & ((x > 0) if positive else (x >= 0))
+        good = np.isfinite(x) & float32_ok(x) & ((x > 0) if positive else (x >= 0))
         if below is not None:
             good &= x < below
         if at_most is not None:
             good &= x <= at_most
         return good
     return Number(f"a {kind} finite number{bound}", ok)
+
+
+def finite32(what: str = "a finite number") -> Number:
+    """Any number the C's float32 holds (a heading, a coordinate)."""
+    return Number(f"{what} up to {F32_MAX:.6g} in size (float32)", lambda x: np.isfinite(x) & float32_ok(x))
 
 
 def seconds(positive: bool) -> Number:
@@ -132,15 +246,22 @@ def seconds(positive: bool) -> Number:
                   f"{MAX_SECONDS:.6g}", ok)
 
 
-def whole(lo: int, hi: int | None = None) -> Rule:
+def time(positive: bool = False) -> Number:
+    """A moment (or a span) of world time, which the C keeps in 64-bit microseconds and computes
+    in doubles: at most MAX_TIME seconds."""
+    def ok(x: Any) -> Any:
+        return np.isfinite(x) & ((x > 0) if positive else (x >= 0)) & (x <= MAX_TIME)
+    return Number(f"a {'positive' if positive else 'non-negative'} finite number of seconds up to "
+                  f"{MAX_TIME:.6g}", ok)
+
+
+def whole(lo: int, hi: int) -> Rule:
+    """A whole number from lo to hi (the C type's range): an int, or a float with no fraction."""
     def rule(v: Any) -> int:
         v = scalar(v)
-        if not (is_number(v) and float(v).is_integer()):
-            raise Bad(f"must be a whole number, got {show(v)}")
-        if v < lo:
-            raise Bad(f"must be at least {lo}, got {int(v)}")
-        if hi is not None and v > hi:
-            raise Bad(f"must be at most {hi}, got {int(v)}")
+        whole_number = isinstance(v, (int, np.integer)) or (is_number(v) and float(v).is_integer())
+        if not (is_number(v) and whole_number and lo <= v <= hi):
+            raise Bad(f"must be a whole number from {lo} to {hi}, got {show(v)}")
         return int(v)
     return rule
 
@@ -157,12 +278,14 @@ def boolean(v: Any) -> bool:
 
 
 def numbers(v: Any, counts: tuple[int, ...], what: str) -> list[float]:
-    """A short list of finite numbers, of one of the counts."""
+    """A short list of numbers the C's float32 holds, of one of the counts."""
     if isinstance(v, np.ndarray):
         v = v.tolist()
     if not isinstance(v, (list, tuple)) or len(v) not in counts or not all(
-            is_number(x) and math.isfinite(x) for x in v):
+            is_number(x) and math.isfinite(real(x)) for x in v):
         raise Bad(f"must be {what}, got {show(v)}")
+    if not float32_ok([real(x) for x in v]).all():
+        raise Bad(f"must be {what}, each up to {F32_MAX:.6g} in size (float32), got {show(v)}")
     return [float(x) for x in v]
 
 
@@ -190,15 +313,12 @@ def per_robot(one: Rule, each: Number) -> Rule:
         v = scalar(v)
         if isinstance(v, str) or is_number(v) or not isinstance(v, (list, tuple, np.ndarray)):
             return one(v)
-        try:
-            a = np.array(v, dtype=np.float64)
-        except (TypeError, ValueError):
-            a = None
+        a = float_array(v)
         if a is None or a.ndim != 1 or not len(a):
             raise Bad(f"must be one value or a list of one number per robot, got {show(v)}")
         bad = np.flatnonzero(~each.ok(a))
         if len(bad):
-            raise Bad(f"item {bad[0]} must be {each.what}, got {show(float(a[bad[0]]))}")
+            raise Bad(f"item {bad[0]} must be {each.what}, got {show(v[bad[0]])}")
         return a
     return rule
 
@@ -216,35 +336,38 @@ def named_or(names: tuple[str, ...], rule: Rule, what: str) -> Rule:
 
 def layout(v: Any) -> Any:
     """A layouts.NAMES name, a .csv file of positions (read when the Swarm is built), or an N x 2
-    array of finite positions."""
+    array of positions that float32 holds."""
     if isinstance(v, os.PathLike):
         v = os.fspath(v)
     if isinstance(v, str):
         if v in layouts.NAMES or v.lower().endswith(".csv"):
             return v
-        raise Bad(f"must be {', '.join(layouts.NAMES)}, a .csv file or a list of [x, y], got {v!r}")
-    try:
-        a = np.asarray(v, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise Bad(f"must be a list of [x, y] positions, got {show(v)}") from None
+        raise Bad(f"must be {', '.join(layouts.NAMES)}, a .csv file or a list of [x, y], got {show(v)}")
+    a = float_array(v)
+    if a is None:
+        raise Bad(f"must be a list of [x, y] positions, got {show(v)}")
     if a.ndim != 2 or a.shape[1] != 2 or not len(a):
         raise Bad(f"must be a list of [x, y] positions (an N x 2 array), got {show(v) if a.ndim < 2 else a.shape}")
-    if not np.isfinite(a).all():
-        raise Bad("must be a list of [x, y] positions, all finite")
-    if len(a) >= U32_MAX:
-        raise Bad(f"must place fewer than {U32_MAX} robots, got {len(a)}")
+    bad = np.flatnonzero(~(np.isfinite(a) & float32_ok(a)).all(axis=1))
+    if len(bad):
+        raise Bad(f"must be a list of [x, y] positions, each finite and up to {F32_MAX:.6g} in size (float32): "
+                  f"item {bad[0]} is {show(a[bad[0]].tolist())}")
+    if len(a) > MAX_ROBOTS:
+        raise Bad(f"must place at most {MAX_ROBOTS} robots, got {len(a)}")
     return a
 
 
 def arena(v: Any) -> Any:
-    """[x0, y0, x1, y1] walls, or a side s: (0, 0, s, s)."""
+    """[x0, y0, x1, y1] walls, or a side s: (0, 0, s, s); in float32, as the C keeps them."""
     if is_number(v):
-        if not (math.isfinite(v) and v > 0):
-            raise Bad(f"must be [x0, y0, x1, y1] or a positive side, got {show(v)}")
+        side = real(v)
+        if not (math.isfinite(side) and side > 0 and float32_ok(side)):
+            raise Bad(f"must be [x0, y0, x1, y1] or a positive side up to {F32_MAX:.6g} (float32), got {show(v)}")
         return float(v)
     x0, y0, x1, y1 = numbers(v, (4,), "four numbers x0, y0, x1, y1")
-    if not (x0 < x1 and y0 < y1):
-        raise Bad(f"must have x0 < x1 and y0 < y1, got {show(v)}")
+    f = np.float32
+    if not (f(x0) < f(x1) and f(y0) < f(y1)):
+        raise Bad(f"must have x0 < x1 and y0 < y1 (as float32), got {show(v)}")
     return x0, y0, x1, y1
 
 
@@ -288,24 +411,46 @@ def light(v: Any) -> tuple[str, float, float, float, float]:
 
 
 ROBOTS_FORM = 'an id, a list of ids, "all" or a fraction in [0, 1]'
+SHORT_RUN = 1 << 16
+
+
+def _id(x: Any) -> int | range | None:
+    """A robot id (a whole number from 0 to MAX_ID), or a range of them (step 1); None if not."""
+    if isinstance(x, range):
+        return x if x.step == 1 and (x.start >= x.stop or 0 <= x.start <= x.stop - 1 <= MAX_ID) else None
+    if not is_number(x) or isinstance(x, (float, np.floating)) and not float(x).is_integer():
+        return None
+    return int(x) if 0 <= x <= MAX_ID else None
 
 
 def robots(v: Any) -> Any:
-    """Which robots an event or a press is for: an id, a list of ids (whole numbers from 0),
-    "all", or a float fraction in [0, 1] (chosen with the seed; an int is an id)."""
+    """Which robots an event or a press is for: an id, a list of ids (whole numbers from 0; a
+    range for a run of them, as the command line's 10-19), "all", or a float fraction in [0, 1]
+    (chosen with the seed; an int is an id)."""
     if isinstance(v, str) and v == "all":
         return v
     if isinstance(v, (float, np.floating)):
         if not 0 <= v <= 1:
             raise Bad(f"must name its robots as {ROBOTS_FORM}, got {show(v)}")
         return float(v)
-    if is_number(v) and v >= 0:
-        return int(v)
-    if isinstance(v, (list, tuple, np.ndarray)):
-        a = np.asarray(v)
-        if a.ndim == 1 and (a.size == 0 or (all(is_number(x) for x in a.tolist()) and (a == np.floor(a)).all()
-                                            and (a >= 0).all())):
-            return tuple(int(i) for i in a.tolist())
+    if is_number(v):
+        one = _id(v)
+        if one is not None:
+            return one
+    elif isinstance(v, range):
+        return robots([v])
+    elif isinstance(v, np.ndarray) and v.ndim == 1 and v.dtype.kind in "iu":
+        if not len(v) or (v.min() >= 0 and v.max() <= MAX_ID):
+            return tuple(v.tolist())
+    elif isinstance(v, (list, tuple)) or isinstance(v, np.ndarray) and v.ndim == 1:
+        items = v.tolist() if isinstance(v, np.ndarray) else v
+        ids = [_id(x) for x in items]
+        if None not in ids:  # a short run as its ids; a long one stays a range (select() expands it)
+            return tuple(i for x in ids for i in (x if isinstance(x, range) and len(x) <= SHORT_RUN else [x]))
+        v = items[ids.index(None)]
+    top = v.stop - 1 if isinstance(v, range) and v.step == 1 and 0 <= v.start < v.stop else v
+    if is_number(top) and math.isfinite(real(top)) and float(real(top)).is_integer() and real(top) > MAX_ID:
+        raise Bad(f"names robot id {show(top)}, beyond the largest id a swarm can have ({MAX_ID})")
     raise Bad(f"must name its robots as {ROBOTS_FORM}, got {show(v)}")
 
 
@@ -321,34 +466,31 @@ def button(v: Any) -> tuple[float, float, Any]:
     """A press (time, duration, robots): from time >= 0 for duration > 0 seconds."""
     if not (isinstance(v, (list, tuple)) and len(v) == 3):
         raise Bad(f"must be [time, duration, robots], got {show(v)}")
-    return (_part("time", number(), v[0]), _part("duration", number(positive=True), v[1]),
-            robots(v[2]))
+    return (_part("time", time(), v[0]), _part("duration", time(positive=True), v[1]), robots(v[2]))
 
 
 def event(v: Any) -> tuple[float, str, Any]:
     """(time >= 0, one of ACTIONS, robots)."""
-    if not (isinstance(v, (list, tuple)) and len(v) == 3 and v[1] in ACTIONS):
+    if not (isinstance(v, (list, tuple)) and len(v) == 3 and isinstance(v[1], str) and v[1] in ACTIONS):
         raise Bad(f"must be [time, {'|'.join(json.dumps(a) for a in ACTIONS)}, robots], got {show(v)}")
-    return (_part("time", number(), v[0]), str(v[1]), robots(v[2]))
+    return (_part("time", time(), v[0]), str(v[1]), robots(v[2]))
 
 
 def script(v: Any) -> tuple[int, np.ndarray]:
-    """One scripted robot: (robot, [(t, x, y), ...]), its waypoints finite, with times from 0 that
-    increase as float32 (as the C reads them). The robot's id is checked against the count by
-    World.validate."""
+    """One scripted robot: (robot, [(t, x, y), ...]), its waypoints finite in float32, with
+    times from 0 that increase as float32 (as the C reads them). The robot's id is checked
+    against the count by World.validate."""
     try:
         robot, path = v
     except (TypeError, ValueError):
         raise Bad(f"must be (robot, [(t, x, y), ...]) (each entry a robot and its path), got {show(v)}") from None
-    robot = _part("robot id", whole(0), robot)
-    try:
-        way = np.array(path, dtype=np.float64)
-    except (TypeError, ValueError):
-        way = np.zeros(0)
-    if way.ndim != 2 or way.shape[1] != 3 or not len(way):
+    robot = _part("robot id", whole(0, MAX_ID), robot)
+    way = float_array(path)
+    if way is None or way.ndim != 2 or way.shape[1] != 3 or not len(way):
         raise Bad(f"must have a path: a list of (t, x, y) waypoints, got {show(path)}")
-    if not np.isfinite(way).all() or way[0, 0] < 0:
-        raise Bad("must have waypoints that are finite, with times from 0")
+    if not (np.isfinite(way) & float32_ok(way)).all() or way[0, 0] < 0:
+        raise Bad(f"must have waypoints that are finite and up to {F32_MAX:.6g} in size (float32), "
+                  "with times from 0")
     way = way.astype(np.float32)
     if not (np.diff(way[:, 0]) > 0).all():
         raise Bad("must have waypoint times that increase (as float32, as the C reads them)")
@@ -358,20 +500,24 @@ def script(v: Any) -> tuple[int, np.ndarray]:
 def scripts(v: Any) -> tuple[tuple[int, np.ndarray], ...]:
     out = listof(script)(v)
     ids = [robot for robot, _ in out]
+    seen: set[int] = set()
     for k, robot in enumerate(ids):
-        if robot in ids[:k]:
+        if robot in seen:
             raise Bad(f"item {k} gives robot {robot} two scripts")
+        seen.add(robot)
     return out
 
 
-# Each field's rule: the one place a World value is checked (docs/simulator.md, World fields).
+# Each field's rule: the one place a World value is checked (docs/simulator.md, World fields, has
+# each one's type and range: the C's, float32 for lengths, 32-bit microseconds for durations).
 PERIOD = seconds(positive=True)
 RULES: dict[str, Rule] = {
     "layout": layout,
-    "robots": whole(1, U32_MAX - 1),
+    "robots": whole(1, MAX_ROBOTS),
     "spacing": optional(number(positive=True)),
     "period": per_robot(PERIOD, PERIOD),
-    "phase": per_robot(named_or(STARTS, number(), "random, zero or a non-negative number of seconds"), number()),
+    "phase": per_robot(named_or(STARTS, time(), f"random, zero or a non-negative number of seconds up to "
+                                f"{MAX_TIME:.6g}"), time()),
     "jitter": per_robot(number(below=1), number(below=1)),
     "drift": per_robot(number(below=MAX_DRIFT), Number(f"a finite number in (-{MAX_DRIFT:g}, {MAX_DRIFT:g})",
                                                        lambda x: np.abs(x) < MAX_DRIFT)),
@@ -393,11 +539,19 @@ RULES: dict[str, Rule] = {
     "radius": number(),
     "max_speed": number(),
     "skin": optional(number()),
-    "heading": per_robot(named_or(STARTS, Number("a finite number", np.isfinite), "random, zero or a number of "
-                                  "radians"), Number("a finite number of radians", np.isfinite)),
+    "heading": per_robot(named_or(STARTS, finite32(), "random, zero or a number of radians up to "
+                                  f"{F32_MAX:.6g} in size (float32)"), finite32("a finite number of radians")),
     "drive": scripts,
     "budget": optional(whole(1, U32_MAX)),
-    "threads": optional(whole(1)),
+    "threads": optional(whole(1, U32_MAX)),
+}
+# The run's numbers, besides the world: a scenario's keys and psc sim's options (Swarm's seed, and
+# its run's length, which also must end by MAX_TIME: Swarm.span).
+RUN: dict[str, Rule] = {
+    "seed": whole(0, U32_MAX),
+    "rounds": whole(0, MAX_TIME_US),
+    "seconds": time(positive=True),
+    "every": whole(1, MAX_TIME_US),
 }
 PER_ROBOT = ("period", "phase", "jitter", "drift", "heading")
 
@@ -505,6 +659,11 @@ class World:
                                   obstacles=self.circles() + self.rectangles(), margin=self.radius)
         else:
             pos = layouts.from_csv(self.layout)
+        bad = np.flatnonzero(~float32_ok(pos).all(axis=1))
+        if len(bad):  # only spacing can place robots beyond what it is itself (the rest are checked)
+            x, y = pos[bad[0]]
+            raise FieldError("spacing", f"must keep the layout within float32 (positions up to {F32_MAX:.6g} in "
+                             f"size): {self.spacing:g} puts robot {bad[0]} at ({x:.6g}, {y:.6g})")
         return np.array(pos, dtype=np.float32, order="C", copy=True)
 
     def circles(self) -> list[tuple[float, float, float]]:
@@ -530,17 +689,23 @@ class World:
 
 def select(spec: Any, n: int, rng: np.random.Generator | None = None) -> np.ndarray:
     """The ids a robots value (the rule robots()) names in a swarm of n, a fraction chosen with
-    rng (none chosen without one); Bad for an id out of range."""
+    rng (none chosen without one); Bad for an id out of range, found before any list is made."""
     spec = robots(spec)
     if isinstance(spec, str):
         return np.arange(n)
     if isinstance(spec, float):
         return np.zeros(0, np.int64) if rng is None else np.sort(rng.choice(n, size=int(round(spec * n)),
                                                                             replace=False))
-    ids = np.atleast_1d(np.asarray(spec, dtype=np.int64))
-    if len(ids) and ids.max() >= n:
-        raise Bad(f"names robot id {int(ids.max())}, but there are {n} robots (ids 0..{n - 1})")
-    return ids
+    items = spec if isinstance(spec, tuple) else (spec,)
+    runs = [x for x in items if isinstance(x, range)]
+    ids = np.asarray([x for x in items if not isinstance(x, range)], dtype=np.int64)
+    top = max([int(ids.max()) if len(ids) else -1] + [r.stop - 1 for r in runs if r.start < r.stop])
+    if top >= n:
+        raise Bad(f"names robot id {top}, but there are {n} robots (ids 0..{n - 1})")
+    if not runs:
+        return ids
+    return np.concatenate([np.arange(x.start, x.stop) if isinstance(x, range) else np.array([x]) for x in items]
+                          ).astype(np.int64)
 
 
 def select_robots(spec: Any, n: int, rng: np.random.Generator, what: str) -> np.ndarray:

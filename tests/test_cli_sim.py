@@ -79,9 +79,9 @@ def test_seed_changes_a_random_layout(capsys, distance):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--robots", "0"], "--robots must be at least 1"),
-    (["--robots", "many"], "--robots must be a whole number"),
-    (["--rounds", "-1"], "--rounds must be at least 0"),
+    (["--robots", "0"], "--robots must be a whole number from 1 to 4294967294, got 0"),
+    (["--robots", "many"], "--robots must be a whole number from 1 to 4294967294, got 'many'"),
+    (["--rounds", "-1"], "--rounds must be a whole number from 0 to 9007199254740992, got -1"),
     (["--comm-range", "-2"], "--comm-range must be a non-negative"),
     (["--comm-range", "nan"], "--comm-range must be a non-negative"),
     (["--period", "0"], "--period must be a positive"),
@@ -173,16 +173,16 @@ def test_scenario_keys_are_the_worlds_fields():
     (["--light", "disk:1,2,x"], "--light disk:1,2,x: must be"),
     (["--light", "point:1,2,3,4,5"], "--light point: takes 3 or 4 numbers"),
     (["--button", "1:2"], "--button must be TIME:DURATION:IDS"),
-    (["--button", "1:0:3"], "--button 1:0:3: must have a duration that is a positive finite number, got 0"),
+    (["--button", "1:0:3"], "--button 1:0:3: must have a duration that is a positive finite number of seconds up to 9.0072e+09, got 0"),
     (["--fail", "5"], "--fail must be TIME:FRACTION or TIME:IDS"),
     (["--fail", "5:1.5"], "--fail 5:1.5: must name its robots as an id, a list of ids"),
     (["--fail", "5:x"], "--fail robot ids are whole numbers or ranges like 5-9, got 'x'"),
     (["--revive", "5:4-2"], "--revive robot ids are whole numbers from 0 or ranges"),
-    (["--arrive=-1:0.5"], "--arrive -1:0.5: must have a time that is a non-negative finite number, got -1"),
+    (["--arrive=-1:0.5"], "--arrive -1:0.5: must have a time that is a non-negative finite number of seconds up to 9.0072e+09, got -1"),
     (["--seconds", "0"], "--seconds must be a positive finite number"),
     (["--seconds", "1", "--rounds", "3"], "give --rounds or --seconds, not both"),
-    (["--every", "0"], "--every must be at least 1"),
-    (["--threads", "0"], "--threads must be at least 1"),
+    (["--every", "0"], "--every must be a whole number from 1 to 9007199254740992, got 0"),
+    (["--threads", "0"], "--threads must be a whole number from 1 to 4294967295, got 0"),
     (["--spacing", "-1"], "--spacing must be a positive finite number"),
     (["--scenario", "nowhere.json"], "nowhere.json: cannot read"),
 ])

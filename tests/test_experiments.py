@@ -69,8 +69,11 @@ def test_the_same_runs_on_a_dask_cluster_give_the_same_table(tmp_path):
     (["experiment", "fig8"], "no experiment 'fig8'"),
     (["experiment", "fig7", "--sweep", "warp=1,2"], "--sweep warp: not a parameter of fig7"),
     (["experiment", "fig7", "--sweep", "max_speed"], "--sweep must be KEY=V1,V2"),
-    (["experiment", "fig7", "--seeds", "0"], "--seeds must be at least 1"),
-    (["experiment", "fig7", "--workers", "0", "--quick"], "--workers must be at least 1"),
+    (["experiment", "fig7", "--seeds", "0"], "--seeds must be a whole number from 1 to 10000, got 0"),
+    (["experiment", "fig7", "--seeds", "1" + "0" * 400], "--seeds must be a whole number from 1 to 10000, got a 401-digit"),
+    (["experiment", "fig7", "--workers", "0", "--quick"], "--workers must be a whole number from 1 to 1024, got 0"),
+    (["experiment", "fig7", "--sweep", "drift=0.1,0.7"], "--sweep drift=0.7: must be a non-negative finite number below 0.5"),
+    (["experiment", "fig7", "--sweep", "seed=5000000000"], "--sweep seed: not a parameter of fig7"),
 ])
 def test_bad_experiment_options_are_one_line_and_exit_1(capsys, argv, message, tmp_path):
     assert psc([*argv, "--out", str(tmp_path)]) == 1
@@ -87,6 +90,6 @@ def test_an_unwritable_output_folder_fails_before_running(tmp_path, capsys):
 
 def test_a_swept_value_the_simulator_refuses_names_the_run(tmp_path, capsys):
     argv = ["experiment", "fig7", "--quick", "--seeds", "1", "--no-record", "--out", str(tmp_path)]
-    assert psc([*argv, "--sweep", "radius=-1", "--workers", "2"]) == 1
+    assert psc([*argv, "--sweep", "fail_at=-1", "--workers", "2"]) == 1
     err = capsys.readouterr().err
-    assert "fig7, swarmbot, seed 0" in err and "radius" in err and "Traceback" not in err and err.count("\n") == 1
+    assert "fig7, failures, seed 0" in err and "fail_at=-1" in err and "Traceback" not in err and err.count("\n") == 1

@@ -84,7 +84,7 @@ def psc_sim(capsys, argv: list[str]) -> tuple[int, str]:
 def test_each_front_end_refuses_with_the_worlds_rule(tmp_path, capsys, field, value, doc, argv):
     e = world_error(field, value)
     if field == "robots":  # a layout of positions says its own count
-        with pytest.raises(FieldError, match="robots must be at least 1"):
+        with pytest.raises(FieldError, match="robots must be a whole number from 1 to 4294967294, got 0"):
             World(robots=0)
     else:
         assert scenario_error(tmp_path, field, doc) == f"{tmp_path / 's.json'}: {field!r} {e.problem}"

@@ -36,7 +36,7 @@ from ...firmware.build import TARGETS as FIRMWARE_TARGETS
 from .. import layouts, recording
 from .. import scenario as scn
 from ..swarm import Swarm
-from ..world import ACTIONS, FieldError, World
+from ..world import ACTIONS, FieldError, World, cut, from_text, integer, show
 from . import progress, record
 
 _DEFAULT = World()  # the world's defaults are the command line's
@@ -140,34 +140,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _num(text: str) -> Any:
-    """A number if the text reads as one (whole numbers as int), else the text itself, so the
-    field's checker says what it expected."""
-    try:
-        return int(text, 10)
-    except ValueError:
-        pass
-    try:
-        return float(text)
-    except ValueError:
-        return text
+    """A number if the text reads as one (whole numbers as int, of any length), else the text
+    itself, so the field's rule says what it expected (its type and range)."""
+    return from_text(text)
 
 
 def _nums(text: str) -> list[Any]:
     return [_num(t.strip()) for t in text.split(",")]
 
 
-def _ids(text: str, flag: str) -> list[int]:
-    out: list[int] = []
+def _ids(text: str, flag: str) -> list[int | range]:
+    """Ids and ranges (5-9 is range(5, 10), never a list: 0-1000000000 costs nothing until the
+    world's rule finds it beyond the count)."""
+    out: list[int | range] = []
     for part in text.split(","):
         a, sep, b = part.strip().partition("-")
         try:
-            lo = int(a, 10)
-            hi = int(b, 10) if sep else lo
+            lo = integer(a)
+            hi = integer(b) if sep else lo
         except ValueError:
-            raise PscError(f"{flag} robot ids are whole numbers or ranges like 5-9, got {part.strip()!r}") from None
+            raise PscError(f"{flag} robot ids are whole numbers or ranges like 5-9, got {show(part.strip())}") from None
         if lo < 0 or hi < lo:
-            raise PscError(f"{flag} robot ids are whole numbers from 0 or ranges like 5-9, got {part.strip()!r}")
-        out.extend(range(lo, hi + 1))
+            raise PscError(f"{flag} robot ids are whole numbers from 0 or ranges like 5-9, got {show(part.strip())}")
+        out.append(range(lo, hi + 1) if sep else lo)
     return out
 
 
@@ -175,11 +170,11 @@ def _shape(text: str, flag: str, kinds: dict[str, tuple[int, ...]]) -> tuple[str
     kind, sep, rest = text.partition(":")
     form = " or ".join(kinds)
     if not sep or kind not in kinds:
-        raise PscError(f"{flag} must be {form} followed by ':' and numbers, got {text!r}")
+        raise PscError(f"{flag} must be {form} followed by ':' and numbers, got {show(text)}")
     values = _nums(rest)
     if len(values) not in kinds[kind]:
         counts = " or ".join(str(k) for k in kinds[kind])
-        raise PscError(f"{flag} {kind}: takes {counts} numbers, got {text!r}")
+        raise PscError(f"{flag} {kind}: takes {counts} numbers, got {show(text)}")
     return kind, values
 
 
@@ -195,7 +190,7 @@ def _light(text: str, flag: str) -> Any:
 def _button(text: str, flag: str) -> Any:
     parts = text.split(":")
     if len(parts) != 3:
-        raise PscError(f"{flag} must be TIME:DURATION:IDS, got {text!r}")
+        raise PscError(f"{flag} must be TIME:DURATION:IDS, got {show(text)}")
     return [_num(parts[0]), _num(parts[1]), _ids(parts[2], flag)]
 
 
@@ -203,7 +198,7 @@ def _event(action: str) -> Any:
     def parse(text: str, flag: str) -> Any:
         t, sep, who = text.partition(":")
         if not sep or not who:
-            raise PscError(f"{flag} must be TIME:FRACTION or TIME:IDS, got {text!r}")
+            raise PscError(f"{flag} must be TIME:FRACTION or TIME:IDS, got {show(text)}")
         who = who.strip()
         if who.endswith("%"):
             frac = _num(who[:-1])
@@ -226,7 +221,7 @@ def _positions_file(name: str, value: Any) -> bool:
 def _drive(text: str, flag: str) -> Any:
     robot, sep, path = text.partition(":")
     if not sep or not path:
-        raise PscError(f"{flag} must be ID:FILE.csv, got {text!r}")
+        raise PscError(f"{flag} must be ID:FILE.csv, got {show(text)}")
     try:
         way = layouts.path_from_csv(path)
     except layouts.LayoutError as e:
@@ -285,7 +280,7 @@ def fields_of(args: argparse.Namespace) -> tuple[dict[str, Any], scn.Scenario | 
                 try:
                     items.extend(scn.check(name, [value]))
                 except FieldError as e:
-                    raise PscError(f"{_flag(dest)} {text}: {e.problem.removeprefix('item 0 ')}") from None
+                    raise PscError(f"{_flag(dest)} {cut(text)}: {e.problem.removeprefix('item 0 ')}") from None
             continue
         value = parse(raw, _flag(dest))
         try:
@@ -316,14 +311,26 @@ def metrics_of(args: argparse.Namespace, sc: scn.Scenario | None) -> Metrics:
         name, sep, spec = text.partition("=")
         if not sep:
             raise PscError(f"--metric must be NAME=SPEC, SPEC a JSON object like {{\"mean\": \"output\"}}, "
-                           f"got {text!r}")
+                           f"got {show(text)}")
         try:
-            out[name] = scn.metric_of(name, json.loads(spec))
+            out[name] = scn.metric_of(name, scn.parse_json(spec, f"--metric {cut(name)}: SPEC"))
         except json.JSONDecodeError as e:
-            raise PscError(f"--metric {name}: SPEC is not JSON: {e.msg}, got {spec!r}") from None
+            raise PscError(f"--metric {cut(name)}: SPEC is not JSON: {e.msg}, got {show(spec)}") from None
         except FieldError as e:
-            raise PscError(f"--metric {text}: {e}") from None
+            raise PscError(f"--metric {cut(text)}: {e}") from None
     return out
+
+
+def check_metrics(metrics: Metrics, swarm: Any, args: argparse.Namespace, sc: scn.Scenario | None) -> None:
+    """Each metric against the swarm (its probes, its count) before the run: an error naming the
+    --metric option, or the scenario file and its 'metrics' key."""
+    texts = {text.partition("=")[0]: text for text in getattr(args, "metric", None) or ()}
+    for name, metric in metrics.items():
+        try:
+            scn.check_metric(name, metric, swarm)
+        except FieldError as e:
+            where = f"--metric {cut(texts[name])}" if name in texts else f"{sc.path}: 'metrics'" if sc else "metric"
+            raise PscError(f"{where}: metric {name!r}: {e.problem}") from None
 
 
 # the world ----------------------------------------------------------------------------------
@@ -349,7 +356,7 @@ def blame(e: FieldError, args: argparse.Namespace, sc: scn.Scenario | None, cls:
              for text in (getattr(args, dest, None) if isinstance(getattr(args, dest, None), list) else ())]
     if item and int(item[1]) < len(texts):  # the option's own text, as fields_of's messages name it
         flag, text = texts[int(item[1])]
-        return cls(f"{flag} {text}: {item[2]}{then}")
+        return cls(f"{flag} {cut(text)}: {item[2]}{then}")
     return cls(f"{field_flag(e.field)} {e.problem}{then}")
 
 
@@ -358,7 +365,7 @@ def make_swarm(program: bytes, world: World, seed: int) -> tuple[Swarm, str]:
     try:
         return Swarm(program, world, seed=seed), "sync" if world.sync else "async"
     except MemoryError as e:
-        raise PscError(f"no memory for the swarm: {e or 'out of memory'}") from None
+        raise PscError(str(e) or "no memory for the swarm") from None
 
 
 def _given(args: argparse.Namespace, name: str) -> bool:
@@ -603,6 +610,8 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
             swarm, mode = make_emulated(program_bytes, world, seed, args)
         else:
             swarm, mode = make_swarm(program_bytes, world, seed)
+        swarm.span(**({"seconds": fields["seconds"]} if "seconds" in fields else
+                      {"rounds": fields.get("rounds", DEFAULT_ROUNDS)}))  # a run past the clock's end
     except FieldError as e:  # the rules that join fields, or robot ids beyond the count
         raise blame(e, args, sc) from None
     period = world.period if isinstance(world.period, (int, float)) else float(np.mean(world.period))
@@ -625,7 +634,7 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
             values = ", ".join(f"{k} {v:.6g}" for k, v in _metric_values(s, metrics).items())
             print(f"round {s.round}: {_finite_line(s)}" + (f"; {values}" if values else ""), file=sys.stdout)
 
-    _metric_values(swarm, metrics)  # a metric of a probe the program lacks fails now, not after the run
+    check_metrics(metrics, swarm, args, sc)  # a probe the program lacks fails now, not after the run
     samplers: list[recording.Recorder | Series] = []  # closed (their last round written) even on errors
     try:
         if args.csv is not None:

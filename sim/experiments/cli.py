@@ -18,12 +18,13 @@ from . import runner
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("name", metavar="NAME", help=f"an experiment ({', '.join(runner.NAMES)}) or all")
     p.add_argument("--out", metavar="DIR", default="out/experiments", help="where to write (default out/experiments)")
-    p.add_argument("--seeds", metavar="K", type=int, default=None, help="seeds per variant (default: the experiment's)")
+    p.add_argument("--seeds", metavar="K", default=None, help="seeds per variant, 1 to 10000 (default: the "
+                   "experiment's)")
     p.add_argument("--quick", action="store_true", help="small worlds, few seeds, short runs (the tests' form)")
     p.add_argument("--sweep", metavar="KEY=V1,V2,...", action="append", default=[],
                    help="also vary a World field or an experiment parameter (repeatable: a grid)")
-    p.add_argument("--workers", metavar="N", type=int, default=None,
-                   help="processes running seeds in parallel (default: one per core)")
+    p.add_argument("--workers", metavar="N", default=None,
+                   help="processes running seeds in parallel, 1 to 1024 (default: one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on a Dask cluster (dask.distributed scheduler address) instead of local processes")
     p.add_argument("--no-record", dest="record", action="store_false", help="write no rerun recording")

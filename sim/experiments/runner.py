@@ -37,7 +37,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from ..world import World
+from ..world import Bad, FieldError, World, cut, from_text, show, whole
 from . import setting
 
 NAMES = ("fig2", "fig3", "fig5", "fig6", "fig7", "disperse", "gradcast", "scaling")
@@ -73,6 +73,17 @@ class Run:
 
 
 WORLD_FIELDS = {f.name for f in dataclasses.fields(World)}
+SEEDS = whole(1, 10_000)        # seeds 0..K-1 of each variant: every run is listed before any starts
+WORKERS = whole(1, 1024)        # processes (or threads), local
+
+
+def option(flag: str, rule: Any, value: Any) -> Any:
+    """An option's value (text, as psc gives it, or a number) by its rule, or an ExperimentError
+    naming the option."""
+    try:
+        return rule(from_text(value) if isinstance(value, str) else value)
+    except Bad as e:
+        raise ExperimentError(f"{flag} {e}") from None
 
 
 def parse_sweep(items: Iterable[str]) -> dict[str, list[Any]]:
@@ -86,19 +97,20 @@ def parse_sweep(items: Iterable[str]) -> dict[str, list[Any]]:
         if key in out:
             raise ExperimentError(f"--sweep {key} is given twice")
         out[key] = [_value(v.strip()) for v in values.split(",")]
+        for text, v in zip(values.split(","), out[key]):
+            if key in WORLD_FIELDS:  # World's rule, before anything runs (a parameter is its experiment's)
+                try:
+                    World.check(key, v)
+                except FieldError as e:
+                    raise ExperimentError(f"--sweep {key}={cut(text.strip())}: {e.problem}") from None
     return out
 
 
 def _value(text: str) -> Any:
-    for kind in (int, float):
-        try:
-            v = kind(text)
-        except ValueError:
-            continue
-        if isinstance(v, float) and not math.isfinite(v):
-            raise ExperimentError(f"--sweep values must be finite, got {text!r}")
-        return v
-    return text
+    v = from_text(text)
+    if isinstance(v, float) and not math.isfinite(v):
+        raise ExperimentError(f"--sweep values must be finite, got {show(text)}")
+    return v
 
 
 def runs(name: str, seeds: int | None, quick: bool, sweep: dict[str, list[Any]]) -> list[Run]:
@@ -108,13 +120,12 @@ def runs(name: str, seeds: int | None, quick: bool, sweep: dict[str, list[Any]])
         if key not in mod.PARAMS and key not in WORLD_FIELDS:
             raise ExperimentError(f"--sweep {key}: not a parameter of {name} ({', '.join(mod.PARAMS) or 'none'}) "
                                   f"nor a World field")
-    n = seeds if seeds is not None else (mod.QUICK_SEEDS if quick else mod.SEEDS)
-    if n < 1:
-        raise ExperimentError(f"--seeds must be at least 1, got {n}")
+    n = option("--seeds", SEEDS, seeds if seeds is not None else (mod.QUICK_SEEDS if quick else mod.SEEDS))
     grid: list[dict[str, Any]] = [{}]
     for key, values in sweep.items():
         grid = [{**g, key: v} for g in grid for v in values]
     out: list[Run] = []
+    seen: set[str] = set()
     for point in mod.points(quick):
         for g in grid:
             params = {**mod.PARAMS, **point, **{k: v for k, v in g.items() if k in mod.PARAMS}}
@@ -124,7 +135,8 @@ def runs(name: str, seeds: int | None, quick: bool, sweep: dict[str, list[Any]])
                     continue
                 for seed in range(n):
                     run = Run(name, variant, seed, quick, params, world)
-                    if run not in out:  # a swept value that one of the points also sets
+                    if repr(run) not in seen:  # a swept value that one of the points also sets
+                        seen.add(repr(run))
                         out.append(run)
     return out
 
@@ -162,9 +174,7 @@ def executor(workers: int | None, scheduler: str | None) -> Iterator[Executor]:
         finally:
             client.close()
         return
-    n = os.cpu_count() or 1 if workers is None else workers
-    if n < 1:
-        raise ExperimentError(f"--workers must be at least 1, got {n}")
+    n = os.cpu_count() or 1 if workers is None else option("--workers", WORKERS, workers)
     with ThreadPoolExecutor(1) if n == 1 else ProcessPoolExecutor(n) as pool:
         yield pool
 
