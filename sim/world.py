@@ -449,7 +449,8 @@ def robots(v: Any) -> Any:
             return tuple(i for x in ids for i in (x if isinstance(x, range) and len(x) <= SHORT_RUN else [x]))
         v = items[ids.index(None)]
     top = v.stop - 1 if isinstance(v, range) and v.step == 1 and 0 <= v.start < v.stop else v
-    if is_number(top) and math.isfinite(real(top)) and float(real(top)).is_integer() and real(top) > MAX_ID:
+    whole_number = isinstance(top, (int, np.integer)) or is_number(top) and float(top).is_integer()
+    if is_number(top) and whole_number and top > MAX_ID:
         raise Bad(f"names robot id {show(top)}, beyond the largest id a swarm can have ({MAX_ID})")
     raise Bad(f"must name its robots as {ROBOTS_FORM}, got {show(v)}")
 

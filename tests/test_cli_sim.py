@@ -173,12 +173,14 @@ def test_scenario_keys_are_the_worlds_fields():
     (["--light", "disk:1,2,x"], "--light disk:1,2,x: must be"),
     (["--light", "point:1,2,3,4,5"], "--light point: takes 3 or 4 numbers"),
     (["--button", "1:2"], "--button must be TIME:DURATION:IDS"),
-    (["--button", "1:0:3"], "--button 1:0:3: must have a duration that is a positive finite number of seconds up to 9.0072e+09, got 0"),
+    (["--button", "1:0:3"], "--button 1:0:3: must have a duration that is a positive finite number of seconds up to "
+     "9.0072e+09, got 0"),
     (["--fail", "5"], "--fail must be TIME:FRACTION or TIME:IDS"),
     (["--fail", "5:1.5"], "--fail 5:1.5: must name its robots as an id, a list of ids"),
     (["--fail", "5:x"], "--fail robot ids are whole numbers or ranges like 5-9, got 'x'"),
     (["--revive", "5:4-2"], "--revive robot ids are whole numbers from 0 or ranges"),
-    (["--arrive=-1:0.5"], "--arrive -1:0.5: must have a time that is a non-negative finite number of seconds up to 9.0072e+09, got -1"),
+    (["--arrive=-1:0.5"], "--arrive -1:0.5: must have a time that is a non-negative finite number of seconds up to "
+     "9.0072e+09, got -1"),
     (["--seconds", "0"], "--seconds must be a positive finite number"),
     (["--seconds", "1", "--rounds", "3"], "give --rounds or --seconds, not both"),
     (["--every", "0"], "--every must be a whole number from 1 to 9007199254740992, got 0"),

@@ -76,13 +76,14 @@ def test_expr_and_inline_positions(tmp_path):
     ({"obstacles": {"x": 1}}, r"'obstacles' must be a list"),
     ({"lights": [["spot", 1, 2, 3]]}, r"'lights' item 0 must be \[\"disk\" or \"point\""),
     ({"lights": [["disk", 1, 2, -3]]}, r"'lights' item 0 must have a positive radius"),
-    ({"buttons": [[1, 0, [2]]]}, r"'buttons' item 0 must have a duration that is a positive finite number of seconds up to 9\.0072e\+09, got 0"),
+    ({"buttons": [[1, 0, [2]]]}, r"'buttons' item 0 must have a duration that is a positive "
+                                          r"finite number of seconds up to 9\.0072e\+09, got 0"),
     ({"buttons": [[1, 1, "some"]]}, r"'buttons' item 0 must name its robots as an id, a list of ids"),
     ({"events": [[1, "explode", 0.5]]}, r"'events' item 0 must be \[time, \"fail\"\|\"revive\"\|\"arrive\""),
     ({"events": [[1, "fail", 2.5]]}, r"'events' item 0 must name its robots as an id, a list of ids, \"all\" or a "
                                      r"fraction in \[0, 1\], got 2\.5"),
-    ({"events": [[-1, "fail", 0.5]]}, r"'events' item 0 must have a time that is a non-negative finite number of seconds up to 9\.0072e\+09, "
-                                      r"got -1"),
+    ({"events": [[-1, "fail", 0.5]]}, r"'events' item 0 must have a time that is a non-negative "
+                                      r"finite number of seconds up to 9\.0072e\+09, got -1"),
     ({"layout": "hexagonal"}, r"'layout' must be random, grid, hex, line, disk, a \.csv file"),
     ({"layout": [[0, 0], [1]]}, r"'layout' must be a list of \[x, y\] positions"),
     ({"program": 3}, r"'program' must be a non-empty string"),
