@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import PscError
 from . import layouts
-from .world import RUN, Bad, FieldError, Number, World, checked, integer, is_number, listof, robots, show
+from .world import RUN, Bad, FieldError, Number, World, checked, integer, is_number, listof, real, robots, show
 
 
 class ScenarioError(PscError, ValueError):
@@ -45,10 +45,11 @@ def script(v: Any) -> tuple[int, Any]:
 
 def _fractions(v: Any) -> Any:
     """A JSON number naming robots (an event's or a press's last item) is a fraction of the swarm
-    (docs/scenarios.md): 1 is everyone, as 1.0 is."""
+    (docs/scenarios.md): 1 is everyone, as 1.0 is (an integer too large for a float is inf, which
+    no fraction is)."""
     if not isinstance(v, list):
         return v
-    return [[*x[:2], float(x[2])] if isinstance(x, list) and len(x) == 3 and is_number(x[2]) else x for x in v]
+    return [[*x[:2], real(x[2])] if isinstance(x, list) and len(x) == 3 and is_number(x[2]) else x for x in v]
 
 
 # The run's keys (seed, rounds, seconds, every) are world.RUN's, the world's World's fields.

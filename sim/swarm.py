@@ -729,6 +729,8 @@ class Swarm:
                 raise KeyError(f"no probe named {name_or_id!r} (probes: {', '.join(names) or 'none'})")
             pid = names.index(name_or_id)
         else:
+            if not isinstance(name_or_id, (int, np.integer)) or isinstance(name_or_id, (bool, np.bool_)):
+                raise TypeError(f"a probe is a name or an id (an int), got {show(name_or_id)}")
             pid = int(name_or_id)
             if not 0 <= pid < self.program.nprobe:
                 raise KeyError(f"no probe {pid}: the program has {self.program.nprobe}")

@@ -350,8 +350,9 @@ def layout(v: Any) -> Any:
         raise Bad(f"must be a list of [x, y] positions (an N x 2 array), got {show(v) if a.ndim < 2 else a.shape}")
     bad = np.flatnonzero(~(np.isfinite(a) & float32_ok(a)).all(axis=1))
     if len(bad):
+        item = v[bad[0]] if isinstance(v, (list, tuple, np.ndarray)) else a[bad[0]]
         raise Bad(f"must be a list of [x, y] positions, each finite and up to {F32_MAX:.6g} in size (float32): "
-                  f"item {bad[0]} is {show(a[bad[0]].tolist())}")
+                  f"item {bad[0]} is {show(item)}")
     if len(a) > MAX_ROBOTS:
         raise Bad(f"must place at most {MAX_ROBOTS} robots, got {len(a)}")
     return a

@@ -109,7 +109,8 @@ def test_csv_and_metrics_equal_native(tmp_path, capsys):
     rc = psc_main(["sim", "-e", "(probe 'd (id))", "--robots", "2", "--sync", "--rounds", "1", "--backend",
                    "emulated", "--quiet", "--metric", 'x={"mean":"d"}'])
     err = capsys.readouterr().err
-    assert rc == 1 and err == "psc: error: metric 'x': probe 'd': the emulated backend reports no probes\n"
+    assert rc == 1 and err == ("psc: error: --metric x={\"mean\":\"d\"}: metric 'x': probe 'd': the emulated backend "
+                               "reports no probes\n")
 
 
 @pytest.mark.parametrize("scenario", ["robot-experiment.json", "failures.json"])

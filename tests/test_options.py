@@ -109,7 +109,7 @@ def test_float32_values_never_become_inf(capsys):
     refused(capsys, ["--arena=0,0,1e39,1"], "--arena must be four numbers x0, y0, x1, y1, each up to 3.40282e+38 in "
             "size (float32), got [0, 0, 1e+39, 1]")
     with pytest.raises(FieldError, match=r"layout must be a list of \[x, y\] positions, each finite and up to "
-                       r"3\.40282e\+38 in size \(float32\): item 1 is \[1e\+39, 0\.0\]"):
+                       r"3\.40282e\+38 in size \(float32\): item 1 is \[1e\+39, 0\]$"):
         World(layout=[[0, 0], [1e39, 0]])
     with pytest.raises(FieldError, match="drive item 0 must have waypoints that are finite and up to 3.40282e"):
         World(layout=TWO, drive=[(0, [(0, 1e39, 0)])])
@@ -199,6 +199,8 @@ def test_the_api_is_not_lenient():
         with pytest.raises(TypeError, match=r"^a robot id is a whole number \(an int\), got "):
             s.value(bad)
     assert s.value(np.int64(1)) == 0.0
+    with pytest.raises(TypeError, match=r"^a probe is a name or an id \(an int\), got true$"):
+        s.probe(True)
     with pytest.raises(FieldError, match="^every must be a positive finite number, got 0$"):
         s.run(1, every=0, callback=lambda _: None)
 
@@ -317,6 +319,10 @@ def load_error(tmp_path, text: str | bytes) -> str:
     ('{"robots": 2, "robots": 3}', "s.json: the key 'robots' is given twice in one object"),
     ('{"metrics": {"m": {"mean": "output"}, "m": {"mean": "output"}}}', "s.json: the key 'm' is given twice in "
      "one object"),
+    ('{"events": [[1, "fail", ' + BIG + "]]}", "s.json: 'events' item 0 must name its robots as an id, a list of "
+     'ids, "all" or a fraction in [0, 1], got inf'),   # a bare number is a fraction here
+    ('{"layout": [[0, ' + BIG + "]]}", "s.json: 'layout' must be a list of [x, y] positions, each finite and up to "
+     "3.40282e+38 in size (float32): item 0 is [0, a 401-digit number]"),
     ('{"robots": "2"}', "s.json: 'robots' must be a whole number from 1 to 4294967294, got '2'"),
     ('{"robtos": 2}', "s.json: unknown key 'robtos' (did you mean 'robots'?)"),
     ('{"' + "k" * 10000 + '": 2}', "s.json: unknown key " + repr("k" * 40) + "... (10000 characters) (keys: "),
