@@ -77,6 +77,7 @@ def checked(field: str, rule: Rule, value: Any) -> Any:
 
 SHOW_ITEMS = 6      # a message quotes at most this many items of a list, then says how many more
 SHOW_CHARS = 60     # and at most about this many characters of a string
+MAX_DIGITS = 10 ** 6  # an integer read from text keeps its digits up to this many (integer())
 
 
 def show(v: Any, depth: int = 0) -> str:
@@ -95,7 +96,10 @@ def show(v: Any, depth: int = 0) -> str:
         try:
             digits = len(str(abs(v)))
         except ValueError:  # more digits than str() makes (4300)
-            digits = math.floor(v.bit_length() * math.log10(2)) + 1
+            digits = math.floor(v.bit_length() * math.log10(2)) + 1  # or one more than it has:
+            digits -= digits <= MAX_DIGITS and abs(v) < 10 ** (digits - 1)
+        if digits > MAX_DIGITS:
+            return f"a{' negative' if v < 0 else ''} number of more than {MAX_DIGITS:,} digits"
         return f"a{' negative' if v < 0 else ''} {digits}-digit number"
     if isinstance(v, (float, np.floating)):
         return json.dumps(float(v)) if math.isfinite(v) else repr(float(v))
@@ -151,7 +155,7 @@ def integer(text: str) -> int:
         digits = text.strip().lstrip("+-")
         if not digits.isdigit():
             raise
-        big = int(digits[:4000]) * 10 ** (len(digits) - 4000)
+        big = int(digits[:4000]) * 10 ** (min(len(digits), MAX_DIGITS + 1) - 4000)  # (more: slow, and refused)
         return -big if text.strip().startswith("-") else big
 
 

@@ -386,3 +386,22 @@ def test_each_world_field_and_run_key_has_a_rule():
         with pytest.raises(Exception) as e:
             rule(10 ** 5000)
         assert type(e.value).__name__ == "Bad", (name, e.value)
+
+
+def test_a_scenarios_per_robot_values_checked_against_its_csv_layout_name_the_file(tmp_path, capsys):
+    """The count of a .csv layout is known only when the run starts: the error still names the file."""
+    (tmp_path / "two.csv").write_text("x,y\n0,0\n1,0\n")
+    doc = tmp_path / "d.json"
+    doc.write_text(json.dumps({"expr": "(id)", "layout": "two.csv", "rounds": 1, "drift": [0.1, 0.2, 0.3]}))
+    capsys.readouterr()
+    assert psc_main(["sim", "--scenario", str(doc)]) == 1
+    assert capsys.readouterr().err == f"psc: error: {doc}: 'drift' must have one value per robot (2), got 3\n"
+
+
+def test_integers_of_any_length_are_read_fast_and_shown_by_their_digits():
+    from protoswarm.sim.world import integer
+
+    assert show(integer("9" * 999_999)) == "a 999999-digit number"
+    assert show(integer("-" + "1" * 5000)) == "a negative 5000-digit number"
+    assert show(integer("1" * 5_000_000)) == "a number of more than 1,000,000 digits"
+    assert integer(" 42 ") == 42
