@@ -196,10 +196,18 @@ def _reals(v: Any) -> Any:
     return [_reals(x) for x in v] if isinstance(v, (list, tuple)) else real(v) if is_number(v) else v
 
 
+BOOLS = {bool, np.bool_}
+
+
 def _has_bool(v: Any) -> bool:
-    if isinstance(v, (list, tuple)):
-        return any(_has_bool(x) for x in v)
-    return isinstance(v, (bool, np.bool_))
+    """Whether a nested list holds a bool (which numpy would take as 0 or 1), at C speed per level."""
+    if not isinstance(v, (list, tuple)):
+        return type(v) in BOOLS
+    types = set(map(type, v))
+    if types & BOOLS:
+        return True
+    lists = types & {list, tuple}
+    return bool(lists) and any(map(_has_bool, v if types == lists else (x for x in v if type(x) in lists)))
 
 
 @dataclass(frozen=True)
