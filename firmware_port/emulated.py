@@ -125,6 +125,13 @@ class EmulatedSwarm(Swarm):
         return self.machines.uart(self._robot(i))
 
     @property
+    def nbytes(self) -> int:
+        """The world's arrays and every robot's RAM, register page and UART buffer (not counting
+        what unicorn allocates for each engine: its translations and TLB)."""
+        m = self.machines
+        return super().nbytes + m.ram.nbytes + m.periph.nbytes + m._uart.nbytes
+
+    @property
     def period_us(self) -> int:
         """The world's mean round period, microseconds (what the boards' TICK_PERIOD_US says)."""
         return self._period_us

@@ -2,7 +2,8 @@
 
 random and grid fill a square (default sqrt(N) m: one robot per m²), random also a rectangle
 avoiding obstacles; hex is a triangular lattice and line a row, both `spacing` apart; disk is
-uniform in a disk centred on the origin; from_csv reads one `x,y` line per robot.
+uniform in a disk centred on the origin; from_csv reads one `x,y` line per robot. spatial_order
+renumbers any of them along a Z-order curve.
 """
 
 from __future__ import annotations
@@ -162,6 +163,24 @@ def disk(n: int, seed: int = 0, radius: float | None = None) -> np.ndarray:
     rho = r * np.sqrt(rng.uniform(0.0, 1.0, n))
     theta = rng.uniform(0.0, 2 * math.pi, n)
     return np.stack([rho * np.cos(theta), rho * np.sin(theta)], axis=1)
+
+
+def _interleave(v: np.ndarray) -> np.ndarray:
+    """The 16 low bits of each value spread to the even bits of 32."""
+    v = v.astype(np.uint64)
+    for shift, mask in ((8, 0x00FF00FF), (4, 0x0F0F0F0F), (2, 0x33333333), (1, 0x55555555)):
+        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+    return v
+
+
+def spatial_order(pos: np.ndarray) -> np.ndarray:
+    """The permutation that numbers the points along a Z-order (Morton) curve over their bounding
+    box, 65,536 steps a side, ties in the given order: robots near each other get ids near each
+    other, so a round's reads of its neighbours' exports stay in cache (World.order)."""
+    p = np.asarray(pos, np.float64)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    q = np.minimum((p - lo) * (65535.0 / np.maximum(hi - lo, 1e-30)), 65535.0).astype(np.uint32)
+    return np.argsort(_interleave(q[:, 0]) | (_interleave(q[:, 1]) << np.uint64(1)), kind="stable")
 
 
 NAMES = ("random", "grid", "hex", "line", "disk")

@@ -38,6 +38,7 @@ MAX_NBR_CAPACITY = (1 << 24) - 1
 ACTIONS = ("fail", "revive", "arrive")   # what an event does to its robots (Swarm._apply_due)
 LIGHT_KINDS = ("disk", "point")
 STARTS = ("random", "zero")     # the named phases and headings
+ORDERS = ("layout", "spatial")  # how robots are numbered: as the layout numbers them, or near ones near
 
 
 class FieldError(PscError, ValueError):
@@ -201,6 +202,14 @@ def per_robot(one: Rule, each: Number) -> Rule:
             raise Bad(f"item {bad[0]} must be {each.what}, got {show(float(a[bad[0]]))}")
         return a
     return rule
+
+
+def one_of(names: tuple[str, ...]) -> Rule:
+    def check(v: Any) -> str:
+        if isinstance(v, str) and v in names:
+            return v
+        raise Bad(f"must be {' or '.join(names)}, got {show(v)}")
+    return check
 
 
 def named_or(names: tuple[str, ...], rule: Rule, what: str) -> Rule:
@@ -370,6 +379,7 @@ RULES: dict[str, Rule] = {
     "layout": layout,
     "robots": whole(1, U32_MAX - 1),
     "spacing": optional(number(positive=True)),
+    "order": one_of(ORDERS),
     "period": per_robot(PERIOD, PERIOD),
     "phase": per_robot(named_or(STARTS, number(), "random, zero or a non-negative number of seconds"), number()),
     "jitter": per_robot(number(below=1), number(below=1)),
@@ -408,6 +418,8 @@ class World:
     layout: Any = "random"          # a layouts.NAMES name, a .csv file, or an (N, 2) array of positions
     robots: int = 100               # robots of a named layout (positions say their own count)
     spacing: float | None = None    # for grid, hex and line layouts
+    order: str = "layout"           # robot ids as the layout gives them, or "spatial": renumbered along a
+                                    # Z-order curve, so near robots have near ids (faster at millions)
     # time
     period: Any = 0.1               # seconds per round on the robot's own clock; or one per robot
     phase: Any = "random"           # "random" (uniform in [0, period)), "zero", seconds, or per robot
@@ -505,6 +517,8 @@ class World:
                                   obstacles=self.circles() + self.rectangles(), margin=self.radius)
         else:
             pos = layouts.from_csv(self.layout)
+        if self.order == "spatial":
+            pos = np.asarray(pos)[layouts.spatial_order(pos)]
         return np.array(pos, dtype=np.float32, order="C", copy=True)
 
     def circles(self) -> list[tuple[float, float, float]]:

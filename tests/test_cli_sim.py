@@ -354,3 +354,15 @@ def test_drive_moves_a_robot_along_its_waypoints_from_the_command_line_and_a_sce
         assert sim([*argv, "--drive", bad], prog) == 1
         err = capsys.readouterr().err
         assert message in err and "Traceback" not in err
+
+
+def test_order_spatial_renumbers_and_the_summary_says_the_memory(capsys, distance):
+    assert sim(["--robots", "400", "--order", "spatial", "--rounds", "1", "--json", "-"], distance) == 0
+    doc = json.loads(capsys.readouterr().out)
+    pos = np.array([r["position"] for r in doc["results"]])
+    assert doc["order"] == "spatial" and np.hypot(*np.diff(pos, axis=0).T).mean() < 3  # ~10 at random
+    assert world(["--order", "spatial"]).order == "spatial" and world([]).order == "layout"
+    assert sim(["--robots", "400", "--rounds", "1"], distance) == 0
+    bytes_line = capsys.readouterr().out.splitlines()[1]
+    per_robot = protoswarm.Swarm(distance, protoswarm.World(robots=400)).nbytes / 400
+    assert bytes_line.startswith(f"memory: {per_robot:.0f} bytes a robot, ")

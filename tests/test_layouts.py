@@ -182,3 +182,29 @@ def test_a_worlds_random_layout_never_overlaps_its_robots():
     assert not layouts.crowded(pos, 0.2).any()
     with pytest.raises(layouts.LayoutError, match="no room"):
         layouts.random(200, seed=1, arena=(0, 0, 1, 1), clearance=0.2)
+
+
+def test_spatial_order_follows_the_z_curve():
+    corners = np.array([[1.0, 1.0], [0.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
+    assert layouts.spatial_order(corners).tolist() == [3, 2, 1, 0]  # (0,0) (1,0) (0,1) (1,1)
+    pos = layouts.random(10_000, seed=3)
+    order = layouts.spatial_order(pos)
+    assert sorted(order.tolist()) == list(range(10_000))
+    step = np.hypot(*np.diff(pos[order], axis=0).T).mean()
+    assert step < np.hypot(*np.diff(pos, axis=0).T).mean() / 20  # ~0.4 m against ~52 m at random
+
+
+def test_a_spatial_world_renumbers_the_same_robots():
+    from protoswarm import Swarm, World, compile
+
+    world = World(robots=2_000, comm_range=2.5, sync=True, max_speed=0.0)
+    spatial = world.replace(order="spatial")
+    pos = world.positions(7)
+    order = layouts.spatial_order(pos)
+    np.testing.assert_array_equal(spatial.positions(7), pos[order])
+    src = int(np.flatnonzero(order == 0)[0])  # layout's robot 0, renumbered
+    before = Swarm(compile("(distance-to (= (id) 0))"), world, seed=7)
+    after = Swarm(compile(f"(distance-to (= (id) {src}))"), spatial, seed=7)
+    before.run(60)
+    after.run(60)
+    np.testing.assert_array_equal(after.outputs[:, 0], before.outputs[order, 0])

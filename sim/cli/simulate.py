@@ -72,6 +72,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
          "origin), or a file of 'x,y' lines (default random)")
     _add(lay, "--spacing", "M", "metres between neighbours in a grid, hex or line layout (default 1 "
          "for hex and line; grid fills sqrt(N) m)")
+    _add(lay, "--order", "layout|spatial", "robot ids as the layout numbers them (default), or spatial: "
+         "renumbered along a Z-order curve so that near robots have near ids (rounds 2x faster at millions "
+         "of robots; which robot has which id changes)")
 
     time = parser.add_argument_group("time")
     _add(time, "--period", "S", f"seconds per round (default {DEFAULT_PERIOD})")
@@ -240,7 +243,7 @@ OPTIONS: dict[str, tuple[str, Any]] = {
     "seed": ("seed", _plain), "rounds": ("rounds", _plain), "seconds": ("seconds", _plain),
     "every": ("every", _plain), "spacing": ("spacing", _plain), "threads": ("threads", _plain),
     "budget": ("budget", _plain), "nbr_capacity": ("nbr_capacity", _plain), "robots": ("robots", _plain),
-    "layout": ("layout", _plain), "period": ("period", _plain), "phase": ("phase", _plain),
+    "layout": ("layout", _plain), "order": ("order", _plain), "period": ("period", _plain), "phase": ("phase", _plain),
     "jitter": ("jitter", _plain), "drift": ("drift", _plain), "tick": ("tick", _plain),
     "comm_range": ("comm_range", _plain), "loss": ("loss", _plain), "loss_growth": ("loss_growth", _plain),
     "delay": ("delay", _plain), "noise": ("noise", _plain), "timeout": ("timeout", _plain),
@@ -473,6 +476,7 @@ def _summary(swarm: Any, mode: str, metrics: Metrics, out: Any) -> None:
     o = swarm.outputs
     print(f"{swarm.n} robots, {swarm.round} rounds ({mode}), {swarm.time:.4g} s simulated, output width "
           f"{o.shape[1]}", file=out)
+    print(f"memory: {swarm.nbytes / swarm.n:.0f} bytes a robot, {swarm.nbytes / 1e6:.4g} MB", file=out)
     alive = swarm.alive
     if not np.all(alive):
         print(f"failed robots: {swarm.n - int(np.count_nonzero(alive))}", file=out)
@@ -651,7 +655,7 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
     layout = fields.get("layout", "random")
     doc: dict[str, Any] = {"robots": swarm.n, "rounds": swarm.round, "seed": seed, "mode": mode,
                            "comm_range": world.comm_range,
-                           "layout": layout if isinstance(layout, str) else "positions"}
+                           "layout": layout if isinstance(layout, str) else "positions", "order": world.order}
     doc["seconds"] = json_number(swarm.time)
     if sc is not None:
         doc["scenario"] = str(sc.path)
