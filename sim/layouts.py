@@ -64,18 +64,21 @@ def random(n: int, seed: int = 0, arena: float | Sequence[float] | None = None,
         if not (lo[0] < hi[0] and lo[1] < hi[1]):
             raise LayoutError(f"robots of radius {margin} do not fit in the arena {tuple(arena)}")
         pos = rng.uniform(lo, hi, size=(n, 2))
+    todo = np.flatnonzero(blocked(pos, obstacles, margin) | crowded(pos, clearance))
     for _ in range(1000):
-        todo = np.flatnonzero(blocked(pos, obstacles, margin) | crowded(pos, clearance))
         if not len(todo):
             return pos
         pos[todo] = rng.uniform(lo, hi, size=(len(todo), 2))
+        # only the robots drawn again can be blocked now, or crowd (or be crowded by) another
+        todo = np.union1d(todo[blocked(pos[todo], obstacles, margin)], np.flatnonzero(crowded(pos, clearance, todo)))
     raise LayoutError(f"no room for {n} robots {clearance:g} m apart clear of the obstacles in the arena "
                       f"{(*lo, *hi)}")
 
 
-def crowded(pos: np.ndarray, clearance: float) -> np.ndarray:
+def crowded(pos: np.ndarray, clearance: float, changed: np.ndarray | None = None) -> np.ndarray:
     """Which robots' centres are closer than `clearance` to a robot of lower index (as float32, as
-    the simulator sees them); none when clearance is 0."""
+    the simulator sees them); none when clearance is 0. `changed`: the robots moved since a check
+    that flagged no others, so that only their pairs need measuring (the same answer)."""
     n = len(pos)
     if not clearance > 0 or n < 2:
         return np.zeros(n, bool)
@@ -91,7 +94,12 @@ def crowded(pos: np.ndarray, clearance: float) -> np.ndarray:
         setattr(g, name, ptr("uint32_t *", a))
     lib.ps_grid_build(g, ptr("float *", p), n, clearance)
     flags = np.zeros(n, np.uint8)
-    lib.ps_grid_crowded(g, ptr("float *", p), n, clearance, ptr("uint8_t *", flags))
+    if changed is None:
+        lib.ps_grid_crowded(g, ptr("float *", p), n, clearance, ffi.NULL, 0, ptr("uint8_t *", flags))
+    else:
+        moved = np.ascontiguousarray(changed, np.uint32)
+        lib.ps_grid_crowded(g, ptr("float *", p), n, clearance, ptr("uint32_t *", moved), len(moved),
+                            ptr("uint8_t *", flags))
     return flags.astype(bool)
 
 
@@ -167,9 +175,9 @@ def disk(n: int, seed: int = 0, radius: float | None = None) -> np.ndarray:
 
 def _interleave(v: np.ndarray) -> np.ndarray:
     """The 16 low bits of each value spread to the even bits of 32."""
-    v = v.astype(np.uint64)
+    v = v.astype(np.uint32)
     for shift, mask in ((8, 0x00FF00FF), (4, 0x0F0F0F0F), (2, 0x33333333), (1, 0x55555555)):
-        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+        v = (v | (v << np.uint32(shift))) & np.uint32(mask)
     return v
 
 
@@ -177,10 +185,16 @@ def spatial_order(pos: np.ndarray) -> np.ndarray:
     """The permutation that numbers the points along a Z-order (Morton) curve over their bounding
     box, 65,536 steps a side, ties in the given order: robots near each other get ids near each
     other, so a round's reads of its neighbours' exports stay in cache (World.order)."""
-    p = np.asarray(pos, np.float64)
-    lo, hi = p.min(axis=0), p.max(axis=0)
-    q = np.minimum((p - lo) * (65535.0 / np.maximum(hi - lo, 1e-30)), 65535.0).astype(np.uint32)
-    return np.argsort(_interleave(q[:, 0]) | (_interleave(q[:, 1]) << np.uint64(1)), kind="stable")
+    code = np.zeros(len(pos), np.uint32)
+    for axis in (0, 1):  # a column at a time, in place: at millions of robots the copies cost most
+        v = np.array(np.asarray(pos)[:, axis], np.float64)
+        lo, hi = v.min(), v.max()
+        v -= lo
+        v *= 65535.0 / max(hi - lo, 1e-30)
+        code |= _interleave(np.minimum(v, 65535.0, out=v)) << np.uint32(axis)
+    # (code, index) in one word sorts faster than a stable argsort, to the same order
+    key = (code.astype(np.uint64) << np.uint64(32)) | np.arange(len(code), dtype=np.uint64)
+    return (np.sort(key) & np.uint64(0xFFFFFFFF)).astype(np.intp)
 
 
 NAMES = ("random", "grid", "hex", "line", "disk")

@@ -1,6 +1,7 @@
 /* neighbours.c: neighbour discovery over a uniform grid (see neighbours.h). */
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 #include "neighbours.h"
 
 /* Cells a hair wider than the range, so rounding in the cell arithmetic can never put two
@@ -151,9 +152,38 @@ void ps_grid_cells(const ps_grid *g, float x, float y, float reach, uint32_t spa
     span[3] = cell_index((double)y + r, g->y0, g->inv, g->rows);
 }
 
-uint32_t ps_grid_crowded(const ps_grid *g, const float *pos, uint32_t n, float clearance, uint8_t *flags) {
+/* Flags every robot of a pair closer than clearance with changed robot t: t itself when the other
+ * is of lower index, else the other. */
+static uint32_t crowded_near(const ps_grid *g, const float *pos, float clearance, uint32_t t, uint8_t *flags) {
+    const float c2 = clearance * clearance;
+    const float *p = pos + 2 * (size_t)t;
+    uint32_t span[4], cx, cy, k, count = 0;
+    if (g->cell_of[t] == PS_GRID_NOWHERE) return 0;
+    ps_grid_cells(g, p[0], p[1], clearance, span);
+    for (cy = span[1]; cy <= span[3]; cy++)
+        for (cx = span[0]; cx <= span[2]; cx++) {
+            const uint32_t c = cy * g->cols + cx;
+            for (k = g->cell_start[c]; k < g->cell_start[c + 1]; k++) {
+                const uint32_t j = g->order[k], flagged = j < t ? t : j;
+                const float dx = pos[2 * (size_t)j] - p[0], dy = pos[2 * (size_t)j + 1] - p[1];
+                if (j != t && dx * dx + dy * dy < c2 && !flags[flagged]) {
+                    flags[flagged] = 1;
+                    count++;
+                }
+            }
+        }
+    return count;
+}
+
+uint32_t ps_grid_crowded(const ps_grid *g, const float *pos, uint32_t n, float clearance, const uint32_t *changed,
+                         uint32_t nchanged, uint8_t *flags) {
     const float c2 = clearance * clearance;
     uint32_t i, count = 0;
+    if (changed) {
+        memset(flags, 0, n);
+        for (i = 0; i < nchanged; i++) count += crowded_near(g, pos, clearance, changed[i], flags);
+        return count;
+    }
     for (i = 0; i < n; i++) {
         const float *p = pos + 2 * (size_t)i;
         uint32_t span[4], cx, cy, k;

@@ -41,8 +41,11 @@ uint32_t ps_grid_list(const ps_grid *g, const float *pos, uint32_t i, float rang
 
 /* flags[i] = 1 where robot i's centre is closer than `clearance` to a robot of lower index, else
  * 0 (disks of diameter clearance that overlap an earlier one); returns how many. The grid must
- * have been built with the same pos and n and a range of at least clearance. */
-uint32_t ps_grid_crowded(const ps_grid *g, const float *pos, uint32_t n, float clearance, uint8_t *flags);
+ * have been built with the same pos and n and a range of at least clearance. With `changed` (the
+ * nchanged robots that moved since a check that flagged no others; NULL: all), only the pairs
+ * with a changed robot are measured: the same flags, for the cost of the changed robots. */
+uint32_t ps_grid_crowded(const ps_grid *g, const float *pos, uint32_t n, float clearance, const uint32_t *changed,
+                         uint32_t nchanged, uint8_t *flags);
 
 /* The cells that hold every robot within `reach` of (x, y): columns span[0] .. span[2], rows
  * span[1] .. span[3] (inclusive, clamped to the grid; a little wider than reach, for rounding). */

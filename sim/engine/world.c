@@ -3,19 +3,35 @@
 #include <string.h>
 #include "sim_internal.h"
 
-ps_status ps_world_init(ps_world *w) {
-    uint32_t i;
-    if (w->vm_stride < ps_vm_size(w->prog) || w->msg_stride < ps_world_msg_stride(w->history, w->prog->nexport) ||
-        w->history < 1 || w->msg_stride % 4u != 0 || w->nworkers < 1 || w->nworkers != ps_pool_threads(w->pool))
-        return PS_ERR_MEMORY;
-    for (i = 0; i < w->n; i++) {
-        uint8_t *mem = w->vm_mem + (size_t)i * w->vm_stride;
-        if ((uint8_t *)(void *)ps_vm_init(mem, w->vm_stride, w->prog, i, w->seed) != mem) return PS_ERR_MEMORY;
+static void run_phase(ps_world *w, ps_pool_fn fn);
+static void chunk(const ps_world *w, uint32_t part, uint32_t parts, uint32_t *lo, uint32_t *hi);
+
+/* Each robot's VM, radio ring and light: on the threads, since at millions of robots this first
+ * touch of every page is seconds. */
+static void phase_init(void *arg, uint32_t part, uint32_t parts) {
+    ps_world *w = arg;
+    uint32_t i, lo, hi;
+    chunk(w, part, parts, &lo, &hi);
+    for (i = lo; i < hi; i++) {
+        (void)ps_vm_init(w->vm_mem + (size_t)i * w->vm_stride, w->vm_stride, w->prog, i, w->seed);  /* fits: as 0 */
         w->status[i] = PS_OK;
         w->pc[i] = 0;
         ps_radio_init(w, i);
         if (w->nlights) ps_motion_light(w, i);
     }
+}
+
+ps_status ps_world_init(ps_world *w) {
+    uint32_t i;
+    if (w->vm_stride < ps_vm_size(w->prog) || w->msg_stride < ps_world_msg_stride(w->history, w->prog->nexport) ||
+        w->history < 1 || w->msg_stride % 4u != 0 || w->vm_stride % PS_ALIGN != 0 || w->nworkers < 1 ||
+        w->nworkers != ps_pool_threads(w->pool))
+        return PS_ERR_MEMORY;
+    /* whether a VM fits its stride (and is aligned) depends on the program and the stride alone:
+     * robot 0 answers for all */
+    if (w->n && (uint8_t *)(void *)ps_vm_init(w->vm_mem, w->vm_stride, w->prog, 0, w->seed) != w->vm_mem)
+        return PS_ERR_MEMORY;
+    run_phase(w, phase_init);
     for (i = 0; w->machine && i < w->n; i++) {
         const ps_status st = w->machine->reset(w->machine_host, i, w->seed);
         if (st != PS_OK) return st;
