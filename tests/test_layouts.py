@@ -208,3 +208,13 @@ def test_a_spatial_world_renumbers_the_same_robots():
     before.run(60)
     after.run(60)
     np.testing.assert_array_equal(after.outputs[:, 0], before.outputs[order, 0])
+
+
+def test_crowded_among_the_robots_drawn_again_equals_the_whole_check():
+    rng = np.random.default_rng(8)
+    pos = rng.uniform(0, 30, (3000, 2))
+    for _ in range(4):
+        flagged = np.flatnonzero(layouts.crowded(pos, 0.4))
+        assert len(flagged)
+        pos[flagged] = rng.uniform(0, 30, (len(flagged), 2))
+        np.testing.assert_array_equal(layouts.crowded(pos, 0.4, flagged), layouts.crowded(pos, 0.4))
