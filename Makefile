@@ -46,10 +46,12 @@ demo: setup
 	@echo "wrote out/demo.json and out/demo.rrd; see the run with: .venv/bin/psc view out/demo.rrd (add --web for a browser)"
 
 # The simulator against the hand-written C loop at 1k..1M robots, then the VM alone, then the
-# emulated SwarmBots beside native (docs/performance.md). The tables also go to out/bench.txt.
+# emulated SwarmBots beside native, then ten million robots (5 GB; docs/performance.md). The
+# tables also go to out/bench.txt.
 bench: setup
 	mkdir -p out
-	{ $(PY) benchmarks/bench_sim.py && $(PY) benchmarks/bench_vm.py && $(PY) benchmarks/bench_emulated.py; } 2>&1 \
+	{ $(PY) benchmarks/bench_sim.py && $(PY) benchmarks/bench_vm.py && $(PY) benchmarks/bench_emulated.py && \
+		$(PY) benchmarks/bench_big.py; } 2>&1 \
 		| tee out/bench.txt
 
 # The paper's experiments, one per figure and behaviour (docs/experiments.md): out/experiments/NAME/

@@ -63,3 +63,17 @@ def test_bench_emulated_runs(capsys):
         emulated, two, native, times = (float(c.replace(",", "")) for c in r[4:8])
         assert emulated > 0 and two > 0 and native > 0
         assert times == pytest.approx(native / emulated, rel=0.02, abs=1)
+
+
+def test_bench_big_runs(capsys):
+    """bench_big prints a Swarm row (build, each round, bytes a robot) and a psc sim row per order."""
+    bench = load("bench_big")
+    assert bench.main(["--robots", "3000", "--rounds", "2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    swarm = [ln.split() for ln in lines if ln.startswith("Swarm ")]
+    assert [r[1] for r in swarm] == ["layout", "spatial"]
+    for r in swarm:
+        build, rounds, per_robot = float(r[2]), [float(t) for t in r[3:5]], float(r[5])
+        assert build > 0 and all(t > 0 for t in rounds) and 300 < per_robot < 2000
+    psc = [ln for ln in lines if ln.startswith("psc sim ")]
+    assert len(psc) == 2 and all("(memory: " in ln and " bytes a robot" in ln for ln in psc)
