@@ -4,7 +4,9 @@ Every library error of that kind derives from PscError (a World field, a scenari
 layout, a recording, ...), so `psc` reports them all in one place (compiler/psc.py's main) in
 one format, `psc: error: MESSAGE` on stderr, with exit status `error.status`: 1, or 2 for a
 UsageError (options that do not go together, as argparse's own usage errors). Compile errors
-keep their own `file:line:col: error:` form (protoswarm.compiler.CompileErrors).
+keep their own `file:line:col: error:` form (protoswarm.compiler.CompileErrors). Anything else
+that reaches handled() is a bug and is said so in one line, exit status 70 (PSC_DEBUG=1 for its
+traceback); no command ever ends in a Python traceback.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import traceback
 from collections.abc import Callable
 from typing import Any
 
@@ -41,22 +44,88 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"psc: error: {message}\n")
 
 
+INTERNAL = 70  # an exception no message was written for: a bug (sysexits.h's EX_SOFTWARE)
+INTERRUPTED = 130  # Ctrl-C, as a shell reports a process that SIGINT stopped
+LONGEST_LINE = 400  # characters of an internal error's text kept in its one line
+
+
+def debugging() -> bool:
+    """PSC_DEBUG=1 (any value but empty or 0): tracebacks are printed, not only the one line."""
+    return os.environ.get("PSC_DEBUG", "") not in ("", "0")
+
+
+def _say(line: str) -> None:
+    """One line on stderr, even when stderr is a closed pipe (then it is lost, as it must be)."""
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
+def _one_line(e: BaseException) -> str:
+    text = " ".join(str(e).split()) or "(no message)"
+    return text if len(text) <= LONGEST_LINE else text[:LONGEST_LINE] + " ..."
+
+
+def _flush_stdout() -> None:
+    """Flush stdout here, where a closed pipe is caught, not in the interpreter's exit flush
+    (which would print "Exception ignored ... BrokenPipeError"); after a broken pipe, stdout
+    goes to /dev/null so nothing at exit writes to it again."""
+    try:
+        sys.stdout.flush()
+    except (BrokenPipeError, ValueError):
+        _silence_stdout()
+
+
+def _silence_stdout() -> None:
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
 def handled(run: Callable[..., int], *args: Any) -> int:
-    """run(*args)'s exit status, with what the user got wrong reported: the one place psc (and
-    python -m protoswarm.sim.cli.record) turns errors into messages. BytecodeError is the
-    compiler's reader's (compiler/bytecode.py), reported as a PscError is."""
+    """run(*args)'s exit status, with whatever went wrong reported as one line on stderr: the
+    one place psc (and python -m protoswarm.sim.cli.record) turns errors into messages and exit
+    statuses. What the user got wrong (PscError, and BytecodeError, the compiler's reader's) is
+    `psc: error: ...`, exit status 1 (2 for a UsageError); compile errors are listed as a C
+    compiler lists them; stdout closed early (`| head`) ends the command quietly, exit status 0;
+    Ctrl-C is exit status 130; a MemoryError is `psc: error: out of memory`, exit status 1; any
+    other exception is a bug: `psc: internal error: TYPE: MESSAGE (please report; PSC_DEBUG=1
+    shows the traceback)`, exit status 70. With PSC_DEBUG=1 the traceback of those last three is
+    printed too."""
     try:
         return run(*args)
     except CompileErrors as e:
-        print(e.format(), file=sys.stderr)
+        _say(e.format())
         n = len(e.errors)
-        print(f"{n} error{'s' if n != 1 else ''}", file=sys.stderr)
+        _say(f"{n} error{'s' if n != 1 else ''}")
         return 1
     except (PscError, BytecodeError) as e:
-        print(f"psc: error: {e}", file=sys.stderr)
+        _say(f"psc: error: {e}")
         return e.status if isinstance(e, PscError) else 1  # a LoadError's .status is the VM's
     except BrokenPipeError:  # stdout closed early (| head): nothing more to say
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # and nothing at exit's flush
+        _silence_stdout()
         return 0
     except KeyboardInterrupt:
-        return 130
+        _traceback()
+        return INTERRUPTED
+    except MemoryError as e:
+        _traceback()
+        _say(f"psc: error: out of memory{': ' + _one_line(e) if str(e) else ''}")
+        return 1
+    except Exception as e:  # noqa: BLE001 - the one place every other exception ends
+        _traceback()
+        _say(f"psc: internal error: {type(e).__name__}: {_one_line(e)} (please report; PSC_DEBUG=1 shows the "
+             "traceback)")
+        return INTERNAL
+    finally:
+        _flush_stdout()
+
+
+def _traceback() -> None:
+    if debugging():
+        try:
+            traceback.print_exc()
+        except (OSError, ValueError):
+            pass

@@ -26,6 +26,12 @@ def status_name(status: int) -> str:
     return ffi.string(lib.ps_status_name(status)).decode()
 
 
+def status_word(status: int) -> str:
+    """The VM's name for a ps_status in lower case without its prefix: 'ok', 'budget', 'depth'
+    (what psc sim's JSON says of each robot's round)."""
+    return status_name(status).removeprefix("PS_ERR_").removeprefix("PS_").lower()
+
+
 class LoadError(BytecodeError):
     """The VM refused a program: `status_name` (e.g. PS_ERR_JUMP), `offset`, `message`."""
 

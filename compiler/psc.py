@@ -182,8 +182,12 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    return handled(_main, argv)  # the parser too: whatever goes wrong anywhere is one line
+
+
+def _main(argv: list[str] | None) -> int:
     args = parser().parse_args(argv)
-    return handled(args.run, args)
+    return args.run(args)
 
 
 if __name__ == "__main__":

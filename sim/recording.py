@@ -31,6 +31,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
+import re
 import shutil
 import socket
 import sys
@@ -41,7 +42,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import PscError
+from ..errors import PscError, debugging
+from ..outputs import Output, OutputError
 
 APPLICATION_ID = "protoswarm"
 LED_OFF = (96, 96, 96)          # a robot with every LED off (black would vanish on the dark background)
@@ -61,10 +63,16 @@ class RecordingError(PscError, ValueError):
 
 
 def _rr() -> Any:
+    quiet = "rerun" not in sys.modules and "RUST_LOG" not in os.environ and not debugging()
+    if quiet:  # the SDK reads its log filter once, at import: no log lines of its own (a failed
+        os.environ["RUST_LOG"] = "off"  # write is our one line instead), and none for PSC_DEBUG=1
     try:
         import rerun as rr
     except ImportError:
         raise RecordingError("recording needs rerun-sdk: pip install 'rerun-sdk==0.41.*'") from None
+    finally:
+        if quiet:
+            del os.environ["RUST_LOG"]  # not the viewers' it starts
     return rr
 
 
@@ -247,7 +255,7 @@ class Recorder:
     world: the World the swarm runs in, if the swarm does not say (swarm.world).
     """
 
-    def __init__(self, swarm: Any, path: str | Path | None = None, spawn: bool = False, every: int = 1,
+    def __init__(self, swarm: Any, path: str | Path | Output | None = None, spawn: bool = False, every: int = 1,
                  links: bool = False, labels: bool = False, metrics: dict[str, Callable[[Any], float]] | None = None,
                  probes: bool = True, world: Any = None, recording_id: str | None = None) -> None:
         rr = _rr()
@@ -262,21 +270,59 @@ class Recorder:
         self.comm_range = float(self.world.comm_range) if self.world is not None else 2.0
         self.radius = float(getattr(self.world, "radius", 0.05) or 0.05)
         self.probe_names = list(swarm.probe_names)
-        self.path = None if path is None else Path(path)
         self.rounds: list[int] = []       # the rounds recorded so far
         self.seconds = 0.0                # wall time spent in record() and close()
         self._moving = False              # whether the last velocity arrows logged were non-zero
         self._closed = False
-        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-        blueprint = self.blueprint()
-        if self.path is not None:
-            _check_writable(self.path)
-        if spawn:
-            sinks = [rr.GrpcSink(_spawn_viewer())] + ([rr.FileSink(str(self.path))] if self.path is not None else [])
-            self.rec.set_sinks(*sinks, default_blueprint=blueprint)
-        else:
-            self.rec.save(str(self.path), default_blueprint=blueprint)
-        self._log_static(swarm)
+        # the file: written under a temporary name beside it, renamed over it by close()
+        self.out = path if isinstance(path, Output) or path is None else _output(Path(path))
+        self.path = None if self.out is None else self.out.path
+        try:
+            self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+            sinks = [rr.GrpcSink(_spawn_viewer())] if spawn else []
+            if self.out is not None:
+                sinks.append(rr.FileSink(str(self.out.temp)))
+            self._connect(sinks)
+            self._log_static(swarm)
+        except BaseException as e:
+            self.discard()
+            if isinstance(e, RuntimeError) and self.out is not None:  # the file sink could not write
+                raise self._write_error(e) from None
+            raise
+
+    def _connect(self, sinks: list[Any]) -> None:
+        """The sinks, with the blueprint as their default. rerun's own default_blueprint= builds
+        the blueprint in a stream whose memory sink holds the stream itself, never disconnected:
+        two threads and its memory left behind by every recording. This builds it the same way
+        and disconnects that stream once the sinks hold its messages."""
+        rr = _rr()
+        stream = rr.RecordingStream._from_native(rr.bindings.new_blueprint(
+            application_id=APPLICATION_ID, make_default=False, make_thread_default=False, default_enabled=True))
+        try:
+            stream.set_time("blueprint", sequence=0)
+            self.blueprint().to_blueprint()._log_to_stream(stream)
+            storage = stream.memory_recording().storage
+            rr.bindings.set_sinks(sinks, default_blueprint=storage, recording=self.rec.to_native())
+        finally:
+            stream.disconnect()
+
+    def _write_error(self, e: BaseException) -> OutputError:
+        """The file could not be written: the system's reason, which rerun's writer keeps to its
+        log, found by writing where it stopped (a full disk, a size limit), else rerun's words."""
+        assert self.out is not None
+        code = re.search(r"\(os error (\d+)\)", str(e))
+        if code:
+            return self.out.error(OSError(int(code[1]), os.strerror(int(code[1]))))
+        try:
+            with open(self.out.temp, "ab") as f:
+                f.write(b"\0" * 65536)
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError as probe:
+            return self.out.error(probe)
+        except ValueError:
+            pass
+        return self.out.error(OSError(0, f"the recording's writer failed ({' '.join(str(e).split())})"))
 
     # the layout of views the viewer opens with
 
@@ -425,22 +471,73 @@ class Recorder:
                         recording=self.rec)
 
     def close(self, swarm: Any = None) -> None:
-        """Record swarm's latest round if it was not yet, then flush and close the recording."""
+        """Record swarm's latest round if it was not yet, then flush the recording, put the file
+        in its place and let go of rerun's stream (and its threads). A write that failed on the
+        way is a RecordingError, and then no file is left (an older one at the path stays)."""
         if self._closed:
             return
-        if swarm is not None and (not self.rounds or self.rounds[-1] != int(swarm.round)):
-            self.record(swarm, force=True)
-        start = time.perf_counter()
-        self.rec.flush()
-        self.rec.disconnect()
-        self.seconds += time.perf_counter() - start
+        try:
+            if swarm is not None and (not self.rounds or self.rounds[-1] != int(swarm.round)):
+                self.record(swarm, force=True)
+            start = time.perf_counter()
+            try:
+                self.rec.flush()
+                self.rec.disconnect()  # the file's footer is written here
+                if self.out is not None and not self.out.in_place and not _rr().bindings.check_for_rrd_footer(
+                        str(self.out.temp)):  # a writer that failed at the end says nothing
+                    raise RuntimeError("the file ends before the recording's footer")
+            except RuntimeError as e:
+                raise self._write_error(e) from None
+            if self.out is not None:
+                self.out.commit()
+            self.seconds += time.perf_counter() - start
+        finally:
+            self.discard()
+
+    def discard(self) -> None:
+        """Stop recording without keeping the file (close() keeps it): for a run that failed."""
         self._closed = True
+        rec, self.rec = getattr(self, "rec", None), None
+        if rec is not None:
+            try:
+                rec.disconnect()
+            except RuntimeError:
+                pass  # a writer that already failed: its file is dropped below
+            del rec
+            _release_streams()
+        if self.out is not None:
+            self.out.discard()
 
     def __enter__(self) -> Recorder:
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        self.close()
+        if exc[0] is None or issubclass(exc[0], (KeyboardInterrupt, BrokenPipeError)):
+            self.close()
+        else:
+            self.discard()
+
+
+def _output(path: Path) -> Output:
+    try:
+        return Output(path)
+    except OutputError as e:
+        raise RecordingError(str(e)) from None
+
+
+def _release_streams() -> None:
+    """Let rerun drop the streams no one refers to any more. The SDK keeps every stream in a list
+    of its own and a dropped one in another, "orphaned", until rerun.init or the process's exit
+    empties it: a recording's two threads (its batcher, its writer) and its buffers stay till
+    then. Its cleanup also unsets the global recording, which is put back as it was."""
+    rr = _rr()
+    keep = rr.get_global_data_recording()
+    try:
+        rr.bindings.flush_and_cleanup_orphaned_recordings()
+    except RuntimeError:
+        pass  # another stream's sink failed to flush: that stream is its owner's to report
+    finally:
+        rr.set_global_data_recording(keep)
 
 
 def _series_names(columns: int) -> list[str]:
@@ -511,15 +608,6 @@ def wait_listening(proc: Any, ports: tuple[int, ...], seconds: float, what: str)
             proc.terminate()
             raise RecordingError(f"{what} did not start within {seconds:g} s")
         time.sleep(0.1)
-
-
-def _check_writable(path: Path) -> None:
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "wb"):
-            pass
-    except OSError as e:
-        raise RecordingError(f"cannot write {path}: {e.strerror}") from None
 
 
 def record(swarm: Any, path: str | Path, rounds: int, every: int = 1, **options: Any) -> Recorder:

@@ -677,6 +677,12 @@ class Swarm:
     def failed(self) -> int:
         return int(np.count_nonzero(self._a["status"]))
 
+    @property
+    def failed_rounds(self) -> int:
+        """Robot-rounds that failed (any status but PS_OK) since the swarm was made: a round that
+        failed once counts here though the robot's latest one ran (failed counts only those)."""
+        return int(self._w.failed_rounds)
+
     def errors(self) -> dict[str, int]:
         """How many robots' latest round ended in each error status."""
         codes, counts = np.unique(self._a["status"][self._a["status"] != 0], return_counts=True)

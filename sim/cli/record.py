@@ -40,15 +40,20 @@ def attach(swarm: Any, args: argparse.Namespace, **options: Any) -> Recorder | N
             raise RecordingError(f"--rerun-every must be a whole number, got {every_text!r}") from None
         if every < 1:
             raise RecordingError(f"--rerun-every must be at least 1, got {every}")
-    return Recorder(swarm, path=path, spawn=spawn, every=every, links=bool(getattr(args, "rerun_links", False)),
-                    **options)
+    output = options.pop("output", None)  # --rerun's file, opened before the run (simulate.open_outputs)
+    return Recorder(swarm, path=output or path, spawn=spawn, every=every,
+                    links=bool(getattr(args, "rerun_links", False)), **options)
 
 
 def main(argv: list[str] | None = None) -> int:
     """python -m protoswarm.sim.cli.record SRC.proto -o RUN.rrd: run a program on a random layout
     (the world `psc sim --robots N --comm-range R --seed S` builds) and record it; prints what
-    recording cost per recorded round. Errors are psc's (compiler/psc.py reports them)."""
+    recording cost per recorded round. Errors are psc's (bindings/errors.py's handled reports
+    them, the parser's too)."""
+    return handled(_parse_and_record, argv)
 
+
+def _parse_and_record(argv: list[str] | None) -> int:
     p = Parser(prog="python -m protoswarm.sim.cli.record", description=main.__doc__)
     p.add_argument("program", nargs="?", metavar="SRC.proto")
     p.add_argument("-e", dest="expr", metavar="EXPR", help="the program as an expression")
@@ -63,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if (args.program is None) == (args.expr is None):
         p.error("give a program file or -e EXPR")
-    return handled(_record_demo, args)
+    return _record_demo(args)
 
 
 def _record_demo(args: argparse.Namespace) -> int:

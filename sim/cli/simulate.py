@@ -33,6 +33,8 @@ import numpy as np
 
 from ...errors import PscError, UsageError
 from ...firmware.build import TARGETS as FIRMWARE_TARGETS
+from ...native import status_word
+from ...outputs import Output
 from .. import layouts, recording
 from .. import scenario as scn
 from ..swarm import Swarm
@@ -125,6 +127,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
          "'leaders={\"count\":\"output\",\"equals\":0}' (repeatable; replaces the scenario's)", append=True)
     out.add_argument("--quiet", action="store_true", help="no progress bar on stderr (and, with --backend "
                      "emulated, no instruction counts)")
+    out.add_argument("--strict", action="store_true", help="exit status 3 if any robot's round failed during the "
+                     "run (instruction budget, call depth: each robot's 'status' in the JSON), once the outputs "
+                     "are written")
     record.add_arguments(parser)
 
     be = parser.add_argument_group("backend")
@@ -427,13 +432,17 @@ def _probe_json(row: np.ndarray) -> float | str | list[float | str]:
 
 
 def results(swarm: Swarm) -> list[dict[str, Any]]:
-    pos, rgb, alive = swarm.positions, swarm.rgb, swarm.alive
+    """Each robot's entry in the JSON; its `status` is how its latest round ended, in the VM's
+    words ("ok", "budget", "depth": native.status_word), its `value` that round's output (or,
+    when the round failed, the output it kept from the round before)."""
+    pos, rgb, alive, status = swarm.positions, swarm.rgb, swarm.alive, swarm.status
     probes = _probes(swarm)
+    words = {int(k): status_word(int(k)) for k in np.unique(status)}
     out = []
     for i in range(swarm.n):
         r = {"id": i, "position": [json_number(float(pos[i, 0])), json_number(float(pos[i, 1]))],
              "value": _jsonable(swarm.value(i)), "rgb": [json_number(float(c)) for c in rgb[i]],
-             "alive": bool(alive[i])}
+             "alive": bool(alive[i]), "status": words[int(status[i])]}
         if probes:
             r["probes"] = {p: _probe_json(v[i]) for p, v in probes.items()}
         out.append(r)
@@ -479,6 +488,8 @@ def _summary(swarm: Any, mode: str, metrics: Metrics, out: Any) -> None:
     if swarm.failed:
         errs = ", ".join(f"{k} x{v}" for k, v in swarm.errors().items())
         print(f"robots whose last round failed: {swarm.failed} ({errs})", file=out)
+    if swarm.failed_rounds:
+        print(f"robot-rounds that failed during the run: {swarm.failed_rounds}", file=out)
     finite = o[np.isfinite(o).all(axis=1)]
     if len(finite):
         print(_finite_line(swarm), file=out)
@@ -503,11 +514,12 @@ def _stat_names(name: str, width: int) -> list[str]:
 
 
 class Series:
-    """The --csv time series: a row for round 0, every `every` rounds after, and the last round.
-    It opens its file at once, so an unwritable path fails before the run."""
+    """The --csv time series: a row for round 0, every `every` rounds after, and the last round,
+    written to `out` (an Output opened before the run: committed by close(), when every row is
+    written, else nothing is left at its path)."""
 
-    def __init__(self, path: Path, swarm: Any, metrics: Metrics, every: int) -> None:
-        self.metrics, self.every = metrics, every
+    def __init__(self, out: Output, swarm: Any, metrics: Metrics, every: int) -> None:
+        self.metrics, self.every, self.out = metrics, every, out
         self.probes = list(swarm.probe_names)
         header = ["round", "seconds", "failed", "alive", *metrics,
                   *_stat_names("output", np.asarray(swarm.outputs).shape[1])]
@@ -516,15 +528,16 @@ class Series:
         clash = sorted({h for h in header if header.count(h) > 1})
         if clash:
             raise PscError(f"--csv: metric {clash[0]!r} is also the name of another column; rename it")
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            self.file = open(path, "w", newline="", encoding="utf-8")
-        except OSError as e:
-            where = f"{e.filename}: " if e.filename and Path(e.filename) != path else ""  # a parent in the way
-            raise PscError(f"--csv: cannot write {path}: {where}{e.strerror}") from None
+        self.file = out.open()
         self.writer = csv.writer(self.file)
-        self.writer.writerow(header)
+        self._row(header)
         self.last: int | None = None  # the last round written
+
+    def _row(self, row: list[Any]) -> None:
+        try:
+            self.writer.writerow(row)
+        except OSError as e:  # a full disk, a file size limit: the run stops here
+            raise self.out.error(e) from None
 
     def record(self, swarm: Any) -> None:
         """Write the swarm's row if its round is due."""
@@ -540,18 +553,22 @@ class Series:
                           *recording.summary(np.asarray(swarm.outputs)[live])]
         for p in self.probes:
             row += recording.summary(np.asarray(swarm.probe(p))[live])
-        self.writer.writerow(row)
+        self._row(row)
         self.last = int(swarm.round)
 
     def close(self, swarm: Any) -> None:
-        """Write the last round's row if it is not written yet, and close the file."""
-        if self.file.closed:
+        """Write the last round's row if it is not written yet, and commit the file."""
+        if self.out.done:
             return
         try:
             if self.last != int(swarm.round):
                 self._write(swarm)
+            self.out.commit()
         finally:
-            self.file.close()
+            self.out.discard()  # when a row could not be written (after commit(): nothing to do)
+
+    def discard(self) -> None:
+        self.out.discard()
 
 
 # running ------------------------------------------------------------------------------------
@@ -597,6 +614,34 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
     emulated = getattr(args, "backend", "native") == "emulated"
     if not emulated and getattr(args, "target", None) is not None:
         raise UsageError("--target is the firmware target of --backend emulated; add --backend emulated")
+    outs = open_outputs(args)
+    try:
+        return _simulate(args, program_bytes, fields, sc, metrics, seed, emulated, outs)
+    finally:
+        for out in outs.values():
+            out.discard()  # what was not committed: the run did not end well
+
+
+def open_outputs(args: argparse.Namespace) -> dict[str, Output]:
+    """--json, --csv and --rerun's files, opened before anything is built or run, so a path that
+    cannot be written fails at once naming its option (bindings/outputs.py). Each is committed
+    when it is written whole: the JSON at the end, the CSV and the recording when the run ends
+    or is interrupted (Ctrl-C, stdout closed), with the rounds up to there."""
+    outs: dict[str, Output] = {}
+    try:
+        for key, flag in (("json", "--json"), ("csv", "--csv"), ("rerun", "--rerun")):
+            path = getattr(args, key, None)
+            if path is not None and not (key == "json" and path == "-"):
+                outs[key] = Output(path, flag)
+    except BaseException:
+        for out in outs.values():
+            out.discard()
+        raise
+    return outs
+
+
+def _simulate(args: argparse.Namespace, program_bytes: bytes, fields: dict[str, Any], sc: scn.Scenario | None,
+              metrics: Metrics, seed: int, emulated: bool, outs: dict[str, Output]) -> int:
     try:
         world = world_of(fields)
         if emulated:
@@ -617,6 +662,7 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
         if args.json is not None:
             snap = {"round": s.round, "results": results(s)}
             snap["seconds"] = json_number(s.time)
+            snap.update(failures(s))
             if metrics:
                 snap["metrics"] = _metrics_json(s, metrics)
             snapshots.append(snap)
@@ -626,26 +672,33 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
             print(f"round {s.round}: {_finite_line(s)}" + (f"; {values}" if values else ""), file=sys.stdout)
 
     _metric_values(swarm, metrics)  # a metric of a probe the program lacks fails now, not after the run
-    samplers: list[recording.Recorder | Series] = []  # closed (their last round written) even on errors
+    samplers: list[recording.Recorder | Series] = []  # closed (their last round written) when the run ends
     try:
-        if args.csv is not None:
-            samplers.append(Series(Path(args.csv), swarm, metrics, every or 1))
-        rec = record.attach(swarm, args, metrics=metrics)
+        if "csv" in outs:
+            samplers.append(Series(outs["csv"], swarm, metrics, every or 1))
+        rec = record.attach(swarm, args, metrics=metrics, output=outs.get("rerun"))
         if rec is not None:
             samplers.append(rec)
         for sampler in samplers:
             sampler.record(swarm)  # the state before the first round
         with bar:
             _run(swarm, fields, period, bar, every, on_snapshot, samplers)
-    finally:
+    except (KeyboardInterrupt, BrokenPipeError):  # stopped by the user: the rounds so far, whole
         for sampler in samplers:
             sampler.close(swarm)
+        raise
+    except BaseException:  # a write that failed, or a bug: nothing half-written is left
+        for sampler in samplers:
+            sampler.discard()
+        raise
+    for sampler in samplers:
+        sampler.close(swarm)
     report = instruction_report(swarm) if emulated and not args.quiet else None
     if args.json is None:
         _summary(swarm, mode, metrics, sys.stdout)
         if report:
             print(report, file=sys.stdout)
-        return 0
+        return strict(args, swarm)
     if report:
         print(report, file=sys.stderr)
     layout = fields.get("layout", "random")
@@ -653,6 +706,7 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
                            "comm_range": world.comm_range,
                            "layout": layout if isinstance(layout, str) else "positions"}
     doc["seconds"] = json_number(swarm.time)
+    doc.update(failures(swarm))
     if sc is not None:
         doc["scenario"] = str(sc.path)
     if metrics:
@@ -664,10 +718,35 @@ def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
     if args.json == "-":
         sys.stdout.write(text + "\n")
     else:
-        path = Path(args.json)
+        out = outs["json"]
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(text + "\n", encoding="utf-8")
+            out.open().write(text + "\n")
         except OSError as e:
-            raise PscError(f"--json: cannot write {path}: {e.strerror}") from None
-    return 0
+            raise out.error(e) from None
+        out.commit()
+    return strict(args, swarm)
+
+
+class RoundsFailed(PscError):
+    """--strict, and robots' rounds failed: exit status 3, after every output is written."""
+
+    status = 3
+
+
+def failures(swarm: Any) -> dict[str, Any]:
+    """What the JSON says at its top of the rounds that failed: `failed`, the robots whose latest
+    round failed (each robot's `status` says how), `failed_rounds`, the robot-rounds that failed
+    during the whole run, and `errors`, the latest rounds' failures by status."""
+    codes, counts = np.unique(np.asarray(swarm.status)[np.asarray(swarm.status) != 0], return_counts=True)
+    return {"failed": int(swarm.failed), "failed_rounds": int(swarm.failed_rounds),
+            "errors": {status_word(int(c)): int(k) for c, k in zip(codes, counts)}}
+
+
+def strict(args: argparse.Namespace, swarm: Any) -> int:
+    """0, or with --strict RoundsFailed (exit status 3) if any robot's round failed during the run."""
+    if not getattr(args, "strict", False) or not swarm.failed_rounds:
+        return 0
+    latest = ", ".join(f"{k} x{v}" for k, v in failures(swarm)["errors"].items())
+    now = f"; the latest round failed on {swarm.failed} robots ({latest})" if swarm.failed else ""
+    raise RoundsFailed(f"--strict: {swarm.failed_rounds} robot-round{'s' if swarm.failed_rounds != 1 else ''} "
+                       f"failed during the run{now}")

@@ -29,6 +29,7 @@ ps_status ps_world_init(ps_world *w) {
     w->lists_exact = 1;
     w->list_builds = 0;  /* counts_valid stays: the count of ps_world_max_degree before init */
     w->failed = 0;
+    w->failed_rounds = 0;
     w->fast = w->all_fresh = 0;
     return PS_OK;
 }
@@ -214,7 +215,7 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     const uint8_t *alive = w->alive;
     uint64_t *next_us = w->next_us;
     ps_scratch *scratch = wk->scratch;
-    uint32_t lo, hi, i, rounds = 0;
+    uint32_t lo, hi, i, rounds = 0, failed_rounds = 0;
     int32_t failed_delta = 0;
     uint64_t latest = 0;
     ps_sim_ctx ctx;
@@ -234,6 +235,7 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
         ctx.t_us = t;
         st = w->machine ? machine_round(w, wk, &ctx) : native_round(w, scratch, &ctx, budget);
         if ((w->status[i] != PS_OK) != (st != PS_OK)) failed_delta += st != PS_OK ? 1 : -1;
+        failed_rounds += st != PS_OK;
         w->status[i] = (int32_t)st;
         w->bump[i] = 0.0f;  /* the round has read it */
         t = period_us ? t + period_us : ps_clock_next(w, i, t);
@@ -244,6 +246,7 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     wk->latest_next = latest;
     wk->rounds = rounds;
     wk->failed_delta = failed_delta;
+    wk->failed_rounds = failed_rounds;
 }
 
 /* Whether anything can move: robots with a speed, or scripted ones. */
@@ -339,6 +342,7 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
         w->latest_next = 0;
         for (k = 0; k < w->nworkers; k++) {
             w->failed = (uint32_t)((int64_t)w->failed + w->workers[k].failed_delta);
+            w->failed_rounds += w->workers[k].failed_rounds;
             w->refused += w->workers[k].refused;
             if (w->workers[k].latest_next > w->latest_next) w->latest_next = w->workers[k].latest_next;
         }

@@ -109,6 +109,7 @@ typedef struct ps_worker {
     uint32_t trace_len;         /* records written (the host empties the ring) */
     uint32_t trace_dropped;     /* records that did not fit */
     int32_t failed_delta;       /* the change in failed robots of this chunk in the latest tick */
+    uint32_t failed_rounds;     /* rounds of this chunk that failed in the latest tick */
     uint32_t rounds;            /* rounds this worker ran in the latest tick */
     int64_t oldest_sent;        /* the least pub_sent of this chunk after the latest commit */
     float max_step;             /* the longest move this chunk proposed in the latest tick */
@@ -223,6 +224,7 @@ typedef struct ps_world {
     uint32_t nworkers;
     ps_pool *pool;              /* nworkers threads, or NULL: the caller runs every chunk */
     uint32_t failed;            /* robots whose latest round failed */
+    uint64_t failed_rounds;     /* robot-rounds that failed since ps_world_init */
 
     /* machines: NULL, every robot a native VM; else every robot is one of the host's machines */
     const ps_machine_ops *machine;
