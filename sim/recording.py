@@ -36,6 +36,7 @@ import shutil
 import socket
 import sys
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -608,6 +609,60 @@ def wait_listening(proc: Any, ports: tuple[int, ...], seconds: float, what: str)
             proc.terminate()
             raise RecordingError(f"{what} did not start within {seconds:g} s")
         time.sleep(0.1)
+
+
+def verify(path: Path) -> None:
+    """That the file at `path` is a whole rerun recording: its footer is there (a file cut short
+    has none) and every message of every store in it decodes (a corrupt byte fails lz4 or a CRC).
+    RecordingError names the file otherwise. It reads the whole file, as the viewer will, in a
+    process of its own: rerun's decoder can abort the process on some corrupt bytes (a Rust
+    panic in arrow's reader), and that must be this one line, not psc's end."""
+    import subprocess
+
+    env = {**os.environ, "RUST_LOG": "off", "RUST_BACKTRACE": "0"}
+    done = subprocess.run([sys.executable, "-c", "import sys; from protoswarm.sim.recording import read_whole; "
+                           "sys.exit(read_whole(sys.argv[1]))", str(path)],
+                          capture_output=True, text=True, env=env, stdin=subprocess.DEVNULL)
+    said = done.stdout.strip().splitlines()
+    if done.returncode == 0:
+        return
+    if done.returncode == 3 and said:
+        raise RecordingError(said[-1])
+    how = f"signal {-done.returncode}" if done.returncode < 0 else f"exit status {done.returncode}"
+    raise RecordingError(f"{path} is corrupt: rerun's decoder crashed on it ({how})")
+
+
+def read_whole(path: str | Path) -> int:
+    """verify's child: 0 if the file reads whole, else 3 with the reason on stdout."""
+    try:
+        _read_whole(Path(path))
+    except RecordingError as e:
+        print(e)
+        return 3
+    return 0
+
+
+def _read_whole(path: Path) -> None:
+    rr = _rr()
+    from rerun.chunk import RrdReader
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # rerun's warning for a file without a footer: ours is below
+        try:
+            whole = rr.bindings.check_for_rrd_footer(str(path))
+            reader = RrdReader(path) if whole else None
+            if reader is not None:
+                for store in [*reader.recordings(), *reader.blueprints()]:
+                    for _ in reader.stream(store=store):
+                        pass
+        except (RuntimeError, ValueError, OSError) as e:
+            what = " ".join(str(e).split()).replace(f"Failed to read RRD file at {path}: ", "")
+            raise RecordingError(f"{path} is corrupt: {what[:300]}") from None
+    if reader is None:
+        raise RecordingError(f"{path} is truncated: it ends before the recording's footer (a run that was "
+                             "stopped before it closed the file, or a partial copy)")
+    if not reader.recordings():
+        raise RecordingError(f"{path} holds no recording")
 
 
 def record(swarm: Any, path: str | Path, rounds: int, every: int = 1, **options: Any) -> Recorder:

@@ -3,8 +3,9 @@
 The viewer is the `rerun` program that rerun-sdk installs: natively (a window), or with --web
 its web viewer, served from the installed package (nothing is downloaded) on 127.0.0.1 only,
 together with the gRPC server the page loads the recording from. compiler/psc.py owns the parser
-and calls add_arguments(parser) and run(args); a bad file or a busy port is a PscError (exit 1),
-a bad --port a UsageError (exit 2).
+and calls add_arguments(parser) and run(args); a bad file (not a recording, truncated or corrupt:
+the whole file is read first, recording.verify) or a busy port is a PscError (exit 1), a bad
+--port a UsageError (exit 2).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from pathlib import Path
 from urllib.parse import quote
 
 from ...errors import PscError, UsageError
-from ..recording import HOST, free_port, rerun_program, wait_listening
+from ..recording import HOST, free_port, rerun_program, verify, wait_listening
 
 DEFAULT_WEB_PORT = 9090
 MAGIC = b"RRF"  # every .rrd starts with it (RRF2 in rerun 0.41)
@@ -41,6 +42,7 @@ def check_recording(path: Path) -> None:
         raise PscError(f"cannot read {path}: {e.strerror}") from None
     if head != MAGIC:
         raise PscError(f"{path} is not a rerun recording (.rrd)")
+    verify(path)  # the whole file: a truncated or corrupt one is refused here, not served
 
 
 def _port(text: str | None) -> int:
