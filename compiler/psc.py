@@ -15,6 +15,7 @@ from pathlib import Path
 from ..errors import Parser, PscError, handled
 from ..firmware.build import TARGETS as FIRMWARE_TARGETS
 from ..native import Program
+from ..outputs import check_dir
 from . import compile_source
 from .bytecode import Bytecode, BytecodeError
 from .disasm import listing
@@ -117,6 +118,7 @@ def cmd_firmware(args: argparse.Namespace) -> int:
     from ..firmware import BuildError, build_firmware
 
     path = Path(args.program)
+    check_dir(Path(args.output or "."), "-o")  # before anything is compiled
     if path.suffix == ".psb":
         data = _read_psb(path)[1]
     else:

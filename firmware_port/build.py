@@ -20,6 +20,7 @@ import tempfile
 from pathlib import Path
 
 from ..errors import PscError
+from ..outputs import Output, check_dir
 
 HERE = Path(__file__).resolve().parent
 
@@ -187,8 +188,25 @@ def build(program: bytes | str | os.PathLike, target: str, out_dir: str | os.Pat
         name = name or "program"
     if not 1 <= nbr_capacity <= 255:
         raise BuildError(f"the neighbour table holds 1 to 255 neighbours, not {nbr_capacity}")
-    out = Path(out_dir) if out_dir else Path.cwd()
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_dir(Path(out_dir) if out_dir else Path.cwd())  # before the compiler runs
+    files: dict[str, Output] = {}
+    try:  # each file under a temporary name until the image is built and boots: whole, or none
+        for kind in ("elf", "map", "bin", "hex"):
+            files[kind] = Output(out / f"{name}.{kind}")
+        img = _build(psb, target, {kind: o.temp for kind, o in files.items()}, nbr_capacity)
+        if boot:
+            _boot_check(img)
+        for o in files.values():
+            o.commit()
+    finally:
+        for o in files.values():
+            o.discard()
+    img.elf, img.map, img.bin, img.hex = (files[kind].path for kind in ("elf", "map", "bin", "hex"))
+    return img
+
+
+def _build(psb: bytes, target: str, paths: dict[str, Path], nbr_capacity: int) -> FirmwareImage:
+    """Compile, link and convert into `paths` (elf, map, bin, hex)."""
     vm_dir, hal_dir, board = _find("vm"), _find("hal"), HERE / "boards" / target
     gcc, cpu = _tool("gcc"), TARGETS[target]["cpu"]
     with tempfile.TemporaryDirectory(prefix="psfw-") as tmp:
@@ -215,12 +233,11 @@ def build(program: bytes | str | os.PathLike, target: str, out_dir: str | os.Pat
             _, err = p.communicate()
             if p.returncode != 0:
                 raise BuildError(f"compiling {src.name} failed:\n{err.strip()}")
-        elf = out / f"{name}.elf"
-        mapf = out / f"{name}.map"
+        elf, mapf = paths["elf"], paths["map"]
         _run([gcc, *cpu, "-nostartfiles", "--specs=nano.specs", "-Wl,--gc-sections",
               f"-Wl,-Map={mapf}", f"-L{HERE}", "-T", str(board / "board.ld"), *objects,
               "-lm", "-lc", "-lgcc", "-o", str(elf)], "linking")
-    binf, hexf = out / f"{name}.bin", out / f"{name}.hex"
+    binf, hexf = paths["bin"], paths["hex"]
     _run([_tool("objcopy"), "-O", "binary", str(elf), str(binf)], "objcopy")
     _run([_tool("objcopy"), "-O", "ihex", str(elf), str(hexf)], "objcopy")
     secs = _sections(elf)
@@ -230,14 +247,11 @@ def build(program: bytes | str | os.PathLike, target: str, out_dir: str | os.Pat
     flash_size = _region(ld, "FLASH")
     ram_size = _region(ld, "RAM")
     stack = int(re.search(r"__stack_size\s*=\s*(\d+)", ld).group(1))
-    img = FirmwareImage(
+    return FirmwareImage(
         target=target, elf=elf, bin=binf, hex=hexf, map=mapf, flash_size=flash_size, ram_size=ram_size,
         flash_used=code + sz.get(".program", 0) + sz.get(".data", 0), code=code,
         code_by_part=_code_parts(mapf.read_text()), program=sz.get(".program", 0),
         ram_static=sz.get(".data", 0) + sz.get(".bss", 0), stack=stack, nbr_capacity=nbr_capacity)
-    if boot:
-        _boot_check(img)
-    return img
 
 
 def _region(ld: str, name: str) -> int:

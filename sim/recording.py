@@ -669,12 +669,13 @@ def record(swarm: Any, path: str | Path, rounds: int, every: int = 1, **options:
     """Run `rounds` rounds of `swarm`, recording its state before the first and every `every`
     rounds after (and the last), to the rerun file `path`. Options as Recorder's."""
     rec = Recorder(swarm, path=path, every=every, **options)
-    rec.record(swarm)
-    done = 0
-    while done < rounds:
-        k = min(rec.every, rounds - done)
-        swarm.run(k)
-        done += k
+    with rec:  # closed when the rounds are done (or Ctrl-C stops them), dropped on an error
         rec.record(swarm)
-    rec.close(swarm)
+        done = 0
+        while done < rounds:
+            k = min(rec.every, rounds - done)
+            swarm.run(k)
+            done += k
+            rec.record(swarm)
+        rec.close(swarm)
     return rec

@@ -13,7 +13,7 @@ PACKAGE_DIRS = {"protoswarm": "bindings", "protoswarm.compiler": "compiler", "pr
                 "protoswarm.firmware": "firmware_port"}
 # lower number = lower layer; a module may import its own layer or any below it
 LAYERS = [
-    (0, ("protoswarm.errors", "protoswarm.native", "protoswarm.compiler.")),     # the VM, the compiler
+    (0, ("protoswarm.errors", "protoswarm.outputs", "protoswarm.native", "protoswarm.compiler.")),  # VM, compiler
     (1, ("protoswarm.firmware.build", "protoswarm.firmware.machine")),          # the engine's machines
     (2, ("protoswarm.sim.swarm", "protoswarm.sim.world", "protoswarm.sim.layouts", "protoswarm.sim.scenario",
          "protoswarm.sim.recording")),                                           # the model

@@ -12,6 +12,7 @@ import argparse
 from pathlib import Path
 
 from ...errors import PscError
+from ...outputs import check_dir
 from . import runner
 
 
@@ -33,6 +34,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.name != "all":
             runner.module(args.name)  # an unknown name is an error before anything runs
+        check_dir(Path(args.out), "--out")  # so is a folder that cannot be written
         names = runner.NAMES if args.name == "all" else (args.name,)
         sweep = runner.parse_sweep(args.sweep)
         for name in names:

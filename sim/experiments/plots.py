@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from ...outputs import Output
+
 
 def figure(ncols: int = 1, nrows: int = 1, width: float = 5.0, height: float = 4.5) -> tuple[Any, Any]:
     import matplotlib
@@ -21,8 +23,14 @@ def save(fig: Any, path: Path, title: str) -> None:
 
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    with Output(path) as out:  # written whole or not at all
+        try:
+            fig.savefig(out.temp, dpi=110, format=Path(path).suffix[1:] or "png")
+        except OSError as e:
+            raise out.error(e) from None
+        finally:
+            plt.close(fig)
+        out.commit()
 
 
 def world(ax: Any, arena: Any = None, lights: Any = (), obstacles: Any = ()) -> None:

@@ -37,6 +37,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from ...outputs import Output, check_dir
 from ..world import World
 from . import setting
 
@@ -187,11 +188,24 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
     cols: list[str] = []
     for row in rows:
         cols.extend(k for k in public(row) if k not in cols)
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.DictWriter(f, fieldnames=cols)
-        w.writeheader()
-        for row in rows:
-            w.writerow({k: _cell(v) for k, v in public(row).items()})
+    with Output(path) as out:  # written whole or not at all
+        try:
+            w = csv.DictWriter(out.open(), fieldnames=cols)
+            w.writeheader()
+            for row in rows:
+                w.writerow({k: _cell(v) for k, v in public(row).items()})
+        except OSError as e:
+            raise out.error(e) from None
+        out.commit()
+
+
+def write_text(text: str, path: Path) -> None:
+    with Output(path) as out:
+        try:
+            out.open().write(text)
+        except OSError as e:
+            raise out.error(e) from None
+        out.commit()
 
 
 def _cell(v: Any) -> Any:
@@ -234,14 +248,7 @@ def experiment(name: str, out: Path, seeds: int | None = None, quick: bool = Fal
     False). The output folder is made and checked before anything runs."""
     mod = module(name)
     todo = runs(name, seeds, quick, sweep or {})
-    where = out / name
-    try:
-        where.mkdir(parents=True, exist_ok=True)
-        probe = where / f".{name}.writable"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as e:
-        raise ExperimentError(f"cannot write to {where}: {e.strerror}") from None
+    where = check_dir(out / name)  # OutputError (a PscError) before anything runs
     start = time.monotonic()
     with executor(workers, scheduler) as pool:
         rows = run_all(todo, pool)
@@ -258,5 +265,5 @@ def experiment(name: str, out: Path, seeds: int | None = None, quick: bool = Fal
            "seeds": len({r.seed for r in todo}), "runs": len(todo), "variants": list(mod.VARIANTS),
            "sweep": sweep or {}, "params": mod.PARAMS, "points": mod.points(quick), "setting": setting.SWARMBOT,
            "seconds": round(seconds, 2), **summary}
-    paths["json"].write_text(json.dumps(jsonable(doc), indent=1) + "\n", encoding="utf-8")
+    write_text(json.dumps(jsonable(doc), indent=1) + "\n", paths["json"])
     return Result(name, rows, summary, files, seconds)
