@@ -41,12 +41,22 @@ ASM_SOURCES = ["wait.S", "program.S"]
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Os", "-ffunction-sections",
           "-fdata-sections", "-ffp-contract=off", "-fno-common", "-g"]
 
+
+
+def board_constant(target: str, name: str) -> int:
+    """An integer #define of boards/<target>/board.h (PS_BOARD_CPU_HZ, PS_BOARD_VM_CYCLES): the
+    board's figures live there alone, for the firmware's C and for Python alike."""
+    text = (HERE / "boards" / target / "board.h").read_text()
+    return int(re.search(rf"#define {name} (\d+)u?\b", text).group(1))
+
+
 TARGETS = {
-    "swarmbot": {"cpu": ["-mthumb", "-mcpu=arm7tdmi"], "cpu_hz": 40_000_000,
-                 "desc": "ARM7TDMI (ARMv4T) Thumb, 40 MHz, no FPU"},
-    "cortex-m0": {"cpu": ["-mthumb", "-mcpu=cortex-m0"], "cpu_hz": 40_000_000,
-                  "desc": "Cortex-M0 (ARMv6-M), no FPU"},
+    "swarmbot": {"cpu": ["-mthumb", "-mcpu=arm7tdmi"], "desc": "ARM7TDMI (ARMv4T) Thumb, 40 MHz, no FPU"},
+    "cortex-m0": {"cpu": ["-mthumb", "-mcpu=cortex-m0"], "desc": "Cortex-M0 (ARMv6-M), no FPU"},
 }
+for _target, _t in TARGETS.items():  # the clock and a VM instruction's worst cost, from board.h
+    _t["cpu_hz"] = board_constant(_target, "PS_BOARD_CPU_HZ")
+    _t["vm_cycles"] = board_constant(_target, "PS_BOARD_VM_CYCLES")
 
 BUDGET_CODE = 16 * 1024      # VM plus HAL, Thumb code (issue #5)
 BUDGET_RAM = 2 * 1024        # distance-to with 16 neighbours

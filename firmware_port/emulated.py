@@ -70,6 +70,8 @@ class EmulatedSwarm(Swarm):
         host.n = self.n
         host.period_us = self._period_us
         host.comm_range = w.comm_range
+        if self.world.budget is None:  # the board's own: what fits its round (firmware_port/main.c)
+            w.budget = 0
         host.budget = w.budget
         host.stats_offset = m.image.stats_offset
         size, nexport = int(lib.ps_packet_size(self.program.c)), max(self.program.nexport, 1)
@@ -119,6 +121,12 @@ class EmulatedSwarm(Swarm):
                 "latest": np.array([c[i].round_instructions for i in range(self.n)], np.int64),
                 "most": np.array([c[i].most_instructions for i in range(self.n)], np.int64),
                 "most_round": np.array([c[i].most_tick for i in range(self.n)], np.int64)}
+
+    @property
+    def round_budget(self) -> int:
+        """The VM instructions the robots' latest rounds could run: the world's budget, or the
+        one the firmware derives from its clock and round period (docs/firmware.md)."""
+        return int(self.machines.stats_all("round_budget").max(initial=0))
 
     def uart(self, i: int) -> str:
         """What robot i wrote on its debug UART."""

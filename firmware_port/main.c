@@ -1,6 +1,7 @@
 /* main.c: the SwarmBot firmware. Boot loads and verifies the linked-in program, lays the
  * robot out in the RAM arena between .bss and the stack (no malloc), then runs one VM round
- * per timer tick: drain the receive ring into the neighbour table, run the round, send.
+ * per timer tick: drain the receive ring into the neighbour table, run the round (with the
+ * budget the host commissioned, or the one that fits the board's round), send.
  * Failures are told on the debug UART and counted in ps_fw_stats.
  */
 #include "fw.h"
@@ -19,6 +20,16 @@ static void halt(uint32_t code)
 {
     ps_fw_stats.halt = code;
     for (;;) PS_REG(PS_R_SYS_HALT) = code;
+}
+
+/* The budget of a round the host set none for (SYS_BUDGET 0): the VM instructions one tick's
+ * cycles pay for at PS_BOARD_VM_CYCLES each (board.h), floor(period_us * MHz / cycles) in 32 bits,
+ * so a program that runs away stops inside its round. 100 ms at 40 MHz: 6,666 on the SwarmBot. */
+static uint32_t round_budget(void)
+{
+    const uint32_t us = PS_REG(PS_R_TICK_PERIOD_US), mhz = PS_BOARD_CPU_HZ / 1000000u;
+    const uint32_t n = us / PS_BOARD_VM_CYCLES * mhz + us % PS_BOARD_VM_CYCLES * mhz / PS_BOARD_VM_CYCLES;
+    return n ? n : 1u;
 }
 
 /* "program needs <need> <what>, the board has <have>", then halt: it does not fit */
@@ -82,7 +93,8 @@ int main(void)
         tick = fw_wait_tick(tick);
         fw_radio_receive(&nbrs, tick);
         budget = PS_REG(PS_R_SYS_BUDGET);
-        st = ps_vm_round(vm, scratch, &fw_hal, &nbrs, budget ? budget : PS_DEFAULT_BUDGET);
+        ps_fw_stats.round_budget = budget = budget ? budget : round_budget();
+        st = ps_vm_round(vm, scratch, &fw_hal, &nbrs, budget);
         ps_fw_stats.round_status = (uint32_t)ps_vm_status(vm, &ps_fw_stats.round_pc);
         ps_fw_stats.rounds++;
         (void)st;

@@ -10,7 +10,7 @@
  *   0x008   SYS_SEED          r  u32  the run seed for the VM's random generator
  *   0x00C   SYS_SLEEP         w  u32  write 1: sleep until the next timer tick
  *   0x010   SYS_HALT          w  u32  write a code: stop the processor (fatal error)
- *   0x014   SYS_BUDGET        r  u32  VM instructions a round may run (0: PS_DEFAULT_BUDGET)
+ *   0x014   SYS_BUDGET        r  u32  VM instructions a round may run (0: what fits the round)
  *   0x020   TICK_COUNT        r  u32  timer ticks since reset; one tick per round
  *   0x024   TICK_PERIOD_US    r  u32  microseconds per tick
  *   0x028   TICK_STAMP_US     r  u32  the microsecond clock latched at the latest tick (wraps)

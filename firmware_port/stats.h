@@ -33,6 +33,8 @@ typedef struct fw_stats {
     uint32_t rx_overrun;      /* lost by the receiver, its ring full (RX_OVERRUN) */
     uint32_t tx_sent;         /* packets queued */
     uint32_t tx_dropped;      /* not queued: the transmit ring was full */
+    uint32_t round_budget;    /* VM instructions the latest round could run (SYS_BUDGET, or main.c's
+                               * round_budget when that is 0) */
 } fw_stats;
 
 #endif

@@ -398,7 +398,8 @@ def instruction_report(swarm: Any) -> str | None:
     most = int(n["most"][i])
     return (f"emulated {swarm.target}: {mean:,.0f} instructions per robot per round on average, {most:,} at most "
             f"(robot {i}, its round {int(n['most_round'][i])}); at {hz / 1e6:g} MHz and one instruction a cycle "
-            f"that is {mean / hz * 1e3:.3g} ms and {most / hz * 1e3:.3g} ms of the {period_ms:g} ms round")
+            f"that is {mean / hz * 1e3:.3g} ms and {most / hz * 1e3:.3g} ms of the {period_ms:g} ms round "
+            f"(a round's budget: {swarm.round_budget:,} VM instructions)")
 
 
 # output -------------------------------------------------------------------------------------

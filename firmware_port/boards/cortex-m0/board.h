@@ -8,6 +8,13 @@
 
 #define PS_BOARD_NAME "cortex-m0"
 #define PS_BOARD_CPU_HZ 40000000u
+/* PS_BOARD_VM_CYCLES: the most cycles one VM instruction takes on this core, with a margin. The
+ * costliest measured is a runaway recursion of tan (pow: 699), the dearest maths in ARMv6-M's
+ * soft-float: 722 emulated instructions an instruction, counted at 1.6 cycles each (the ARM7TDMI
+ * model's mix; the M0's loads take 2 cycles, not 3) (docs/firmware.md). A round's default budget
+ * is the round's cycles over it (main.c's round_budget): a program that runs away stops inside
+ * its round. */
+#define PS_BOARD_VM_CYCLES 1200u
 #define PS_PERIPH_BASE 0x40000000
 
 #endif

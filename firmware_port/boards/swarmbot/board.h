@@ -9,6 +9,12 @@
 
 #define PS_BOARD_NAME "swarmbot"
 #define PS_BOARD_CPU_HZ 40000000u
+/* PS_BOARD_VM_CYCLES: the most cycles one VM instruction takes on this core, with a margin. The
+ * costliest measured is a runaway recursion of pow (the dearest maths in soft-float): 544 cycles
+ * an instruction in benchmarks/firmware_cycles.py's ARM7TDMI model (docs/firmware.md). A round's
+ * default budget is the round's cycles over it (main.c's round_budget): a program that runs
+ * away stops inside its round. */
+#define PS_BOARD_VM_CYCLES 600u
 #define PS_PERIPH_BASE 0xE0000000
 
 #endif
