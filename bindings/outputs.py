@@ -1,8 +1,7 @@
 """The files a command writes: checked before any work, and written whole or not at all.
 
     out = Output("results/r.json", "--json")   # made now: fails at once, naming --json and the path
-    with out.open() as f:                        # a temporary file beside the target
-        f.write(text)
+    out.write(text)                              # to a temporary file beside the target
     out.commit()                                 # renamed over the target; discard() drops it instead
 
 Output(path, option) makes the target's missing directories and a temporary file beside it at
@@ -121,6 +120,14 @@ class Output:
         except OSError as e:
             raise self.error(e) from None
         return self.file
+
+    def write(self, data: str | bytes) -> None:
+        """Write text or bytes to the file; OutputError (naming the option) if that fails."""
+        f = self.open(text=isinstance(data, str))
+        try:
+            f.write(data)
+        except OSError as e:
+            raise self.error(e) from None
 
     def commit(self) -> None:
         """Finish the output: flush it to disk and put it in the target's place. OutputError if

@@ -719,12 +719,8 @@ def _simulate(args: argparse.Namespace, program_bytes: bytes, fields: dict[str, 
     if args.json == "-":
         sys.stdout.write(text + "\n")
     else:
-        out = outs["json"]
-        try:
-            out.open().write(text + "\n")
-        except OSError as e:
-            raise out.error(e) from None
-        out.commit()
+        outs["json"].write(text + "\n")
+        outs["json"].commit()
     return strict(args, swarm)
 
 

@@ -201,10 +201,7 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
 
 def write_text(text: str, path: Path) -> None:
     with Output(path) as out:
-        try:
-            out.open().write(text)
-        except OSError as e:
-            raise out.error(e) from None
+        out.write(text)
         out.commit()
 
 
