@@ -15,12 +15,14 @@ import pytest
 import protoswarm
 
 LINE = "(please report; PSC_DEBUG=1 shows the traceback)"
+# stdout buffered as a user's is (PYTHONUNBUFFERED would hide the interpreter's exit flush)
+ENV = {k: v for k, v in os.environ.items() if k not in ("PSC_DEBUG", "PYTHONUNBUFFERED")}
 
 
 def psc_with(patch: str, *argv: str, debug: bool = False, module: str = "protoswarm.compiler.psc",
              **kw) -> subprocess.CompletedProcess:
     """psc (or another entry point's main) in a fresh interpreter, after `patch` ran there."""
-    env = {k: v for k, v in os.environ.items() if k != "PSC_DEBUG"}
+    env = dict(ENV)
     if debug:
         env["PSC_DEBUG"] = "1"
     code = f"import sys, importlib\n{patch}\nsys.exit(importlib.import_module({module!r}).main(sys.argv[1:]))"
@@ -103,7 +105,7 @@ def test_the_record_module_has_the_same_handler(tmp_path):
 def piped(command: str) -> subprocess.CompletedProcess:
     """`command | head -c 100` in bash: psc's stderr, head's stdout."""
     return subprocess.run(["bash", "-c", f"set -o pipefail; {command} | head -c 100 >/dev/null; "
-                           "echo ${PIPESTATUS[0]} >&2"], capture_output=True, text=True, timeout=300)
+                           "echo ${PIPESTATUS[0]} >&2"], capture_output=True, text=True, timeout=300, env=ENV)
 
 
 def psc_cmd(*argv: str) -> str:
@@ -137,12 +139,28 @@ def test_output_into_head_ends_quietly(argv, big_psb, tmp_path):
     assert done.stderr.splitlines()[-1] == "0", done.stderr  # psc's exit status
 
 
+@pytest.mark.parametrize("argv", [("disasm", "PSB"), ("sim", "PSB", "--robots", "3", "--rounds", "2"),
+                                  ("sim", "PSB", "--robots", "3", "--rounds", "2", "--json", "-"), ("--help",)])
+def test_a_pipe_closed_before_psc_writes(argv, psb):
+    """Small outputs sit in stdout's buffer until the end: the flush that meets the closed pipe is
+    psc's own, not the interpreter's at exit ("Exception ignored ... BrokenPipeError", status 120)."""
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        done = subprocess.run([sys.executable, "-m", "protoswarm.compiler.psc", *(str(psb) if a == "PSB" else a
+                                                                                 for a in argv)],
+                              stdout=write, stderr=subprocess.PIPE, text=True, timeout=300, env=ENV)
+    finally:
+        os.close(write)
+    assert (done.returncode, done.stderr) == (0, "")
+
+
 def test_a_progress_bar_and_a_closed_stdout(tmp_path):
     """stderr a terminal (so the bar draws), stdout a pipe closed after the first line."""
     master, slave = pty.openpty()
     proc = subprocess.Popen([sys.executable, "-m", "protoswarm.compiler.psc", "sim", "-e", "(distance-to (= (id) 0))",
                              "--robots", "20", "--rounds", "5000", "--every", "1"],
-                            stdout=subprocess.PIPE, stderr=slave, stdin=subprocess.DEVNULL)
+                            stdout=subprocess.PIPE, stderr=slave, stdin=subprocess.DEVNULL, env=ENV)
     os.close(slave)
     assert proc.stdout is not None
     first = proc.stdout.readline()
