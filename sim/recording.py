@@ -307,23 +307,24 @@ class Recorder:
         finally:
             stream.disconnect()
 
-    def _write_error(self, e: BaseException) -> OutputError:
+    def _write_error(self, e: BaseException) -> RecordingError:
         """The file could not be written: the system's reason, which rerun's writer keeps to its
         log, found by writing where it stopped (a full disk, a size limit), else rerun's words."""
         assert self.out is not None
         code = re.search(r"\(os error (\d+)\)", str(e))
         if code:
-            return self.out.error(OSError(int(code[1]), os.strerror(int(code[1]))))
+            return RecordingError(str(self.out.error(OSError(int(code[1]), os.strerror(int(code[1]))))))
         try:
             with open(self.out.temp, "ab") as f:
                 f.write(b"\0" * 65536)
                 f.flush()
                 os.fsync(f.fileno())
         except OSError as probe:
-            return self.out.error(probe)
+            return RecordingError(str(self.out.error(probe)))
         except ValueError:
             pass
-        return self.out.error(OSError(0, f"the recording's writer failed ({' '.join(str(e).split())})"))
+        return RecordingError(f"{self.out.label}cannot write {self.out.path}: the recording's writer failed "
+                              f"({' '.join(str(e).split())})")
 
     # the layout of views the viewer opens with
 

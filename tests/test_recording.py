@@ -351,3 +351,80 @@ def test_swarm_record_is_the_python_entry_point(tmp_path, program):
     _, temporal = read(tmp_path / "s.rrd")
     assert sorted(temporal["/world/robots"]) == [0, 2, 4, 6]
     assert np.array_equal(np.array(temporal["/world/robots"][6]["Points2D:positions"], np.float32), s.positions)
+
+
+# what a recording leaves behind ----------------------------------------------------------------
+
+def threads() -> int:
+    """The process's threads, rerun's Rust ones included (threading.active_count sees only Python's)."""
+    return len(os.listdir("/proc/self/task"))
+
+
+def test_recordings_closed_leave_no_threads_behind(tmp_path, program):
+    """Each recording used to leave four threads (its stream's and its blueprint's batcher and
+    writer) and their buffers: 409 threads after 100 recordings."""
+    swarm = swarm_of(program, robots=10)
+    rr.init("a_users_own_global_recording")  # kept: the cleanup unsets it and puts it back
+    mine = rr.get_global_data_recording()
+    swarm.record(tmp_path / "warm.rrd").close(swarm)  # rerun's runtime starts its own threads once
+    before = threads()
+    for k in range(20):
+        rec = swarm.record(tmp_path / f"r{k % 2}.rrd")
+        swarm.run(1)
+        rec.close(swarm)
+    assert threads() == before
+    for _ in range(3):  # dropped recordings (a failed run) too
+        recording.Recorder(swarm, path=tmp_path / "dropped.rrd").discard()
+    assert threads() == before and not (tmp_path / "dropped.rrd").exists()
+    assert rr.get_global_data_recording().get_recording_id() == mine.get_recording_id()
+    assert sorted(read(tmp_path / "r1.rrd")[1]["/world/robots"]) == [19, 20]  # still whole recordings
+    assert rr.bindings.check_for_rrd_footer(str(tmp_path / "r0.rrd"))
+
+
+def test_a_recording_whose_writer_fails_leaves_no_file(tmp_path, program, monkeypatch):
+    path = tmp_path / "run.rrd"
+    path.write_text("an older recording")
+    rec = recording.Recorder(swarm_of(program), path=path)
+    rec.record(rec_swarm := swarm_of(program))
+    monkeypatch.setattr(rr.RecordingStream, "flush", lambda self, **kw: (_ for _ in ()).throw(
+        RuntimeError("File-writer thread shut down prematurely")))
+    with pytest.raises(recording.RecordingError, match=r"^cannot write .*run\.rrd: the recording's writer failed "
+                                                       r"\(File-writer thread shut down prematurely\)$"):
+        rec.close(rec_swarm)
+    assert path.read_text() == "an older recording" and sorted(p.name for p in tmp_path.iterdir()) == ["run.rrd"]
+
+
+def test_a_full_device_for_a_recording(program):
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full")
+    with pytest.raises(recording.RecordingError, match=r"^cannot write /dev/full: No space left on device$"):
+        recording.Recorder(swarm_of(program), path="/dev/full")
+
+
+def test_view_refuses_a_truncated_or_corrupt_recording(tmp_path, program):
+    good = tmp_path / "good.rrd"
+    recording.record(swarm_of(program), good, rounds=4)
+    data = good.read_bytes()
+    cut = tmp_path / "cut.rrd"
+    for size in (len(data) // 2, len(data) - 10, 16):
+        cut.write_bytes(data[:size])
+        done = psc("view", str(cut), "--web")
+        assert done.returncode == 1 and done.stderr == (
+            f"psc: error: {cut} is truncated: it ends before the recording's footer (a run that was stopped "
+            "before it closed the file, or a partial copy)\n")
+    bad = tmp_path / "bad.rrd"
+    bad.write_bytes(data[:len(data) // 3] + bytes(len(data) // 3) + data[2 * (len(data) // 3):])
+    done = psc("view", str(bad), "--web")
+    assert done.returncode == 1 and done.stderr.startswith(f"psc: error: {bad} is corrupt: ")
+    assert done.stderr.count("\n") == 1
+    recording.verify(good)  # a whole one passes
+
+
+def test_a_decoder_that_crashes_is_a_corrupt_file(tmp_path, monkeypatch):
+    """rerun's decoder aborts its process on some corrupt bytes: verify reads in a child."""
+    import subprocess as sp
+
+    monkeypatch.setattr(sp, "run", lambda *a, **kw: sp.CompletedProcess(a, -6, "", "thread panicked"))
+    with pytest.raises(recording.RecordingError, match=r"^x\.rrd is corrupt: rerun's decoder crashed on it "
+                                                       r"\(signal 6\)$"):
+        recording.verify(Path("x.rrd"))
