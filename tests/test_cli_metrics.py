@@ -152,7 +152,7 @@ def test_metric_option_replaces_the_scenarios(capsys, scenario):
     (["--metric", 'x={"mean":"q"}'], "metric 'x': no probe named 'q' (the program's probes: d)"),
     (["--metric", 'round={"mean":"d"}', "--csv", "TMP/s.csv"],
      "--csv: metric 'round' is also the name of another column"),
-    (["--csv", "TMP/file/x.csv"], "--csv: cannot write TMP/file/x.csv: TMP/file: "),  # a file where a folder goes
+    (["--csv", "TMP/file/x.csv"], "--csv: cannot write TMP/file/x.csv: TMP/file is not a directory"),
 ])
 def test_bad_metrics_and_csv_paths_fail_before_the_run(tmp_path, capsys, monkeypatch, scenario, argv, message):
     (tmp_path / "file").write_text("")
