@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import traceback
 from collections.abc import Callable
@@ -46,6 +47,7 @@ class Parser(argparse.ArgumentParser):
 
 INTERNAL = 70  # an exception no message was written for: a bug (sysexits.h's EX_SOFTWARE)
 INTERRUPTED = 130  # Ctrl-C, as a shell reports a process that SIGINT stopped
+TERMINATED = 143  # SIGTERM, likewise
 LONGEST_LINE = 400  # characters of an internal error's text kept in its one line
 
 
@@ -84,16 +86,42 @@ def _silence_stdout() -> None:
         pass
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (`kill`, `timeout`), taken as Ctrl-C is: the outputs written so far are kept whole
+    and nothing is left half-written; exit status 143."""
+
+
+def _catch_sigterm() -> Any:
+    """Make SIGTERM raise Terminated in this process (not in processes forked from it, which die
+    of it as before); the handler it replaces, or None if it left it alone."""
+    home = os.getpid()
+
+    def on_sigterm(signum: int, frame: Any) -> None:
+        if os.getpid() != home:  # a forked worker: the default, death by the signal
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        raise Terminated
+
+    try:
+        if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+            return None
+        return signal.signal(signal.SIGTERM, on_sigterm)
+    except ValueError:  # not the main thread: signals are the main thread's
+        return None
+
+
 def handled(run: Callable[..., int], *args: Any) -> int:
     """run(*args)'s exit status, with whatever went wrong reported as one line on stderr: the
     one place psc (and python -m protoswarm.sim.cli.record) turns errors into messages and exit
     statuses. What the user got wrong (PscError, and BytecodeError, the compiler's reader's) is
     `psc: error: ...`, exit status 1 (2 for a UsageError); compile errors are listed as a C
     compiler lists them; stdout closed early (`| head`) ends the command quietly, exit status 0;
-    Ctrl-C is exit status 130; a MemoryError is `psc: error: out of memory`, exit status 1; any
-    other exception is a bug: `psc: internal error: TYPE: MESSAGE (please report; PSC_DEBUG=1
-    shows the traceback)`, exit status 70. With PSC_DEBUG=1 the traceback of those last three is
-    printed too."""
+    Ctrl-C is exit status 130 and SIGTERM 143, both without a word; a MemoryError is
+    `psc: error: out of memory`, exit status 1; any other exception is a bug: `psc: internal
+    error: TYPE: MESSAGE (please report; PSC_DEBUG=1 shows the traceback)`, exit status 70. With
+    PSC_DEBUG=1 the traceback of those last three is printed too."""
+    previous = _catch_sigterm()
     try:
         return run(*args)
     except CompileErrors as e:
@@ -107,9 +135,9 @@ def handled(run: Callable[..., int], *args: Any) -> int:
     except BrokenPipeError:  # stdout closed early (| head): nothing more to say
         _silence_stdout()
         return 0
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
         _traceback()
-        return INTERRUPTED
+        return TERMINATED if isinstance(e, Terminated) else INTERRUPTED
     except MemoryError as e:
         _traceback()
         _say(f"psc: error: out of memory{': ' + _one_line(e) if str(e) else ''}")
@@ -120,6 +148,8 @@ def handled(run: Callable[..., int], *args: Any) -> int:
              "traceback)")
         return INTERNAL
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
         _flush_stdout()
 
 

@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import os
 import pty
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -178,3 +180,30 @@ def test_a_progress_bar_and_a_closed_stdout(tmp_path):
     os.close(master)
     assert first.startswith(b"round ") and code == 0
     assert b"Traceback" not in seen and b"Exception ignored" not in seen and b"BrokenPipe" not in seen
+
+
+@pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_real_signal_keeps_the_rounds_so_far_whole(tmp_path, sig, status):
+    """Ctrl-C, or a kill: the CSV and the recording hold the rounds up to the stop, under their
+    names; no temporary file is left and no JSON (that is the run's end)."""
+    proc = subprocess.Popen([sys.executable, "-m", "protoswarm.compiler.psc", "sim", "-e", "(distance-to (= (id) 0))",
+                             "--robots", "20", "--rounds", "10000000", "--csv", "r.csv", "--rerun", "r.rrd",
+                             "--rerun-every", "100", "--json", "r.json"],
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
+                            restore_signals=True)
+    try:
+        while not any(p.name.endswith(".part.csv") and p.stat().st_size > 0 for p in tmp_path.iterdir()):
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.05)  # until rows are written: the run is under way
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert (proc.returncode, err) == (status, "")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "r.rrd"]
+    rows = (tmp_path / "r.csv").read_text().splitlines()
+    assert rows[0].startswith("round,") and len(rows) > 2 and all(len(r.split(",")) == len(rows[0].split(","))
+                                                                   for r in rows)
+    from protoswarm.sim.recording import verify
+
+    verify(tmp_path / "r.rrd")
