@@ -10,6 +10,9 @@ given; a repeatable option replaces its whole list.
 
 A scenario's metrics (or --metric's) are the recording.metric functions: the summary, the JSON
 (--json), the CSV time series (--csv) and a rerun recording all report the values they return.
+Those files are opened before the world is built (open_outputs, bindings/outputs.py) and written
+whole or not at all. A round that fails (its budget, its call depth) is in all of them: each
+robot's `status` and the counts at the JSON's top (failures); --strict makes it exit status 3.
 
 --backend emulated runs the same world on emulated SwarmBots (firmware_port/emulated.py: the firmware
 image for --target under unicorn, inside the same C world) and writes the same JSON, the same
@@ -627,7 +630,7 @@ def open_outputs(args: argparse.Namespace) -> dict[str, Output]:
     """--json, --csv and --rerun's files, opened before anything is built or run, so a path that
     cannot be written fails at once naming its option (bindings/outputs.py). Each is committed
     when it is written whole: the JSON at the end, the CSV and the recording when the run ends
-    or is interrupted (Ctrl-C, stdout closed), with the rounds up to there."""
+    or is interrupted (Ctrl-C, SIGTERM, stdout closed), with the rounds up to there."""
     outs: dict[str, Output] = {}
     try:
         for key, flag in (("json", "--json"), ("csv", "--csv"), ("rerun", "--rerun")):
