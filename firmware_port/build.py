@@ -20,6 +20,7 @@ import tempfile
 from pathlib import Path
 
 from ..errors import PscError
+from ..outputs import Output, check_dir
 
 HERE = Path(__file__).resolve().parent
 
@@ -40,12 +41,22 @@ ASM_SOURCES = ["wait.S", "program.S"]
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Os", "-ffunction-sections",
           "-fdata-sections", "-ffp-contract=off", "-fno-common", "-g"]
 
+
+
+def board_constant(target: str, name: str) -> int:
+    """An integer #define of boards/<target>/board.h (PS_BOARD_CPU_HZ, PS_BOARD_VM_CYCLES): the
+    board's figures live there alone, for the firmware's C and for Python alike."""
+    text = (HERE / "boards" / target / "board.h").read_text()
+    return int(re.search(rf"#define {name} (\d+)u?\b", text).group(1))
+
+
 TARGETS = {
-    "swarmbot": {"cpu": ["-mthumb", "-mcpu=arm7tdmi"], "cpu_hz": 40_000_000,
-                 "desc": "ARM7TDMI (ARMv4T) Thumb, 40 MHz, no FPU"},
-    "cortex-m0": {"cpu": ["-mthumb", "-mcpu=cortex-m0"], "cpu_hz": 40_000_000,
-                  "desc": "Cortex-M0 (ARMv6-M), no FPU"},
+    "swarmbot": {"cpu": ["-mthumb", "-mcpu=arm7tdmi"], "desc": "ARM7TDMI (ARMv4T) Thumb, 40 MHz, no FPU"},
+    "cortex-m0": {"cpu": ["-mthumb", "-mcpu=cortex-m0"], "desc": "Cortex-M0 (ARMv6-M), no FPU"},
 }
+for _target, _t in TARGETS.items():  # the clock and a VM instruction's worst cost, from board.h
+    _t["cpu_hz"] = board_constant(_target, "PS_BOARD_CPU_HZ")
+    _t["vm_cycles"] = board_constant(_target, "PS_BOARD_VM_CYCLES")
 
 BUDGET_CODE = 16 * 1024      # VM plus HAL, Thumb code (issue #5)
 BUDGET_RAM = 2 * 1024        # distance-to with 16 neighbours
@@ -187,8 +198,25 @@ def build(program: bytes | str | os.PathLike, target: str, out_dir: str | os.Pat
         name = name or "program"
     if not 1 <= nbr_capacity <= 255:
         raise BuildError(f"the neighbour table holds 1 to 255 neighbours, not {nbr_capacity}")
-    out = Path(out_dir) if out_dir else Path.cwd()
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_dir(Path(out_dir) if out_dir else Path.cwd())  # before the compiler runs
+    files: dict[str, Output] = {}
+    try:  # each file under a temporary name until the image is built and boots: whole, or none
+        for kind in ("elf", "map", "bin", "hex"):
+            files[kind] = Output(out / f"{name}.{kind}")
+        img = _build(psb, target, {kind: o.temp for kind, o in files.items()}, nbr_capacity)
+        if boot:
+            _boot_check(img)
+        for o in files.values():
+            o.commit()
+    finally:
+        for o in files.values():
+            o.discard()
+    img.elf, img.map, img.bin, img.hex = (files[kind].path for kind in ("elf", "map", "bin", "hex"))
+    return img
+
+
+def _build(psb: bytes, target: str, paths: dict[str, Path], nbr_capacity: int) -> FirmwareImage:
+    """Compile, link and convert into `paths` (elf, map, bin, hex)."""
     vm_dir, hal_dir, board = _find("vm"), _find("hal"), HERE / "boards" / target
     gcc, cpu = _tool("gcc"), TARGETS[target]["cpu"]
     with tempfile.TemporaryDirectory(prefix="psfw-") as tmp:
@@ -215,12 +243,11 @@ def build(program: bytes | str | os.PathLike, target: str, out_dir: str | os.Pat
             _, err = p.communicate()
             if p.returncode != 0:
                 raise BuildError(f"compiling {src.name} failed:\n{err.strip()}")
-        elf = out / f"{name}.elf"
-        mapf = out / f"{name}.map"
+        elf, mapf = paths["elf"], paths["map"]
         _run([gcc, *cpu, "-nostartfiles", "--specs=nano.specs", "-Wl,--gc-sections",
               f"-Wl,-Map={mapf}", f"-L{HERE}", "-T", str(board / "board.ld"), *objects,
               "-lm", "-lc", "-lgcc", "-o", str(elf)], "linking")
-    binf, hexf = out / f"{name}.bin", out / f"{name}.hex"
+    binf, hexf = paths["bin"], paths["hex"]
     _run([_tool("objcopy"), "-O", "binary", str(elf), str(binf)], "objcopy")
     _run([_tool("objcopy"), "-O", "ihex", str(elf), str(hexf)], "objcopy")
     secs = _sections(elf)
@@ -230,14 +257,11 @@ def build(program: bytes | str | os.PathLike, target: str, out_dir: str | os.Pat
     flash_size = _region(ld, "FLASH")
     ram_size = _region(ld, "RAM")
     stack = int(re.search(r"__stack_size\s*=\s*(\d+)", ld).group(1))
-    img = FirmwareImage(
+    return FirmwareImage(
         target=target, elf=elf, bin=binf, hex=hexf, map=mapf, flash_size=flash_size, ram_size=ram_size,
         flash_used=code + sz.get(".program", 0) + sz.get(".data", 0), code=code,
         code_by_part=_code_parts(mapf.read_text()), program=sz.get(".program", 0),
         ram_static=sz.get(".data", 0) + sz.get(".bss", 0), stack=stack, nbr_capacity=nbr_capacity)
-    if boot:
-        _boot_check(img)
-    return img
 
 
 def _region(ld: str, name: str) -> int:

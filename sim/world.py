@@ -43,6 +43,7 @@ MAX_NBR_CAPACITY = (1 << 24) - 1
 ACTIONS = ("fail", "revive", "arrive")   # what an event does to its robots (Swarm._apply_due)
 LIGHT_KINDS = ("disk", "point")
 STARTS = ("random", "zero")     # the named phases and headings
+ORDERS = ("layout", "spatial")  # how robots are numbered: as the layout numbers them, or near ones near
 
 
 class FieldError(PscError, ValueError):
@@ -335,6 +336,14 @@ def per_robot(one: Rule, each: Number) -> Rule:
     return rule
 
 
+def one_of(names: tuple[str, ...]) -> Rule:
+    def check(v: Any) -> str:
+        if isinstance(v, str) and v in names:
+            return v
+        raise Bad(f"must be {' or '.join(names)}, got {show(v)}")
+    return check
+
+
 def named_or(names: tuple[str, ...], rule: Rule, what: str) -> Rule:
     def check(v: Any) -> Any:
         if isinstance(v, str) and v in names:
@@ -529,6 +538,7 @@ RULES: dict[str, Rule] = {
     "layout": layout,
     "robots": whole(1, MAX_ROBOTS),
     "spacing": optional(number(positive=True)),
+    "order": one_of(ORDERS),
     "period": per_robot(PERIOD, PERIOD),
     "phase": per_robot(named_or(STARTS, time(), f"random, zero or a non-negative number of seconds up to "
                                 f"{MAX_TIME:.6g}"), time()),
@@ -576,6 +586,8 @@ class World:
     layout: Any = "random"          # a layouts.NAMES name, a .csv file, or an (N, 2) array of positions
     robots: int = 100               # robots of a named layout (positions say their own count)
     spacing: float | None = None    # for grid, hex and line layouts
+    order: str = "layout"           # robot ids as the layout gives them, or "spatial": renumbered along a
+                                    # Z-order curve, so near robots have near ids (faster at millions)
     # time
     period: Any = 0.1               # seconds per round on the robot's own clock; or one per robot
     phase: Any = "random"           # "random" (uniform in [0, period)), "zero", seconds, or per robot
@@ -678,6 +690,8 @@ class World:
             x, y = pos[bad[0]]
             raise FieldError("spacing", f"must keep the layout within float32 (positions up to {F32_MAX:.6g} in "
                              f"size): {self.spacing:g} puts robot {bad[0]} at ({x:.6g}, {y:.6g})")
+        if self.order == "spatial":
+            pos = np.asarray(pos)[layouts.spatial_order(pos)]
         return np.array(pos, dtype=np.float32, order="C", copy=True)
 
     def circles(self) -> list[tuple[float, float, float]]:

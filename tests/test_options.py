@@ -67,7 +67,7 @@ NUMERIC = {**{k: f"a whole number from {lo} to {hi}" for k, (lo, hi) in WHOLE.it
 def test_every_plain_option_of_psc_sim_is_in_the_table():
     """A new numeric option must say its rule here (and in docs/simulator.md)."""
     plain = {cli._flag(dest) for dest, (_, parse) in cli.OPTIONS.items() if parse is cli._plain}
-    assert plain - {"--layout"} == set(NUMERIC)
+    assert plain - {"--layout", "--order"} == set(NUMERIC)
     assert set(RUN) == {"seed", "rounds", "seconds", "every"}
 
 
