@@ -81,9 +81,15 @@ SHOW_CHARS = 60     # and at most about this many characters of a string
 MAX_DIGITS = 10 ** 6  # an integer read from text keeps its digits up to this many (integer())
 
 
-def show(v: Any, depth: int = 0) -> str:
+def show(v: Any) -> str:
     """A value as a message quotes it: JSON-like, short whatever its size (the first items of a
-    long list and how many more, a long string cut, a huge integer by its digits)."""
+    long list and how many more, a long string cut, a huge integer by its digits, and the whole
+    at most about 200 characters)."""
+    text = _show(v, 0)
+    return text if len(text) <= 200 else text[:160] + " ..."
+
+
+def _show(v: Any, depth: int) -> str:
     if isinstance(v, str):
         cut = v if len(v) <= SHOW_CHARS else v[:SHOW_CHARS - 20]
         text = repr(cut) if depth == 0 else json.dumps(cut)
@@ -105,7 +111,7 @@ def show(v: Any, depth: int = 0) -> str:
     if isinstance(v, (float, np.floating)):
         return json.dumps(float(v)) if math.isfinite(v) else repr(float(v))
     if isinstance(v, range):
-        return f"{show(v.start)}-{show(v.stop - 1)}" if v.start < v.stop else "[]"
+        return f"{_show(v.start, 1)}-{_show(v.stop - 1, 1)}" if v.start < v.stop else "[]"
     if isinstance(v, np.ndarray):
         if v.size > 8:
             return f"an array of shape {v.shape}"
@@ -113,12 +119,12 @@ def show(v: Any, depth: int = 0) -> str:
     if isinstance(v, dict):
         if depth >= 4:
             return "{...}"
-        shown = [f"{show(str(k), 1)}: {show(x, depth + 1)}" for k, x in list(v.items())[:SHOW_ITEMS]]
+        shown = [f"{_show(str(k), 1)}: {_show(x, depth + 1)}" for k, x in list(v.items())[:SHOW_ITEMS]]
         return "{" + ", ".join(shown + [f"... and {len(v) - SHOW_ITEMS} more"] * (len(v) > SHOW_ITEMS)) + "}"
     if isinstance(v, (list, tuple)):
         if depth >= 4:
             return "[...]"
-        shown = [show(x, depth + 1) for x in v[:SHOW_ITEMS]]
+        shown = [_show(x, depth + 1) for x in v[:SHOW_ITEMS]]
         return "[" + ", ".join(shown + [f"... and {len(v) - SHOW_ITEMS} more"] * (len(v) > SHOW_ITEMS)) + "]"
     text = repr(v)
     return text if len(text) <= SHOW_CHARS else text[:SHOW_CHARS - 20] + f"... ({len(text)} characters)"
@@ -149,15 +155,17 @@ def real(v: Any) -> float:
 
 def integer(text: str) -> int:
     """A decimal integer's text as an int, of any length: beyond Python's 4300 digits for str ->
-    int, one of the same sign and number of digits (every rule refuses it, by its size)."""
+    int, one of the same sign and number of digits (up to MAX_DIGITS; every rule refuses it, by
+    its size). ValueError when the text is no integer."""
     try:
         return int(text, 10)
     except ValueError:
-        digits = text.strip().lstrip("+-")
-        if not digits.isdigit():
+        t = text.strip()
+        digits = t[1:] if t[:1] in "+-" else t
+        if not (len(digits) > 4000 and digits.isascii() and digits.isdigit()):
             raise
         big = int(digits[:4000]) * 10 ** (min(len(digits), MAX_DIGITS + 1) - 4000)  # (more: slow, and refused)
-        return -big if text.strip().startswith("-") else big
+        return -big if t.startswith("-") else big
 
 
 def from_text(text: str) -> Any:
@@ -180,35 +188,40 @@ def float32_ok(x: Any) -> Any:
 
 
 def float_array(v: Any) -> np.ndarray | None:
-    """A list or array of numbers (no bools, no strings) as float64, integers too large for one
-    as +-inf; None when it is not one."""
+    """A list or array of numbers (no bools, no text, no ranges) as float64, integers too large
+    for one as +-inf; None when it is not one."""
     if isinstance(v, np.ndarray):
         return v.astype(np.float64) if v.dtype.kind in "iuf" else None
-    try:
-        a = np.array(v, dtype=np.float64)
-    except OverflowError:  # a huge int somewhere: convert the leaves one by one
-        a = np.array(_reals(v), dtype=np.float64)
-    except (TypeError, ValueError):
+    if not isinstance(v, (list, tuple)) or not _numeric(v):  # (numpy would fill an array from a range)
         return None
-    return None if _has_bool(v) else a
+    try:
+        return np.array(v, dtype=np.float64)
+    except OverflowError:  # a huge int somewhere: convert the leaves one by one
+        return np.array(_reals(v), dtype=np.float64)
+    except (TypeError, ValueError):  # ragged
+        return None
 
 
 def _reals(v: Any) -> Any:
     return [_reals(x) for x in v] if isinstance(v, (list, tuple)) else real(v) if is_number(v) else v
 
 
-BOOLS = {bool, np.bool_}
+NUMBERS = (int, float, np.integer, np.floating)
+BOOLS = (bool, np.bool_)
 
 
-def _has_bool(v: Any) -> bool:
-    """Whether a nested list holds a bool (which numpy would take as 0 or 1), at C speed per level."""
-    if not isinstance(v, (list, tuple)):
-        return type(v) in BOOLS
+def _numeric(v: list | tuple) -> bool:
+    """Whether a nested list holds numbers only (a bool, which numpy would take as 0 or 1, is none),
+    at C speed per level: a million positions in about half a second."""
     types = set(map(type, v))
-    if types & BOOLS:
-        return True
-    lists = types & {list, tuple}
-    return bool(lists) and any(map(_has_bool, v if types == lists else (x for x in v if type(x) in lists)))
+    lists = {t for t in types if t in (list, tuple)}
+    for t in types - lists:
+        if t is np.ndarray:
+            if not all(x.dtype.kind in "iuf" for x in v if type(x) is np.ndarray):
+                return False
+        elif not issubclass(t, NUMBERS) or issubclass(t, BOOLS):
+            return False
+    return not lists or all(map(_numeric, v if types == lists else (x for x in v if type(x) in lists)))
 
 
 @dataclass(frozen=True)
@@ -292,6 +305,7 @@ def boolean(v: Any) -> bool:
 
 def numbers(v: Any, counts: tuple[int, ...], what: str) -> list[float]:
     """A short list of numbers the C's float32 holds, of one of the counts."""
+    v = scalar(v)
     if isinstance(v, np.ndarray):
         v = v.tolist()
     if not isinstance(v, (list, tuple)) or len(v) not in counts or not all(
@@ -305,7 +319,7 @@ def numbers(v: Any, counts: tuple[int, ...], what: str) -> list[float]:
 def listof(rule: Rule) -> Rule:
     """A list (or tuple) of items, each checked by rule: a tuple of the normalised items."""
     def check(v: Any) -> tuple[Any, ...]:
-        if isinstance(v, np.ndarray):
+        if isinstance(v, np.ndarray) and v.ndim:
             v = list(v)
         if not isinstance(v, (list, tuple)):
             raise Bad(f"must be a list, got {show(v)}")
@@ -358,6 +372,7 @@ def named_or(names: tuple[str, ...], rule: Rule, what: str) -> Rule:
 def layout(v: Any) -> Any:
     """A layouts.NAMES name, a .csv file of positions (read when the Swarm is built), or an N x 2
     array of positions that float32 holds."""
+    v = scalar(v)
     if isinstance(v, os.PathLike):
         v = os.fspath(v)
     if isinstance(v, str):
@@ -381,6 +396,7 @@ def layout(v: Any) -> Any:
 
 def arena(v: Any) -> Any:
     """[x0, y0, x1, y1] walls, or a side s: (0, 0, s, s); in float32, as the C keeps them."""
+    v = scalar(v)
     if is_number(v):
         side = real(v)
         if not (math.isfinite(side) and side > 0 and float32_ok(side)):
@@ -400,6 +416,7 @@ def obstacle(v: Any) -> tuple[float, ...]:
     """A circle (x, y, r), r >= 0 (r = 0 is a post that robots' disks bump into), or a rectangle
     (x0, y0, x1, y1), x0 <= x1 and y0 <= y1 (a zero width is a wall); tagged ("circle", ...) or
     ("rect", ...) as well."""
+    v = scalar(v)
     items = list(v) if isinstance(v, (list, tuple, np.ndarray)) else v
     if isinstance(items, list) and items and isinstance(items[0], str):
         if (items[0], len(items) - 1) not in (("circle", 3), ("rect", 4), ("rectangle", 4)):
@@ -416,6 +433,7 @@ def obstacle(v: Any) -> tuple[float, ...]:
 def light(v: Any) -> tuple[str, float, float, float, float]:
     """("disk" | "point", x, y, r[, level]) or a bare disk (x, y, r[, level]); r > 0, level >= 0
     (default 1)."""
+    v = scalar(v)
     form = '["disk" or "point", x, y, r] with an optional level'
     items = list(v) if isinstance(v, (list, tuple, np.ndarray)) else None
     kind = "disk"
@@ -449,6 +467,7 @@ def robots(v: Any) -> Any:
     """Which robots an event or a press is for: an id, a list of ids (whole numbers from 0; a
     range for a run of them, as the command line's 10-19), "all", or a float fraction in [0, 1]
     (chosen with the seed; an int is an id)."""
+    v = scalar(v)
     if isinstance(v, str) and v == "all":
         return v
     if isinstance(v, (float, np.floating)):
@@ -487,6 +506,7 @@ def _part(name: str, rule: Rule, v: Any) -> Any:
 
 def button(v: Any) -> tuple[float, float, Any]:
     """A press (time, duration, robots): from time >= 0 for duration > 0 seconds."""
+    v = scalar(v)
     if not (isinstance(v, (list, tuple)) and len(v) == 3):
         raise Bad(f"must be [time, duration, robots], got {show(v)}")
     return (_part("time", time(), v[0]), _part("duration", time(positive=True), v[1]), robots(v[2]))
@@ -494,6 +514,7 @@ def button(v: Any) -> tuple[float, float, Any]:
 
 def event(v: Any) -> tuple[float, str, Any]:
     """(time >= 0, one of ACTIONS, robots)."""
+    v = scalar(v)
     if not (isinstance(v, (list, tuple)) and len(v) == 3 and isinstance(v[1], str) and v[1] in ACTIONS):
         raise Bad(f"must be [time, {'|'.join(json.dumps(a) for a in ACTIONS)}, robots], got {show(v)}")
     return (_part("time", time(), v[0]), str(v[1]), robots(v[2]))
@@ -503,6 +524,7 @@ def script(v: Any) -> tuple[int, np.ndarray]:
     """One scripted robot: (robot, [(t, x, y), ...]), its waypoints finite in float32, with
     times from 0 that increase as float32 (as the C reads them). The robot's id is checked
     against the count by World.validate."""
+    v = scalar(v)
     try:
         robot, path = v
     except (TypeError, ValueError):

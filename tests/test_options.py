@@ -405,3 +405,74 @@ def test_integers_of_any_length_are_read_fast_and_shown_by_their_digits():
     assert show(integer("-" + "1" * 5000)) == "a negative 5000-digit number"
     assert show(integer("1" * 5_000_000)) == "a number of more than 1,000,000 digits"
     assert integer(" 42 ") == 42
+
+
+def _values(rng: np.random.Generator, depth: int = 0):
+    """A value of any kind a caller might pass: numbers of every size and kind, text, None, nested
+    lists, ranges, arrays."""
+    kind = rng.integers(0, 12 if depth < 3 else 7)
+    if kind == 0:
+        return int(rng.choice([-1, 1])) * 10 ** int(rng.integers(0, 500)) + int(rng.integers(-3, 4))
+    if kind == 1:
+        return float(rng.choice([math.nan, math.inf, -math.inf, 1e39, -1e39, 3.5e38, 5e-324, -0.0, 0.5, 1.0,
+                                 2.0 ** 53, 2.0 ** 32, 4294.967295, 9.1e9, rng.normal() * 10 ** rng.integers(0, 300)]))
+    if kind == 2:
+        return bool(rng.integers(0, 2))
+    if kind == 3:
+        return rng.choice(np.array([np.int64(3), np.float32(2.5), np.bool_(True), np.uint32(7)], dtype=object))
+    if kind == 4:
+        return str(rng.choice(["all", "random", "zero", "disk", "x.csv", "", "1", "nan", "fail", "circle"]))
+    if kind == 5:
+        return None
+    if kind == 6:
+        return int(rng.integers(0, 5))
+    if kind == 7:
+        return range(int(rng.integers(-2, 3)), int(rng.integers(-2, 1000)) * 10 ** int(rng.integers(0, 30)))
+    if kind == 8:
+        return np.asarray(rng.normal(size=tuple(rng.integers(0, 4, size=int(rng.integers(0, 3))))) *
+                          10.0 ** int(rng.integers(0, 40)))
+    if kind == 9:
+        return {"robot": _values(rng, depth + 1), "path": _values(rng, depth + 1)}
+    return [_values(rng, depth + 1) for _ in range(int(rng.integers(0, 5)))]
+
+
+def test_no_value_of_any_kind_makes_a_rule_fail_other_than_by_refusing():
+    """A deterministic fuzz of every World rule, every run rule, World() and select(): a value is
+    normalised or refused (Bad, FieldError); nothing else is raised, and every message is short."""
+    from protoswarm.sim.world import Bad, select
+
+    rng = np.random.default_rng(11)
+    for name, rule in {**RULES, **RUN}.items():
+        for _ in range(300):
+            v = _values(rng)
+            try:
+                rule(v)
+            except Bad as e:
+                assert len(str(e)) < 400, (name, str(e)[:100])
+            try:
+                World(**{"layout": TWO, name: v}) if name in RULES else None
+            except FieldError as e:
+                assert len(str(e)) < 400, (name, str(e)[:100])
+    for _ in range(2000):
+        try:
+            select(_values(rng), 5, np.random.default_rng(0))
+        except Bad as e:
+            assert len(str(e)) < 400
+
+
+def test_what_the_fuzzing_above_found(capsys):
+    """Regressions: a range (or a list holding one) where positions are meant was filled in by numpy
+    (MemoryError); a 0-d array where a list is meant; --seed=-- (argparse gives an empty list) was
+    ignored; a percentage of a huge integer overflowed; '--100' read as -100."""
+    from protoswarm.sim.world import integer
+
+    for v in (range(0, 10 ** 15), [range(0, 10 ** 12)]):
+        with pytest.raises(FieldError, match=r"^layout must be a list of \[x, y\] positions, got "):
+            World(layout=v)
+    with pytest.raises(FieldError, match="^obstacles must be a list, got 3.0$"):
+        World(obstacles=np.array(3.0))
+    refused(capsys, ["--seed=--"], "--seed needs a value")
+    refused(capsys, ["--revive", f"1:{BIG}%"], '--revive 1:' + (BIG + "%")[:158] + '... (404 characters): must '
+            'name its robots as an id, a list of ids, "all" or a fraction in [0, 1], got inf')
+    with pytest.raises(ValueError):
+        integer("--100")

@@ -41,7 +41,7 @@ from ...outputs import Output
 from .. import layouts, recording
 from .. import scenario as scn
 from ..swarm import Swarm
-from ..world import ACTIONS, FieldError, World, cut, from_text, integer, show
+from ..world import ACTIONS, FieldError, World, cut, from_text, integer, real, show
 from . import progress, record
 
 _DEFAULT = World()  # the world's defaults are the command line's
@@ -213,7 +213,7 @@ def _event(action: str) -> Any:
         who = who.strip()
         if who.endswith("%"):
             frac = _num(who[:-1])
-            return [_num(t), action, frac / 100 if isinstance(frac, (int, float)) else who]
+            return [_num(t), action, real(frac) / 100 if isinstance(frac, (int, float)) else who]
         if "." in who:  # a fraction is written with a decimal point: 1 is robot 1, 1.0 everyone
             return [_num(t), action, _num(who)]
         return [_num(t), action, _ids(who, flag)]
@@ -284,6 +284,8 @@ def fields_of(args: argparse.Namespace) -> tuple[dict[str, Any], scn.Scenario | 
         raw = getattr(args, dest, None)
         if raw is None:
             continue
+        if not all(isinstance(t, str) for t in (raw if isinstance(raw, list) else [raw])) or raw == []:
+            raise PscError(f"{_flag(dest)} needs a value")  # argparse's reading of --seed=-- (an empty list)
         if isinstance(raw, list):  # a repeatable option: each value checked as an item of its list
             items = given.setdefault(name, [])
             for text in raw:
