@@ -13,7 +13,14 @@ all check, and a bad value is a FieldError naming the field ("drift must be ...,
 The rules that join fields (one period per robot in a sync world, one value per robot, robot ids
 below the count) run at construction and again in Swarm, once the count is known. The scenario
 loader (sim/scenario.py) and psc sim's options (sim/cli/simulate.py) check each value with
-World.check(name, value) and put the key or the option in front of the message.
+World.check(name, value) and put the key or the option in front of the message. RUN holds the
+rules of the run's own numbers (seed, rounds, seconds, every), which Swarm uses too.
+
+Each rule knows the type the C keeps its value in (docs/simulator.md has the table): lengths
+and coordinates float32, durations 32-bit microseconds, moments 64-bit microseconds computed in
+doubles (MAX_TIME), counts and ids uint32. A number of any size reaches a rule as the number it
+is (from_text and integer read text, real converts) and is refused by its size; show() quotes a
+value in at most about 200 characters.
 """
 
 from __future__ import annotations
