@@ -504,9 +504,10 @@ class Swarm:
         end_tick = max(int(w.ticks), -(-target // tick))
         every_us = None
         if every is not None or callback is not None:
-            every_us = int(round(checked("every", EVERY, 1 if every is None else every) * unit))
-            if every_us < 1:
+            span = checked("every", EVERY, 1 if every is None else every) * unit
+            if not round(min(span, 2.0 ** 63)) >= 1:  # (a span past the clock's end: no call, as any past the run)
                 raise FieldError("every", f"must be at least a microsecond of world time, got {show(every)}")
+            every_us = int(round(min(span, 2.0 ** 63)))
         next_call = int(w.now_us) + every_us if every_us is not None else None
         until = until or self._breakpoint
         self.stopped = None

@@ -476,3 +476,11 @@ def test_what_the_fuzzing_above_found(capsys):
             'name its robots as an id, a list of ids, "all" or a fraction in [0, 1], got inf')
     with pytest.raises(ValueError):
         integer("--100")
+
+
+def test_every_of_any_size_is_refused_or_runs():
+    s = protoswarm.Swarm(protoswarm.compile("(id)"), World(layout=TWO))
+    calls = []
+    assert s.run(2, every=1.7e308, callback=calls.append) == 0 and calls == []  # past the run: never called
+    with pytest.raises(FieldError, match="^every must be at least a microsecond of world time, got 1e-09$"):
+        s.run(2, every=1e-9, callback=calls.append)
