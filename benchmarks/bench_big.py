@@ -75,7 +75,7 @@ def main(argv: list[str]) -> int:
                               "--one", order], check=True, capture_output=True, text=True).stdout
         r = json.loads(out)
         rounds = " ".join(f"{t:.3g}" for t in r["rounds"])
-        print(f"{'Swarm':<18} {order:<8} {r['build']:>8.1f} {rounds:>24} {r['bytes']:>8.0f} {r['rss']:>11.0f}",
+        print(f"{'Swarm':<18} {order:<8} {r['build']:>8.3g} {rounds:>24} {r['bytes']:>8.0f} {r['rss']:>11.0f}",
               flush=True)
         if args.psc:
             first, memory = psc_seconds(args.robots, 1, order)
