@@ -10,7 +10,7 @@ BUILD_INPUTS := pyproject.toml bindings/ffi_build.py bindings/build_backend.py \
 	firmware_port/emulator/*.h)
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: setup system test demo bench experiments clean
+.PHONY: setup system test demo bench experiments fuzz clean
 
 setup: system $(STAMP)
 
@@ -25,6 +25,7 @@ system:
 	command -v arm-none-eabi-gcc >/dev/null || pkgs="$$pkgs gcc-arm-none-eabi libnewlib-arm-none-eabi"; \
 	[ -d /usr/lib/gcc/x86_64-linux-gnu/*/32 ] 2>/dev/null || { [ "$$(uname -m)" = x86_64 ] && pkgs="$$pkgs gcc-multilib"; }; \
 	command -v chromium >/dev/null || pkgs="$$pkgs chromium"; \
+	command -v clang >/dev/null || pkgs="$$pkgs clang"; \
 	if [ -n "$$pkgs" ]; then \
 		echo "installing:$$pkgs"; \
 		$(SUDO) apt-get update && $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y $$pkgs; \
@@ -44,6 +45,13 @@ demo: setup
 	.venv/bin/psc sim examples/dilate-leader.proto --robots 40 --layout random --comm-range 2 \
 		--rounds 60 --seed 1 --json out/demo.json --rerun out/demo.rrd
 	@echo "wrote out/demo.json and out/demo.rrd; see the run with: .venv/bin/psc view out/demo.rrd (add --web for a browser)"
+
+# Every fuzzing harness (tests/fuzz/run.py; docs/reliability.md "Fuzzing") for FUZZ_SECONDS seconds
+# each, one after the other; exit status 1 if any found a crash. Crash inputs and logs go to
+# out/fuzz/NAME/, the growing corpora to build/fuzz/NAME/corpus. FUZZ_FLAGS="--only compile,psb" picks.
+FUZZ_SECONDS ?= 120
+fuzz: setup
+	$(PY) tests/fuzz/run.py --seconds $(FUZZ_SECONDS) $(FUZZ_FLAGS)
 
 # The simulator against the hand-written C loop at 1k..1M robots, then the VM alone, then the
 # emulated SwarmBots beside native (docs/performance.md). The tables also go to out/bench.txt.
