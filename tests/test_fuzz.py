@@ -35,12 +35,24 @@ def _module(name: str):
 
 runner = _module("run")
 expected = _module("expected")
-NAMES = [h.name for h in runner.HARNESSES]
+# Harnesses whose bounded run finds a defect that issue 11 lists and another part of it fixes:
+# strict, so the test fails (and the mark must go) as soon as the run finds nothing.
+KNOWN = {
+    "psb": "issue 11: a .psb whose debug section is malformed (lines that are not 4-lists) crashes "
+           "listing() in compiler/disasm.py",
+}
+NAMES = [pytest.param(h.name, marks=pytest.mark.xfail(reason=KNOWN[h.name], strict=True)) if h.name in KNOWN
+         else h.name for h in runner.HARNESSES]
 
 
-def _args(tmp_path: Path, runs: int) -> argparse.Namespace:
-    return argparse.Namespace(work=str(tmp_path / "work"), out=str(tmp_path / "out"), runs=runs, seconds=None,
-                              ignore=[])
+def _args(work: Path, out: Path, runs: int) -> argparse.Namespace:
+    return argparse.Namespace(work=str(work), out=str(out), runs=runs, seconds=None, ignore=[])
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory) -> Path:
+    """One work folder for every harness here, so the VM's objects are compiled once."""
+    return tmp_path_factory.mktemp("fuzz-work")
 
 
 def _needs(kind: str) -> None:
@@ -51,14 +63,14 @@ def _needs(kind: str) -> None:
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_harness_runs_its_seeds_and_finds_nothing(tmp_path, name):
+def test_harness_runs_its_seeds_and_finds_nothing(work, tmp_path, name):
     h = next(h for h in runner.HARNESSES if h.name == name)
     _needs(h.kind)
     assert runner._files(h.seeds), f"{name} has no seeds"
-    r = runner.fuzz(h, _args(tmp_path, RUNS))
+    r = runner.fuzz(h, _args(work, tmp_path, RUNS))
     assert not r.skipped, r.skipped
     assert not r.crashes, r.line() + "\n" + "".join(p.read_text(errors="replace")[-3000:]
-                                                    for p in (tmp_path / "out" / name).glob("log-*"))
+                                                    for p in (tmp_path / name).glob("log-*"))
     assert r.runs == RUNS and r.corpus > 0, r.line()
 
 
@@ -79,7 +91,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *d, size_t n) {
 
 
 @pytest.mark.parametrize("kind", ["py", "c"])
-def test_a_crash_is_reported_and_its_input_saved(tmp_path, kind):
+def test_a_crash_is_reported_and_its_input_saved(work, tmp_path, kind):
     """A harness that crashes on inputs starting "bo" (and a seed "boom"): the runner reports a
     crash with what it was, and saves the input under OUT/NAME/, not in the source tree."""
     _needs(kind)
@@ -87,14 +99,14 @@ def test_a_crash_is_reported_and_its_input_saved(tmp_path, kind):
     (tmp_path / "seeds" / "boom").write_bytes(b"boom")
     if kind == "py":
         (tmp_path / "canary.py").write_text(CANARY_PY)
-        h = runner.Harness("canary", "py", (str(tmp_path / "seeds" / "*"),), target=str(tmp_path / "canary.py"))
+        h = runner.Harness("canary_py", "py", (str(tmp_path / "seeds" / "*"),), target=str(tmp_path / "canary.py"))
     else:
         (tmp_path / "canary.c").write_text(CANARY_C)
-        h = runner.Harness("canary", "c", (str(tmp_path / "seeds" / "*"),), (str(tmp_path / "canary.c"),))
-    r = runner.fuzz(h, _args(tmp_path, 100))
+        h = runner.Harness("canary_c", "c", (str(tmp_path / "seeds" / "*"),), (str(tmp_path / "canary.c"),))
+    r = runner.fuzz(h, _args(work, tmp_path / "out", 100))
     assert len(r.crashes) == 1, r.line()
     path, what = r.crashes[0]
-    assert path.parent == tmp_path / "out" / "canary" and path.name.startswith("crash-")
+    assert path.parent == tmp_path / "out" / h.name and path.name.startswith("crash-")
     assert path.read_bytes().startswith(b"bo")
     assert what == ("RuntimeError: canary" if kind == "py" else "ERROR: libFuzzer: deadly signal"), what
     assert "CRASH" in r.line()

@@ -84,18 +84,23 @@ def _files(globs: tuple[str, ...]) -> list[Path]:
 
 
 def build(h: Harness, bindir: Path) -> Path:
-    """The harness's binary, rebuilt when a source or header is newer."""
+    """The harness's binary. Each source is compiled to an object once (the VM's are shared by
+    the harnesses) and again only when it or a header is newer."""
     clang = shutil.which("clang")
     if clang is None:
         raise FileNotFoundError("clang is not installed (make system installs it)")
+    headers = _files(("vm/*.h", "vm/*.def", "hal/*.h", "firmware_port/*.h", "tests/fuzz/c/*.h"))
+    newest_header = max(p.stat().st_mtime for p in headers)
+    objs = []
+    for src in _files(h.sources):
+        rel = src.relative_to(ROOT) if src.is_relative_to(ROOT) else Path(src.name)
+        obj = bindir / "obj" / ("__".join(rel.with_suffix("").parts) + ".o")
+        if not obj.exists() or obj.stat().st_mtime < max(src.stat().st_mtime, newest_header):
+            obj.parent.mkdir(parents=True, exist_ok=True)
+            subprocess.run([clang, *CFLAGS, f"-I{HERE / 'c'}", "-c", str(src), "-o", str(obj)], check=True)
+        objs.append(obj)
     exe = bindir / h.name
-    srcs = _files(h.sources)
-    deps = srcs + _files(("vm/*.h", "vm/*.def", "hal/*.h", "firmware_port/*.h", "tests/fuzz/c/*.h"))
-    if exe.exists() and all(d.stat().st_mtime <= exe.stat().st_mtime for d in deps):
-        return exe
-    bindir.mkdir(parents=True, exist_ok=True)
-    cmd = [clang, *CFLAGS, f"-I{HERE / 'c'}", *map(str, srcs), "-lm", "-o", str(exe)]
-    subprocess.run(cmd, check=True)
+    subprocess.run([clang, *CFLAGS, *map(str, objs), "-lm", "-o", str(exe)], check=True)
     return exe
 
 
