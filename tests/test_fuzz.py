@@ -68,7 +68,7 @@ def test_harness_runs_its_seeds_and_finds_nothing(work, tmp_path, name):
     _needs(h.kind)
     assert runner._files(h.seeds), f"{name} has no seeds"
     r = runner.fuzz(h, _args(work, tmp_path, RUNS))
-    assert not r.skipped, r.skipped
+    assert not r.not_run, r.not_run
     assert not r.crashes, r.line() + "\n" + "".join(p.read_text(errors="replace")[-3000:]
                                                     for p in (tmp_path / name).glob("log-*"))
     assert r.runs == RUNS and r.corpus > 0, r.line()

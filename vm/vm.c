@@ -198,6 +198,12 @@ typedef struct run_result {
     uint32_t used;
 } run_result;
 
+/* PS_CHECKED builds (the fuzzers', the sanitized tests') check each slot operand against the
+ * program's sizes as it runs, so that a verifier that let one through is caught even where the
+ * slot lands inside the robot's memory, where AddressSanitizer cannot see it. */
+#define IN_RANGE(a, n, size) PS_ASSERT((uint32_t)(a) + (uint32_t)(n) <= (uint32_t)(size))
+#define IN_FRAME(a, n) PS_ASSERT(fp + (a) + (n) <= sp)
+
 static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, uint32_t budget,
                       uint32_t elapsed_us)
 {
@@ -258,6 +264,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         case PS_OP_CALL: {
             ps_frame *f;
             A = *ip++;
+            IN_RANGE(A, 1, p->nfunc);
             if (depth >= p->max_depth) {
                 res.status = PS_ERR_DEPTH;
                 res.pc = (uint32_t)(ip - 2 - code);
@@ -281,9 +288,10 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             else for (i = 0; i < A; i++) sp[(int32_t)i - (int32_t)(A + B)] = sp[(int32_t)i - (int32_t)A];
             sp -= B;
             break;
-        case PS_OP_LOCAL: *sp = fp[*ip++]; sp++; break;
+        case PS_OP_LOCAL: IN_FRAME(ip[0], 1); *sp = fp[*ip++]; sp++; break;
         case PS_OP_LOCALN:
             A = ip[0]; B = ip[1]; ip += 2;
+            IN_FRAME(A, B);
             for (i = 0; i < B; i++) sp[i] = fp[A + i];
             sp += B;
             break;
@@ -332,7 +340,9 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         case PS_OP_INF: *sp++ = INFINITY; break;
         case PS_OP_INT: *sp++ = (float)(int32_t)(ip[0] >= 128u ? (int32_t)ip[0] - 256 : (int32_t)ip[0]); ip++; break;
         case PS_OP_CONST: {
-            uint32_t bits = ps_rd32(p->consts + 4u * *ip++);
+            uint32_t bits;
+            IN_RANGE(ip[0], 1, p->nconst);
+            bits = ps_rd32(p->consts + 4u * *ip++);
             memcpy(sp, &bits, 4);
             sp++;
             break;
@@ -341,39 +351,45 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         /* state */
         case PS_OP_REPFRESH:
             A = ip[0]; off = ps_rd16(ip + 1); ip += 3;
+            IN_RANGE(A, 1, p->nstate);
             if (stamp[A] == round - 1u) ip += off;
             break;
-        case PS_OP_GETREP: *sp++ = state[*ip++]; break;
+        case PS_OP_GETREP: IN_RANGE(ip[0], 1, p->nstate); *sp++ = state[*ip++]; break;
         case PS_OP_GETREPN:
             A = ip[0]; B = ip[1]; ip += 2;
+            IN_RANGE(A, B, p->nstate);
             for (i = 0; i < B; i++) sp[i] = state[A + i];
             sp += B;
             break;
-        case PS_OP_PUTREP: state[*ip++] = *--sp; break;
+        case PS_OP_PUTREP: IN_RANGE(ip[0], 1, p->nstate); state[*ip++] = *--sp; break;
         case PS_OP_PUTREPN:
             A = ip[0]; B = ip[1]; ip += 2;
+            IN_RANGE(A, B, p->nstate);
             sp -= B;
             for (i = 0; i < B; i++) state[A + i] = sp[i];
             break;
         case PS_OP_SETREP:
             A = *ip++;
+            IN_RANGE(A, 1, p->nstate);
             state[A] = sp[-1];
             stamp[A] = round;
             break;
         case PS_OP_SETREPN:
             A = ip[0]; B = ip[1]; ip += 2;
+            IN_RANGE(A, B, p->nstate);
             for (i = 0; i < B; i++) state[A + i] = sp[(int32_t)i - (int32_t)B];
             stamp[A] = round;
             break;
 
         /* exports */
-        case PS_OP_EXPORT: ex[*ip++] = *--sp; break;
+        case PS_OP_EXPORT: IN_RANGE(ip[0], 1, p->nexport); ex[*ip++] = *--sp; break;
         case PS_OP_EXPORTN:
             A = ip[0]; B = ip[1]; ip += 2;
+            IN_RANGE(A, B, p->nexport);
             sp -= B;
             for (i = 0; i < B; i++) ex[A + i] = sp[i];
             break;
-        case PS_OP_DOMAIN: ex[*ip++] = 1.0f; break;
+        case PS_OP_DOMAIN: IN_RANGE(ip[0], 1, p->ndomain); ex[*ip++] = 1.0f; break;
 
         /* the robot */
         case PS_OP_ID: *sp++ = (float)vm->id; break;
@@ -423,7 +439,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             }
 #endif
             break;
-        case PS_OP_FBEGINIF: sel = sc->idx; m = ps_field_select(&sc->nbr, *ip++, sc->idx); break;
+        case PS_OP_FBEGINIF: IN_RANGE(ip[0], 1, p->ndomain); sel = sc->idx; m = ps_field_select(&sc->nbr, *ip++, sc->idx); break;
         case PS_OP_FNBR:
 #if PS_UNROLL && !defined(PS_TRACE)
         fnbr:
@@ -459,6 +475,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             }
 #endif
 #endif
+            IN_RANGE(ip[0], 1, p->nexport);
             ps_field_nbr(d, &sc->nbr, sel, m, *ip++);
             fl[fdepth++] = d;
             break;
@@ -477,11 +494,12 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             break;
         }
         case PS_OP_FSCALAR:
+            IN_FRAME(ip[0], 1);
             ps_field_fill(OWN(fdepth), fp[*ip++], m);
             fl[fdepth] = OWN(fdepth);
             fdepth++;
             break;
-        case PS_OP_FLOCAL: fl[fdepth] = fl[*ip++]; fdepth++; break;
+        case PS_OP_FLOCAL: IN_RANGE(ip[0], 1, fdepth); fl[fdepth] = fl[*ip++]; fdepth++; break;
         case PS_OP_FSLIDE:
             A = ip[0]; B = ip[1]; ip += 2;
 #if PS_UNROLL

@@ -5,7 +5,7 @@ other, and prints one line per harness. Exit status 1 if any harness found a cra
     python tests/fuzz/run.py --runs 2000 --work DIR   (tests/test_fuzz.py: a bounded run)
     python tests/fuzz/run.py --only compile,psb --seconds 30
 
-A harness's seeds (SEEDS below: the committed corpus, the examples, the golden programs) are
+A harness's seeds (HARNESSES below: the committed corpus, the examples, the golden programs) are
 copied into WORK/NAME/seeds; what it finds worth keeping goes to WORK/NAME/corpus (kept between
 runs, so fuzzing picks up where it stopped); crash inputs and the fuzzer's log go to
 OUT/NAME/ (crash-*, timeout-*, oom-*, leak-*: libFuzzer's names). WORK defaults to
@@ -27,7 +27,7 @@ import shutil
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -65,12 +65,12 @@ class Result:
     runs: int = 0
     seconds: float = 0.0
     corpus: int = 0
-    crashes: list[tuple[Path, str]] | None = None  # (input, what happened)
-    skipped: str = ""
+    crashes: list[tuple[Path, str]] = field(default_factory=list)  # (input, what happened)
+    not_run: str = ""  # why the harness could not be built (a failure too)
 
     def line(self) -> str:
-        if self.skipped:
-            return f"{self.name}: skipped: {self.skipped}"
+        if self.not_run:
+            return f"{self.name}: not run: {self.not_run}"
         head = f"{self.name}: {self.runs} runs in {self.seconds:.0f} s, corpus {self.corpus}"
         if not self.crashes:
             return f"{head}: ok"
@@ -147,18 +147,20 @@ def _signature(log: str) -> str:
 def fuzz(h: Harness, args: argparse.Namespace) -> Result:
     work = Path(args.work) / h.name
     out = Path(args.out) / h.name
-    res = Result(h.name, crashes=[])
+    res = Result(h.name)
     try:
         cmd = [str(build(h, Path(args.work) / "bin"))] if h.kind == "c" else \
             [sys.executable, str(HERE / "pyfuzz.py"), h.target or h.name]
     except (FileNotFoundError, subprocess.CalledProcessError) as e:
-        res.skipped = str(e)
+        res.not_run = str(e)
         return res
     seeds, corpus = work / "seeds", work / "corpus"
     shutil.rmtree(seeds, ignore_errors=True)
     seeds.mkdir(parents=True)
     corpus.mkdir(parents=True, exist_ok=True)
     out.mkdir(parents=True, exist_ok=True)
+    for old in out.glob("log-*.txt"):  # this run's logs only; earlier crash inputs stay
+        old.unlink()
     for f in _files(h.seeds):  # seeds named by content: the same file from two globs is one seed
         shutil.copyfile(f, seeds / hashlib.sha1(f.read_bytes()).hexdigest())
     flags = [f"-artifact_prefix={out}/", f"-timeout={TIMEOUT[h.kind]}", "-print_final_stats=1"]
@@ -180,11 +182,11 @@ def fuzz(h: Harness, args: argparse.Namespace) -> Result:
         before = set(out.iterdir())
         log = out / f"log-{attempt}.txt"
         with open(log, "w") as f:
-            p = subprocess.run([*cmd, *flags, *budget, str(corpus), str(seeds)], stdout=f, stderr=subprocess.STDOUT,
-                               cwd=ROOT, env=env)
+            p = subprocess.run([*cmd, *flags, *budget, str(corpus), str(seeds)], stdin=subprocess.DEVNULL, stdout=f,
+                               stderr=subprocess.STDOUT, cwd=ROOT, env=env)
         text = log.read_text(errors="replace")
         res.runs += sum(int(n) for n in re.findall(r"stat::number_of_executed_units: (\d+)", text))
-        new = sorted(p for p in set(out.iterdir()) - before if not p.name.startswith("log-"))
+        new = sorted(a for a in set(out.iterdir()) - before if not a.name.startswith("log-"))
         if p.returncode != 0:
             res.crashes.append((new[0] if new else log, _signature(text)))
         if args.runs is not None or p.returncode == 0 or len(res.crashes) >= MAX_CRASHES \
@@ -219,9 +221,9 @@ def main(argv: list[str] | None = None) -> int:
     for h in chosen:
         r = fuzz(h, args)
         print(r.line(), flush=True)
-        for path, what in (r.crashes or [])[1:]:
+        for path, what in r.crashes[1:]:
             print(f"    {path}: {what}", flush=True)
-        failed |= bool(r.crashes) or bool(r.skipped)
+        failed |= bool(r.crashes or r.not_run)
     return 1 if failed else 0
 
 

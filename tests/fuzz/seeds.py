@@ -3,7 +3,8 @@ after a change to the bytecode format (tests/test_fuzz.py says when the seeds no
 
     python tests/fuzz/seeds.py
 
-  corpus/psb/     examples/*.proto compiled by psc, with their debug section and --strip'ed
+  corpus/psb/     examples/*.proto compiled by psc, with their debug section and --strip'ed;
+                  tests/golden/*.proto (which use every opcode) --strip'ed
   corpus/packet/  valid radio packets in c/packet.c's input form: export count, flags, packet
   corpus/radio/   receive rings in c/fw_radio.c's input form: a few ticks of packets
 
@@ -25,13 +26,19 @@ RADIO_HASH = 0xC0FFEE11
 
 
 def psb() -> dict[str, bytes]:
-    from protoswarm.compiler import compile_file
+    from protoswarm.compiler import CompileErrors, compile_file
 
     out = {}
     for src in sorted((ROOT / "examples").glob("*.proto")):
         compiled = compile_file(src)
         out[f"{src.stem}.psb"] = compiled.to_bytes()
         out[f"{src.stem}.stripped.psb"] = compiled.to_bytes(strip=True)
+    for src in sorted((ROOT / "tests" / "golden").glob("*.proto")):
+        try:
+            compiled = compile_file(src)
+        except CompileErrors:
+            continue  # a golden program that checks an error message
+        out[f"golden-{src.stem}.stripped.psb"] = compiled.to_bytes(strip=True)
     return out
 
 
