@@ -35,14 +35,7 @@ def _module(name: str):
 
 runner = _module("run")
 expected = _module("expected")
-# Harnesses whose bounded run finds a defect that issue 11 lists and another part of it fixes:
-# strict, so the test fails (and the mark must go) as soon as the run finds nothing.
-KNOWN = {
-    "psb": "issue 11: a .psb whose debug section is malformed (lines that are not 4-lists) crashes "
-           "listing() in compiler/disasm.py",
-}
-NAMES = [pytest.param(h.name, marks=pytest.mark.xfail(reason=KNOWN[h.name], strict=True)) if h.name in KNOWN
-         else h.name for h in runner.HARNESSES]
+NAMES = [h.name for h in runner.HARNESSES]
 
 
 def _args(work: Path, out: Path, runs: int) -> argparse.Namespace:
