@@ -3,19 +3,35 @@
 #include <string.h>
 #include "sim_internal.h"
 
-ps_status ps_world_init(ps_world *w) {
-    uint32_t i;
-    if (w->vm_stride < ps_vm_size(w->prog) || w->msg_stride < ps_world_msg_stride(w->history, w->prog->nexport) ||
-        w->history < 1 || w->msg_stride % 4u != 0 || w->nworkers < 1 || w->nworkers != ps_pool_threads(w->pool))
-        return PS_ERR_MEMORY;
-    for (i = 0; i < w->n; i++) {
-        uint8_t *mem = w->vm_mem + (size_t)i * w->vm_stride;
-        if ((uint8_t *)(void *)ps_vm_init(mem, w->vm_stride, w->prog, i, w->seed) != mem) return PS_ERR_MEMORY;
+static void run_phase(ps_world *w, ps_pool_fn fn);
+static void chunk(const ps_world *w, uint32_t part, uint32_t parts, uint32_t *lo, uint32_t *hi);
+
+/* Each robot's VM, radio ring and light: on the threads, since at millions of robots this first
+ * touch of every page is seconds. */
+static void phase_init(void *arg, uint32_t part, uint32_t parts) {
+    ps_world *w = arg;
+    uint32_t i, lo, hi;
+    chunk(w, part, parts, &lo, &hi);
+    for (i = lo; i < hi; i++) {
+        (void)ps_vm_init(w->vm_mem + (size_t)i * w->vm_stride, w->vm_stride, w->prog, i, w->seed);  /* fits: as 0 */
         w->status[i] = PS_OK;
         w->pc[i] = 0;
         ps_radio_init(w, i);
         if (w->nlights) ps_motion_light(w, i);
     }
+}
+
+ps_status ps_world_init(ps_world *w) {
+    uint32_t i;
+    if (w->vm_stride < ps_vm_size(w->prog) || w->msg_stride < ps_world_msg_stride(w->history, w->prog->nexport) ||
+        w->history < 1 || w->msg_stride % 4u != 0 || w->vm_stride % PS_ALIGN != 0 || w->nworkers < 1 ||
+        w->nworkers != ps_pool_threads(w->pool))
+        return PS_ERR_MEMORY;
+    /* whether a VM fits its stride (and is aligned) depends on the program and the stride alone:
+     * robot 0 answers for all */
+    if (w->n && (uint8_t *)(void *)ps_vm_init(w->vm_mem, w->vm_stride, w->prog, 0, w->seed) != w->vm_mem)
+        return PS_ERR_MEMORY;
+    run_phase(w, phase_init);
     for (i = 0; w->machine && i < w->n; i++) {
         const ps_status st = w->machine->reset(w->machine_host, i, w->seed);
         if (st != PS_OK) return st;
@@ -29,6 +45,7 @@ ps_status ps_world_init(ps_world *w) {
     w->lists_exact = 1;
     w->list_builds = 0;  /* counts_valid stays: the count of ps_world_max_degree before init */
     w->failed = 0;
+    w->failed_rounds = 0;
     w->fast = w->all_fresh = 0;
     return PS_OK;
 }
@@ -214,7 +231,7 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     const uint8_t *alive = w->alive;
     uint64_t *next_us = w->next_us;
     ps_scratch *scratch = wk->scratch;
-    uint32_t lo, hi, i, rounds = 0;
+    uint32_t lo, hi, i, rounds = 0, failed_rounds = 0;
     int32_t failed_delta = 0;
     uint64_t latest = 0;
     ps_sim_ctx ctx;
@@ -234,6 +251,7 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
         ctx.t_us = t;
         st = w->machine ? machine_round(w, wk, &ctx) : native_round(w, scratch, &ctx, budget);
         if ((w->status[i] != PS_OK) != (st != PS_OK)) failed_delta += st != PS_OK ? 1 : -1;
+        failed_rounds += st != PS_OK;
         w->status[i] = (int32_t)st;
         w->bump[i] = 0.0f;  /* the round has read it */
         t = period_us ? t + period_us : ps_clock_next(w, i, t);
@@ -244,6 +262,7 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     wk->latest_next = latest;
     wk->rounds = rounds;
     wk->failed_delta = failed_delta;
+    wk->failed_rounds = failed_rounds;
 }
 
 /* Whether anything can move: robots with a speed, or scripted ones. */
@@ -339,6 +358,7 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
         w->latest_next = 0;
         for (k = 0; k < w->nworkers; k++) {
             w->failed = (uint32_t)((int64_t)w->failed + w->workers[k].failed_delta);
+            w->failed_rounds += w->workers[k].failed_rounds;
             w->refused += w->workers[k].refused;
             if (w->workers[k].latest_next > w->latest_next) w->latest_next = w->workers[k].latest_next;
         }
