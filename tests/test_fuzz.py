@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import re
 import shutil
 import struct
 import sys
@@ -25,7 +26,8 @@ RUNS = 2000
 
 
 def _module(name: str):
-    sys.path.insert(0, str(FUZZ))
+    if str(FUZZ) not in sys.path:
+        sys.path.insert(0, str(FUZZ))  # the harnesses import expected
     spec = importlib.util.spec_from_file_location(f"fuzz_{name}", FUZZ / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module  # as import does, for dataclasses and pickling
@@ -35,11 +37,54 @@ def _module(name: str):
 
 runner = _module("run")
 expected = _module("expected")
+
+
+def _harness(name: str):
+    spec = importlib.util.spec_from_file_location(f"fuzz_py_{name}", FUZZ / "py" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 NAMES = [h.name for h in runner.HARNESSES]
 
 
-def _args(work: Path, out: Path, runs: int) -> argparse.Namespace:
-    return argparse.Namespace(work=str(work), out=str(out), runs=runs, seconds=None, ignore=[])
+def _psb(debug: bytes) -> bytes:
+    """A valid program with `debug` as its debug section (the VM reads none of it)."""
+    from protoswarm.compiler import compile_source
+
+    data = bytearray(compile_source("(id)", "x.proto").to_bytes(strip=True))
+    data[3] |= 1
+    return bytes(data) + debug
+
+
+# Crashes of issue 11's classes that the fuzzers found and that other parts of issue 11 fix
+# (harness: [(what the crash says, the smallest input that shows it)]). The bounded runs absorb
+# them (run.py --ignore), so that a run that happens upon one does not fail here, and
+# test_known_crashes_still_crash proves each is still there: when a fix lands, that test fails,
+# and its entry goes.
+KNOWN = {
+    "compile": [
+        (r"OverflowError: float too large to pack", lambda: b"(+ 1e39)"),
+        (r"RecursionError: maximum recursion depth", lambda: b"(max " + b"1 " * 300 + b")"),
+    ],
+    "scenario": [
+        (r"OverflowError: Python int too large to convert to C long",
+         lambda: b'{"robots": 3, "events": [[1, "fail", [1000000000000000000000]]]}'),
+        (r"OverflowError: cannot convert float infinity to integer",
+         lambda: b'{"robots": 3, "events": [[1, "fail", [1e400]]]}'),
+        (r"RecursionError: maximum recursion depth", lambda: b'{"robots": ' + b"[" * 100000 + b"]" * 100000 + b"}"),
+    ],
+    "psb": [
+        (r"AttributeError: '\w+' object has no attribute 'get'", lambda: _psb(b"null")),
+        (r"ValueError: (not enough|too many) values to unpack", lambda: _psb(b'{"lines": [[0]]}')),
+        (r"IndexError: tuple index out of range", lambda: _psb(b'{"lines": [[0, -1, 1, 1]]}')),
+        (r"TypeError: '<' not supported between instances", lambda: _psb(b'{"lines": [[0, "a", 1, 1]]}')),
+        (r"RecursionError: maximum recursion depth", lambda: _psb(b"[" * 100000 + b"]" * 100000)),
+    ],
+}
+
+
+def _args(work: Path, out: Path, runs: int, ignore: tuple[str, ...] = ()) -> argparse.Namespace:
+    return argparse.Namespace(work=str(work), out=str(out), runs=runs, seconds=None, ignore=list(ignore))
 
 
 @pytest.fixture(scope="module")
@@ -60,11 +105,21 @@ def test_harness_runs_its_seeds_and_finds_nothing(work, tmp_path, name):
     h = next(h for h in runner.HARNESSES if h.name == name)
     _needs(h.kind)
     assert runner._files(h.seeds), f"{name} has no seeds"
-    r = runner.fuzz(h, _args(work, tmp_path, RUNS))
+    r = runner.fuzz(h, _args(work, tmp_path, RUNS, tuple(what for what, _ in KNOWN.get(name, ()))))
     assert not r.not_run, r.not_run
     assert not r.crashes, r.line() + "\n" + "".join(p.read_text(errors="replace")[-3000:]
                                                     for p in (tmp_path / name).glob("log-*"))
     assert r.runs == RUNS and r.corpus > 0, r.line()
+
+
+@pytest.mark.parametrize("name, what, make", [pytest.param(n, w, m, id=f"{n}-{i}") for n, cases in KNOWN.items()
+                                              for i, (w, m) in enumerate(cases)])
+def test_known_crashes_still_crash(name, what, make):
+    """Each KNOWN crash still happens, as the fuzzer found it; once fixed, delete its entry."""
+    harness = _harness(name)
+    with pytest.raises(Exception) as e:
+        expected.run(harness.one_input, make())
+    assert re.search(what, f"{e.type.__name__}: {e.value}"), f"{e.type.__name__}: {e.value}"
 
 
 CANARY_PY = """
