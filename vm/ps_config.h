@@ -62,7 +62,8 @@ void PS_TRACE(void *ctx, const struct ps_program *prog, uint32_t pc, const float
 #endif
 
 /* PS_CHECKED: off by default. When defined, the interpreter also asserts its own invariants
- * (stack pointers inside their arrays) at run time: for the fuzzing build, not for robots. */
+ * (stack pointers inside their arrays, every slot operand inside its table) at run time: for
+ * the fuzzing build and the sanitized tests, not for robots. */
 #ifdef PS_CHECKED
 #include <assert.h>
 #define PS_ASSERT(c) assert(c)
