@@ -10,6 +10,7 @@ import importlib.util
 import re
 import shutil
 import struct
+import subprocess
 import sys
 from pathlib import Path
 
@@ -181,6 +182,52 @@ def test_the_seeds_are_valid_inputs():
         assert len(exports) == n
         assert encode_packet(0x5EEDC0DE, int.from_bytes(pkt[5:9], "little"), int.from_bytes(pkt[9:11], "little"),
                              exports) == pkt, p.name
+
+
+UNVERIFIED = r"""
+#include <stdio.h>
+#include <string.h>
+#include "ps_vm.h"
+#include "opcodes.h"
+/* A program that never went through the verifier: GETREP SLOT; RET, with one state slot. */
+static uint64_t vm_mem[512], sc_mem[512];
+int main(void) {
+    static const uint8_t code[] = { PS_OP_GETREP, SLOT, PS_OP_RET };
+    static const ps_hal hal;
+    ps_program p;
+    ps_vm *vm;
+    ps_scratch *sc;
+    memset(&p, 0, sizeof p);
+    p.code = code;
+    p.code_len = sizeof code;
+    p.nstate = p.out_width = p.max_stack = 1;
+    vm = ps_vm_init(vm_mem, sizeof vm_mem, &p, 0, 1);
+    sc = ps_scratch_init(sc_mem, sizeof sc_mem, &p, 1);
+    printf("%s\n", ps_status_name(ps_vm_round(vm, sc, &hal, NULL, 100)));
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("slot, checked, ok", [(0, True, True), (1, False, True), (1, True, False)])
+def test_the_fuzzing_build_checks_slots_the_verifier_should_have_refused(tmp_path, slot, checked, ok):
+    """State slot 1 of a program with one is stamp 0, inside the robot's own memory, where
+    AddressSanitizer sees nothing: an ordinary build runs it; a PS_CHECKED build (the fuzzers')
+    stops at the assertion, so a verifier that let such a slot through is found."""
+    cc = shutil.which("cc") or shutil.which("clang")
+    if cc is None:
+        pytest.skip("no C compiler")
+    (tmp_path / "unverified.c").write_text(UNVERIFIED)
+    exe = tmp_path / "unverified"
+    srcs = sorted(str(p) for p in (ROOT / "vm").glob("*.c"))
+    subprocess.run([cc, "-std=c99", "-O1", f"-I{ROOT / 'vm'}", f"-DSLOT={slot}", *(["-DPS_CHECKED"] if checked else []),
+                    str(tmp_path / "unverified.c"), *srcs, "-lm", "-o", str(exe)], check=True)
+    r = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
+    if ok:
+        assert r.returncode == 0 and r.stdout == "PS_OK\n", (r.returncode, r.stdout, r.stderr)
+    else:
+        assert r.returncode != 0 and "PS_OK" not in r.stdout, (r.returncode, r.stdout)
+        assert "Assertion" in r.stderr and "p->nstate" in r.stderr, r.stderr
 
 
 def _raises(exc: BaseException):
