@@ -67,13 +67,6 @@ KNOWN = {
         (r"OverflowError: float too large to pack", lambda: b"(+ 1e39)"),
         (r"RecursionError: maximum recursion depth", lambda: b"(max " + b"1 " * 300 + b")"),
     ],
-    "scenario": [
-        (r"OverflowError: Python int too large to convert to C long",
-         lambda: b'{"robots": 3, "events": [[1, "fail", [1000000000000000000000]]]}'),
-        (r"OverflowError: cannot convert float infinity to integer",
-         lambda: b'{"robots": 3, "events": [[1, "fail", [1e400]]]}'),
-        (r"RecursionError: maximum recursion depth", lambda: b'{"robots": ' + b"[" * 100000 + b"]" * 100000 + b"}"),
-    ],
     "psb": [
         (r"AttributeError: '\w+' object has no attribute 'get'", lambda: _psb(b"null")),
         (r"ValueError: (not enough|too many) values to unpack", lambda: _psb(b'{"lines": [[0]]}')),

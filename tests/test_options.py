@@ -484,3 +484,16 @@ def test_every_of_any_size_is_refused_or_runs():
     assert s.run(2, every=1.7e308, callback=calls.append) == 0 and calls == []  # past the run: never called
     with pytest.raises(FieldError, match="^every must be at least a microsecond of world time, got 1e-09$"):
         s.run(2, every=1e-9, callback=calls.append)
+
+
+@pytest.mark.parametrize("data, message", [
+    (b'{"robots": 3, "events": [[1, "fail", [1000000000000000000000]]]}',
+     "'events' item 0 names robot id a 22-digit number, beyond the largest id a swarm can have (4294967293)"),
+    (b'{"robots": 3, "events": [[1, "fail", [1e400]]]}', "'events' item 0 must name its robots as an id, a list of "
+     'ids, "all" or a fraction in [0, 1], got inf'),
+    (b'{"robots": ' + b"[" * 100000 + b"]" * 100000 + b"}", "lists or objects nested too deeply"),
+])
+def test_the_scenario_fuzzers_crashes_are_one_line_errors(tmp_path, data, message):
+    """What the scenario harness (tests/fuzz/py/scenario.py) found: OverflowErrors and a
+    RecursionError, now a ScenarioError naming the file and key."""
+    assert load_error(tmp_path, data).startswith(f"s.json: {message}")
