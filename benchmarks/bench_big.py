@@ -4,8 +4,8 @@ and with the spatial one (World.order), through Swarm and through `psc sim`.
 
 The world is the issue's: a random layout at one robot per m², comm range 3.1 m (~30 neighbours),
 sync, max_speed 0. Each measurement runs in its own process, so that its peak resident memory is
-its own; `psc sim` is timed for 1 round and for 1 + ROUNDS rounds, and a round is the difference
-over ROUNDS. It needs about 5 GB per process. No thresholds: it measures.
+its own; `psc sim` is timed for 1 round and for 1 + 10 rounds, and a round is the difference
+over 10. It needs about 5 GB per process. No thresholds: it measures.
 
     python benchmarks/bench_big.py [--robots 10000000] [--rounds 4] [--orders layout,spatial] [--no-psc]
 """
@@ -23,6 +23,7 @@ import time
 
 PROGRAM = "(distance-to (= (id) 0))"
 COMM_RANGE = 3.1
+PSC_ROUNDS = 10     # psc sim's rounds after the first: a build varies by seconds, so a round needs several
 
 
 def one(robots: int, rounds: int, order: str) -> dict:
@@ -79,8 +80,8 @@ def main(argv: list[str]) -> int:
               flush=True)
         if args.psc:
             first, memory = psc_seconds(args.robots, 1, order)
-            more, _ = psc_seconds(args.robots, 1 + args.rounds, order)
-            per = (more - first) / args.rounds
+            more, _ = psc_seconds(args.robots, 1 + PSC_ROUNDS, order)
+            per = (more - first) / PSC_ROUNDS
             print(f"{'psc sim':<18} {order:<8} {f'{first:.1f}':>8} {f'{per:.2f} a round after':>24}  ({memory})",
                   flush=True)
     return 0
