@@ -84,15 +84,30 @@ def assemble(items: list[Ins | Label], base: int = 0) -> tuple[bytes, list[tuple
     return bytes(out), lines
 
 
+MAX_OPEN_JUMPS = 64  # PS_VERIFY_MAX_PENDING in vm/ps_config.h: the verifier's table of jump targets not yet reached
+MAX_DEPTH = 0xFFFF  # a max_stack (main's in the header, a function's in its u16 entry) and max_fstack
+
+
 def stack_depths(items: list[Ins | Label], start: int = 0,
                  calls: dict[int, tuple[int, int]] | None = None) -> tuple[int, int]:
     """The maximum S and F depth of code with forward jumps (as the verifier sees it).
 
-    `calls` gives (nargs, nret) of each function a CALL may name."""
+    `calls` gives (nargs, nret) of each function a CALL may name. Code the verifier would refuse
+    for its own limits (more than MAX_OPEN_JUMPS jump targets open at once, a depth above
+    MAX_DEPTH) raises AsmError naming the instruction."""
+    label_pc: dict[Label, int] = {}
+    pc = 0
+    for it in items:
+        if isinstance(it, Label):
+            label_pc[it] = pc
+        else:
+            pc += it.opcode.size
+    open_pcs: set[int] = set()  # the pcs of targets that jumps wait for, as the verifier counts them
     at_label: dict[Label, int] = {}
     depth: int | None = start
     fdepth = 0
     max_s, max_f = start, 0
+    pc = 0
     for it in items:
         if isinstance(it, Label):
             if it in at_label:
@@ -100,8 +115,10 @@ def stack_depths(items: list[Ins | Label], start: int = 0,
                     raise AsmError(f"stack depth {depth} meets {at_label[it]} at {it.name}")
                 depth = at_label[it]
             continue
+        open_pcs.discard(pc)
+        pc += it.opcode.size
         if depth is None:
-            raise AsmError(f"unreachable instruction {it.op}")
+            raise AsmError(f"unreachable instruction {it.op}", it)
         op = it.opcode
         args = tuple(a if isinstance(a, int) else 0 for a in it.args)
         if op.name in ("JZ", "JMP", "REPFRESH"):
@@ -109,8 +126,12 @@ def stack_depths(items: list[Ins | Label], start: int = 0,
                 depth -= 1
             tgt = it.args[-1]
             if tgt in at_label and at_label[tgt] != depth:
-                raise AsmError(f"stack depth {depth} meets {at_label[tgt]} at {tgt.name}")
+                raise AsmError(f"stack depth {depth} meets {at_label[tgt]} at {tgt.name}", it)
             at_label[tgt] = depth
+            open_pcs.add(label_pc[tgt])
+            if len(open_pcs) > MAX_OPEN_JUMPS:
+                raise AsmError(f"more than {MAX_OPEN_JUMPS} branches are open at once here (nested if, rep or loop "
+                               "parts), more than the VM's verifier follows", it)
             if op.name == "JMP":
                 depth = None
             continue
@@ -121,12 +142,13 @@ def stack_depths(items: list[Ins | Label], start: int = 0,
             nargs, nret = (calls or {})[it.args[0]]
             depth = depth - nargs + nret
             if depth < 0:
-                raise AsmError("CALL underflows the stack")
-            max_s = max(max_s, depth)
-            continue
-        depth = depth - op.effect("pop", args) + op.effect("push", args)
-        fdepth = fdepth - op.effect("fpop", args) + op.effect("fpush", args)
-        if depth < 0 or fdepth < 0:
-            raise AsmError(f"{op.name} underflows the stack")
+                raise AsmError("CALL underflows the stack", it)
+        else:
+            depth = depth - op.effect("pop", args) + op.effect("push", args)
+            fdepth = fdepth - op.effect("fpop", args) + op.effect("fpush", args)
+            if depth < 0 or fdepth < 0:
+                raise AsmError(f"{op.name} underflows the stack", it)
+        if depth > MAX_DEPTH or fdepth > MAX_DEPTH:
+            raise AsmError(f"the stack would hold more than {MAX_DEPTH} scalars here, more than the VM allows", it)
         max_s, max_f = max(max_s, depth), max(max_f, fdepth)
     return max_s, max_f

@@ -12,6 +12,7 @@ FLAG_DEBUG = 0x01
 HEADER_FIELDS = ("code_len", "nconst", "nstate", "nexport", "ndomain", "out_width", "max_stack",
                  "max_fstack", "nfunc", "max_depth", "nprobe", "nmirror")
 VARINT_MAX = 1 << 21  # at most 3 LEB128 bytes
+MAX_OUTPUT_NESTING = 64  # an output shape nesting deeper is left out of the debug section
 
 
 class BytecodeError(Exception):
@@ -56,21 +57,63 @@ class Debug:
     files: tuple[str, ...] = ()  # the files `lines` index: the program's, the library's
     probes: tuple[str, ...] = ()
     symbols: tuple[str, ...] = ()
-    output: object = "num"  # the output shape, as shapes.to_json gives it
+    output: object = "num"  # the output shape, as shapes.to_json gives it; None: not told (too deep)
 
     def to_bytes(self) -> bytes:
-        return json.dumps({"file": self.file, "files": list(self.files), "lines": [list(t) for t in self.lines],
-                           "probes": list(self.probes), "symbols": list(self.symbols),
-                           "output": self.output}, separators=(",", ":")).encode()
+        d = {"file": self.file, "files": list(self.files), "lines": [list(t) for t in self.lines],
+             "probes": list(self.probes), "symbols": list(self.symbols)}
+        if self.output is not None:
+            d["output"] = self.output
+        return json.dumps(d, separators=(",", ":")).encode()
 
     @staticmethod
     def from_bytes(data: bytes) -> Debug:
+        """The section as to_bytes writes it; anything else is a BytecodeError saying what is wrong
+        (the VM ignores this section, so a tool that can do without it may catch that)."""
         try:
             d = json.loads(data.decode("utf-8"))
-            return Debug(d.get("file", ""), tuple(tuple(x) for x in d.get("lines", [])), tuple(d.get("files", [])),
-                         tuple(d.get("probes", [])), tuple(d.get("symbols", [])), d.get("output", "num"))
-        except (ValueError, UnicodeDecodeError, TypeError) as e:
+        except RecursionError:
+            raise BytecodeError("unreadable debug section: its JSON nests too deep") from None
+        except (ValueError, UnicodeDecodeError) as e:  # a JSONDecodeError is a ValueError
             raise BytecodeError(f"unreadable debug section: {e}") from None
+        if not isinstance(d, dict):
+            raise BytecodeError("unreadable debug section: not a JSON object")
+        files = _strings(d, "files")
+        lines = d.get("lines", [])
+        if not (isinstance(lines, list) and all(isinstance(t, list) and len(t) == 4 and all(_small(x) for x in t)
+                                                and t[1] < max(len(files), 1) for t in lines)):
+            raise BytecodeError("unreadable debug section: 'lines' must be [pc, file index, line, column] "
+                                "entries of small non-negative integers")
+        file = d.get("file", "")
+        if not isinstance(file, str):
+            raise BytecodeError("unreadable debug section: 'file' must be a string")
+        return Debug(file, tuple(tuple(t) for t in lines), files, _strings(d, "probes"), _strings(d, "symbols"),
+                     _output(d.get("output")))
+
+
+def _small(x: object) -> bool:
+    return type(x) is int and 0 <= x < 1 << 32
+
+
+def _strings(d: dict, key: str) -> tuple[str, ...]:
+    v = d.get(key, [])
+    if not (isinstance(v, list) and all(isinstance(x, str) for x in v)):
+        raise BytecodeError(f"unreadable debug section: '{key}' must be a list of strings")
+    return tuple(v)
+
+
+def _output(shape: object) -> object:
+    """A shape as shapes.to_json writes it ("num", "sym", lists of shapes), checked without
+    recursion and at most MAX_OUTPUT_NESTING deep; None (absent) stays None."""
+    todo = [(shape, 0)] if shape is not None else []
+    while todo:
+        s, depth = todo.pop()
+        if isinstance(s, list) and depth < MAX_OUTPUT_NESTING:
+            todo.extend((x, depth + 1) for x in s)
+        elif s not in ("num", "sym"):
+            raise BytecodeError("unreadable debug section: 'output' must be \"num\", \"sym\" or a list of "
+                                f"those, nested at most {MAX_OUTPUT_NESTING} deep")
+    return shape
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass
 
-from .bytecode import Bytecode
+from .bytecode import Bytecode, BytecodeError
 from .opcodes import OPERAND_SIZE, Opcode, table
 
 
@@ -20,8 +20,8 @@ class Decoded:
         return self.op.size
 
 
-class DecodeError(Exception):
-    pass
+class DecodeError(BytecodeError):
+    """Code that does not decode (unverified code: the verifier refuses what would fail here)."""
 
 
 def decode(code: bytes, pc: int) -> Decoded:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+
+LIBRARY = "<library>"  # the file name of library.proto's code
 
 
 @dataclass(frozen=True)
@@ -12,6 +14,8 @@ class Span:
     col: int
     end_line: int
     end_col: int  # exclusive, on end_line
+    # for library code inlined into a program: the user's call that led there, and what it called
+    via: tuple[Span, str] | None = None
 
     def __str__(self) -> str:
         return f"{self.file}:{self.line}:{self.col}"
@@ -28,6 +32,10 @@ class CompileError(Exception):
         return f"{where}error: {self.message}"
 
 
+class TooDeep(CompileError):
+    """A tree nests deeper than limits.MAX_DEPTH: the pass that meets it stops there."""
+
+
 class CompileErrors(Exception):
     """All the errors of one compilation, in source order."""
 
@@ -37,33 +45,48 @@ class CompileErrors(Exception):
         self.sources = sources
 
     def format(self) -> str:
-        return "\n".join(render(e, self.sources) for e in self.errors)
+        lines: dict[str, list[str]] = {}
+        shown = [render(e, self.sources, lines) for e in self.errors[:MAX_SHOWN]]
+        if len(self.errors) > MAX_SHOWN:
+            shown.append(f"({len(self.errors) - MAX_SHOWN} more errors not shown)")
+        return "\n".join(shown)
 
     def __str__(self) -> str:
         return self.format()
 
 
-def _excerpt(span: Span, sources: dict[str, str]) -> list[str]:
-    text = sources.get(span.file)
-    if text is None:
-        return []
-    lines = text.splitlines()
+MAX_SHOWN = 100  # errors listed in full; the rest are counted
+EXCERPT = 100  # characters of a long source line shown around the place
+
+
+def _excerpt(span: Span, sources: dict[str, str], cache: dict[str, list[str]]) -> list[str]:
+    if span.file not in cache:
+        text = sources.get(span.file)
+        cache[span.file] = [] if text is None else text.split("\n")  # lines as the parser counts them
+    lines = cache[span.file]
     if not 1 <= span.line <= len(lines):
         return []
-    src = lines[span.line - 1].expandtabs(1)
+    src = lines[span.line - 1].removesuffix("\r").expandtabs(1)
+    col = span.col
     width = (span.end_col - span.col) if span.end_line == span.line else len(src) - span.col + 1
-    caret = " " * (span.col - 1) + "^" + "~" * max(0, width - 1)
+    if len(src) > EXCERPT:  # a window around the place, not a line of megabytes
+        start = max(0, min(col - 1 - EXCERPT // 4, len(src) - EXCERPT))
+        src = ("..." if start else "") + src[start:start + EXCERPT] + ("..." if start + EXCERPT < len(src) else "")
+        col = col - start + (3 if start else 0)
+        width = min(width, EXCERPT - (col - 1) + (3 if start else 0))
+    caret = " " * (col - 1) + "^" + "~" * max(0, width - 1)
     return [f"  {src}", f"  {caret}"]
 
 
-def render(err: CompileError, sources: dict[str, str]) -> str:
+def render(err: CompileError, sources: dict[str, str], cache: dict[str, list[str]] | None = None) -> str:
+    cache = {} if cache is None else cache
     out = [str(err)]
     if err.span:
-        out += _excerpt(err.span, sources)
+        out += _excerpt(err.span, sources, cache)
     for span, note in err.notes:
         out.append(f"{span}: note: {note}" if span else f"note: {note}")
         if span:
-            out += _excerpt(span, sources)
+            out += _excerpt(span, sources, cache)
     return "\n".join(out)
 
 
@@ -74,12 +97,19 @@ class Diagnostics:
 
     def __init__(self) -> None:
         self.errors: list[CompileError] = []
+        self._seen: set[tuple[Span | None, str]] = set()
 
     def error(self, span: Span | None, message: str, notes: list[tuple[Span | None, str]] | None = None) -> None:
         self.add(CompileError(span, message, notes or []))
 
     def add(self, err: CompileError) -> None:
-        if not any(e.span == err.span and e.message == err.message for e in self.errors):
+        if err.span is not None and err.span.via is not None:  # reported where the user's code led into the library
+            call, name = err.span.via
+            err = CompileError(call, err.message,
+                               [(replace(err.span, via=None), f"in library function '{name}', which this calls"),
+                                *err.notes])
+        if (err.span, err.message) not in self._seen:
+            self._seen.add((err.span, err.message))
             self.errors.append(err)
 
     def __bool__(self) -> bool:

@@ -10,7 +10,7 @@ from importlib import resources
 
 from . import ast as A
 from . import prims
-from .errors import Diagnostics, Span
+from .errors import LIBRARY, Diagnostics, Span
 from .parse import Atom, Quoted, SExpr, SList, parse
 
 
@@ -95,20 +95,26 @@ class _Expander:
 
     def params(self, sx: SExpr, scope: _Scope, what: str) -> list[A.Param]:
         """Bind the parameters in `scope`, the function's own; defaults see the scope around it."""
-        outer = scope.parent
-        assert outer is not None
+        outer = scope.parent or scope
         if not isinstance(sx, SList):
             self.diag.error(sx.span, f"expected a parameter list for {what}, like (x y)")
             return []
         out: list[A.Param] = []
         seen: set[str] = set()
+        optional: Atom | None = None  # the first parameter with a default
         for p in sx.items:
             default = None
             if isinstance(p, SList) and len(p.items) == 2:
                 name = self.name_of(p.items[0], "a parameter")
                 default = self.expr(p.items[1], outer)
+                if name is not None and optional is None:
+                    optional = p.items[0]  # type: ignore[assignment]
             else:
                 name = self.name_of(p, "a parameter")
+                if name is not None and optional is not None:  # arguments fill parameters from the left
+                    self.diag.error(p.span, f"parameter '{name}' has no default but follows '{optional.text}', "
+                                    "which has one; parameters with defaults come last",
+                                    [(optional.span, f"'{optional.text}' has a default here")])
             if name is None:
                 continue
             if name in seen:
@@ -366,7 +372,7 @@ def library() -> tuple[dict[str, Def], str]:
     """The paper's library, written in Protoswarm (library.proto), expanded once."""
     text = (resources.files(__package__) / "library.proto").read_text(encoding="utf-8")
     diag = Diagnostics()
-    defs, rest = _collect_defs(parse(text, "<library>", diag), "library", diag)
+    defs, rest = _collect_defs(parse(text, LIBRARY, diag), "library", diag)
     if rest:
         diag.error(rest[0].span, "the library holds only definitions")
     _expand_defs(defs, defs, diag)

@@ -116,7 +116,7 @@ class FieldSection:
         o = table().op(op)
         self.fsp += o.effect("fpush", args) - o.effect("fpop", args)
         if self.fsp > MAX_SLOT:
-            raise TooMany(None, "a neighbourhood expression is too wide for the VM (over 256 fields)")
+            raise TooMany(self.gen.span, "a neighbourhood expression is too wide for the VM (over 256 fields)")
 
     def hoist(self, n: A.Node) -> Loc:
         """Evaluate a neighbour-independent value before the field section (once)."""
@@ -132,7 +132,7 @@ class FieldSection:
     def scalar(self, loc: Loc, i: int) -> None:
         """Push a field equal everywhere to component i of a hoisted value."""
         if loc.pos + i >= MAX_SLOT:
-            raise TooMany(None, "too many local values in one function for the VM (over 256)")
+            raise TooMany(self.gen.span, "too many local values in one function for the VM (over 256)")
         self.emit("FSCALAR", loc.pos + i)
 
     def zero(self) -> None:
@@ -141,9 +141,9 @@ class FieldSection:
     def fgen(self, n: A.Node) -> None:
         """Push n's components as fields. An error is reported and the section goes on as if
         n's fields were pushed, to find more."""
-        saved = self.gen.pos
+        saved = self.gen.pos, self.gen.span
         if n.span is not None:
-            self.gen.pos = (n.span.file, n.span.line, n.span.col)
+            self.gen.pos, self.gen.span = (n.span.file, n.span.line, n.span.col), n.span
         start = self.fsp
         try:
             if not self.fieldy.get(id(n), False):
@@ -162,7 +162,7 @@ class FieldSection:
             self.gen.diag.add(e)
             self.fsp = start + n.shape.width  # type: ignore[union-attr]
         assert self.fsp == start + n.shape.width, (type(n).__name__, self.fsp, start)  # type: ignore[union-attr]
-        self.gen.pos = saved
+        self.gen.pos, self.gen.span = saved
 
     def components(self, n: A.Node) -> int:
         """Push n as fields and return the F position of its first component."""

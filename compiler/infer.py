@@ -12,8 +12,9 @@ from dataclasses import dataclass, field, replace
 
 from . import ast as A
 from . import prims
-from .errors import CompileError, Diagnostics, Span
+from .errors import CompileError, Diagnostics, Span, TooDeep
 from .inline import Inlined
+from .limits import MAX_DEPTH, TOO_DEEP
 from .opcodes import table
 from .shapes import NUM, SYM, Shape, StreamShape, TupShape, describe, tup
 from .walk import instantiate
@@ -128,9 +129,13 @@ class Infer:
                      list(self.probes.items()))
 
     def node(self, n: A.Node, ctx: _Ctx) -> A.Node:
+        if len(self.unknown_below) >= MAX_DEPTH:  # an unrolled fold, or recursive functions typed one in another
+            raise TooDeep(n.span, TOO_DEEP)
         self.unknown_below.append(False)
         try:
             typed = getattr(self, "t_" + type(n).__name__)(n, ctx)
+        except TooDeep:
+            raise
         except CompileError as e:
             if not self.unknown_below[-1]:
                 self.diag.add(e)

@@ -6,12 +6,14 @@ the tuple's length, copies that body once per element."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from . import ast as A
 from . import prims
-from .errors import CompileError, Diagnostics, Span
+from .errors import LIBRARY, CompileError, Diagnostics, Span, TooDeep
 from .expand import Def, Expanded
+from .limits import MAX_DEPTH, TOO_DEEP
+from .walk import children
 
 MAX_INLINE_DEPTH = 64
 
@@ -43,10 +45,10 @@ def _refs(node: object, out: list[Def]) -> None:
                     _refs(x, out)
 
 
-def _find_cycles(defs: dict[str, Def]) -> dict[Def, list[str]]:
+def _find_cycles(defs: dict[str, Def]) -> tuple[dict[Def, frozenset[Def]], dict[Def, list[Def]]]:
     """Each def that can reach itself, with the cycle it is on (Tarjan's SCCs). Computed per
     program: which library functions recurse can depend on the user's overriding defs."""
-    cycles: dict[Def, list[str]] = {}
+    cycles: dict[Def, frozenset[Def]] = {}
     graph: dict[Def, list[Def]] = {}
     todo = list(defs.values())
     while todo:
@@ -61,41 +63,53 @@ def _find_cycles(defs: dict[str, Def]) -> dict[Def, list[str]]:
     low: dict[Def, int] = {}
     stack: list[Def] = []
     on: set[Def] = set()
-
-    def strong(v: Def) -> None:
-        index[v] = low[v] = len(index)
-        stack.append(v)
-        on.add(v)
-        for w in graph[v]:
-            if w not in index:
-                strong(w)
-                low[v] = min(low[v], low[w])
-            elif w in on:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = []
-            while True:
-                w = stack.pop()
-                on.discard(w)
-                comp.append(w)
-                if w is v:
+    for root in list(graph):  # Tarjan's algorithm with an explicit stack: a chain of defs may be long
+        if root in index:
+            continue
+        work: list[tuple[Def, int]] = [(root, 0)]  # (def, index of the next successor to visit)
+        while work:
+            v, i = work.pop()
+            if i == 0:
+                index[v] = low[v] = len(index)
+                stack.append(v)
+                on.add(v)
+            succ = graph[v]
+            while i < len(succ):
+                w = succ[i]
+                i += 1
+                if w not in index:
+                    work.append((v, i))
+                    work.append((w, 0))
                     break
-            if len(comp) > 1 or v in graph[v]:
-                for w in comp:
-                    cycles[w] = _cycle_from(w, comp, graph)
+                if w in on:
+                    low[v] = min(low[v], index[w])
+            else:
+                if low[v] == index[v]:
+                    comp = []
+                    while True:
+                        w = stack.pop()
+                        on.discard(w)
+                        comp.append(w)
+                        if w is v:
+                            break
+                    if len(comp) > 1 or v in graph[v]:
+                        members = frozenset(comp)
+                        for w in comp:
+                            cycles[w] = members
+                if work:  # back in the caller: its low takes this one's
+                    u = work[-1][0]
+                    low[u] = min(low[u], low[v])
+    return cycles, graph
 
-    for v in list(graph):
-        if v not in index:
-            strong(v)
-    return cycles
 
-
-def _cycle_from(start: Def, comp: list[Def], graph: dict[Def, list[Def]]) -> list[str]:
-    path, cur = [start], start
+def _cycle_from(start: Def, comp: frozenset[Def], graph: dict[Def, list[Def]]) -> list[str]:
+    """The names on one cycle from start back to it, inside its strongly connected component."""
+    path, seen, cur = [start], {start}, start
     while True:
         nxt = next((w for w in graph[cur] if w is start), None) or \
-            next((w for w in graph[cur] if w in comp and w not in path), start)
+            next((w for w in graph[cur] if w in comp and w not in seen), start)
         path.append(nxt)
+        seen.add(nxt)
         if nxt is start:
             return [d.name for d in path]
         cur = nxt
@@ -103,43 +117,57 @@ def _cycle_from(start: Def, comp: list[Def], graph: dict[Def, list[Def]]) -> lis
 
 def _stateful(node: A.Node) -> A.Node | None:
     """The first nbr, rep or neighbourhood operation in a first-order tree, if any."""
-    if isinstance(node, (A.Nbr, A.Rep, A.Hood, A.NbrSense, A.Loop)):
-        return node
-    for v in vars(node).values():
-        items = v if isinstance(v, list) else [v]
-        for x in items:
-            if isinstance(x, A.Node):
-                found = _stateful(x)
-                if found is not None:
-                    return found
+    todo = [node]
+    while todo:  # no recursion: the let chain of a call's arguments may be long
+        n = todo.pop()
+        if isinstance(n, (A.Nbr, A.Rep, A.Hood, A.NbrSense, A.Loop)):
+            return n
+        todo.extend(reversed(children(n)))
     return None
 
 
 class Inliner:
     def __init__(self, diag: Diagnostics, defs: dict[str, Def] | None = None,
-                 cycles: dict[Def, list[str]] | None = None):
+                 cycles: dict[Def, frozenset[Def]] | None = None, graph: dict[Def, list[Def]] | None = None):
         self.diag = diag
-        self.cycles = cycles or {}
+        self.cycles = cycles or {}  # each recursive def: the defs of its call cycles (a strongly connected component)
+        self.graph = graph or {}  # each def: the defs it names
         self.defs = defs or {}  # by name: a user def overrides a library def, in the library too
         self.functions: dict[str, RecFunction] = {}
         self.depth = 0
         self.call_stack: list[tuple[str, Span | None]] = []
+        self.level = 0  # how deep the walk is: the depth of the tree it builds
+        self.via: tuple[Span, str] | None = None  # in library code: the user's call that led there
 
     def fresh(self, b: A.Binding) -> A.Binding:
         return A.Binding(b.name, b.span)
 
+    def sp(self, span: Span | None) -> Span | None:
+        """A new node's span: in library code, marked with the user's call that led there, so
+        that an error in it is reported at that call (errors.Diagnostics.add)."""
+        if self.via is not None and span is not None and span.file == LIBRARY and span.via is None:
+            return replace(span, via=self.via)
+        return span
+
+    def error(self, span: Span | None, message: str, notes: list | None = None) -> None:
+        self.diag.error(self.sp(span), message, [(self.sp(s), text) for s, text in notes or []])
+
     # ---- the walk -------------------------------------------------------------------------
     def node(self, n: A.Node, env: dict) -> A.Node:
-        m = getattr(self, "n_" + type(n).__name__, None)
-        if m is not None:
+        m = getattr(self, "n_" + type(n).__name__)
+        self.level += 1
+        try:
+            if self.level > MAX_DEPTH:  # inlined bodies nest inside their calls: the tree outgrows its source
+                raise TooDeep(self.sp(n.span), TOO_DEEP)
             return m(n, env)
-        raise AssertionError(f"inline: unexpected {type(n).__name__}")
+        finally:
+            self.level -= 1
 
     def n_Const(self, n: A.Const, env: dict) -> A.Node:
-        return A.Const(n.value, span=n.span)
+        return A.Const(n.value, span=self.sp(n.span))
 
     def n_SymConst(self, n: A.SymConst, env: dict) -> A.Node:
-        return A.SymConst(n.name, span=n.span)
+        return A.SymConst(n.name, span=self.sp(n.span))
 
     def n_Var(self, n: A.Var, env: dict) -> A.Node:
         r = env.get(n.binding)
@@ -147,29 +175,29 @@ class Inliner:
             return r
         if r is None:
             raise AssertionError(f"inline: unbound variable {n.binding.name}")
-        return A.Var(r, span=n.span)
+        return A.Var(r, span=self.sp(n.span))
 
     def n_Tup(self, n: A.Tup, env: dict) -> A.Node:
-        return A.Tup([self.node(x, env) for x in n.items], span=n.span)
+        return A.Tup([self.node(x, env) for x in n.items], span=self.sp(n.span))
 
     def n_Prim(self, n: A.Prim, env: dict) -> A.Node:
-        return A.Prim(n.name, [self.node(x, env) for x in n.args], span=n.span)
+        return A.Prim(n.name, [self.node(x, env) for x in n.args], span=self.sp(n.span))
 
     def n_Let(self, n: A.Let, env: dict) -> A.Node:
         v = self.node(n.value, env)
         if isinstance(v, A.FnVal):
             return self.node(n.body, {**env, n.binding: v})
         b = self.fresh(n.binding)
-        return A.Let(b, v, self.node(n.body, {**env, n.binding: b}), span=n.span)
+        return A.Let(b, v, self.node(n.body, {**env, n.binding: b}), span=self.sp(n.span))
 
     def n_Lambda(self, n: A.Lambda, env: dict) -> A.Node:
-        return A.FnVal("lambda", n, env, span=n.span)
+        return A.FnVal("lambda", n, env, span=self.sp(n.span))
 
     def n_FunRef(self, n: A.FunRef, env: dict) -> A.Node:
-        return A.FnVal("def", self.defs.get(n.name, n.target), None, span=n.span)
+        return A.FnVal("def", self.defs.get(n.name, n.target), None, span=self.sp(n.span))
 
     def n_PrimRef(self, n: A.PrimRef, env: dict) -> A.Node:
-        return A.FnVal("prim", n.name, None, span=n.span)
+        return A.FnVal("prim", n.name, None, span=self.sp(n.span))
 
     def n_FnVal(self, n: A.FnVal, env: dict) -> A.Node:
         return n
@@ -178,8 +206,8 @@ class Inliner:
         f = self.node(n.fn, env)
         args = [self.node(a, env) for a in n.args]
         if not isinstance(f, A.FnVal):
-            self.diag.error(n.fn.span, "this is not a function, so it cannot be called")
-            return A.Const(0.0, span=n.span)
+            self.error(n.fn.span, "this is not a function, so it cannot be called")
+            return A.Const(0.0, span=self.sp(n.span))
         return self.apply(f, args, n.span)
 
     def n_Rep(self, n: A.Rep, env: dict) -> A.Node:
@@ -194,54 +222,54 @@ class Inliner:
             return nb
 
         target = rename(n.target)
-        return A.Rep(target, init, self.node(n.update, inner), span=n.span)
+        return A.Rep(target, init, self.node(n.update, inner), span=self.sp(n.span))
 
     def n_If(self, n: A.If, env: dict) -> A.Node:
-        return A.If(self.node(n.cond, env), self.node(n.then, env), self.node(n.orelse, env), span=n.span)
+        return A.If(self.node(n.cond, env), self.node(n.then, env), self.node(n.orelse, env), span=self.sp(n.span))
 
     def n_Mux(self, n: A.Mux, env: dict) -> A.Node:
-        return A.Mux(self.node(n.cond, env), self.node(n.then, env), self.node(n.orelse, env), span=n.span)
+        return A.Mux(self.node(n.cond, env), self.node(n.then, env), self.node(n.orelse, env), span=self.sp(n.span))
 
     def n_MakeStream(self, n: A.MakeStream, env: dict) -> A.Node:
-        return A.MakeStream(self.node(n.active, env), self.node(n.value, env), span=n.span)
+        return A.MakeStream(self.node(n.active, env), self.node(n.value, env), span=self.sp(n.span))
 
     def n_StreamPart(self, n: A.StreamPart, env: dict) -> A.Node:
-        return A.StreamPart(n.part, self.node(n.stream, env), span=n.span)
+        return A.StreamPart(n.part, self.node(n.stream, env), span=self.sp(n.span))
 
     def n_Loop(self, n: A.Loop, env: dict) -> A.Node:
-        return A.Loop([self.node(s, env) for s in n.stages], span=n.span)
+        return A.Loop([self.node(s, env) for s in n.stages], span=self.sp(n.span))
 
     def n_Nbr(self, n: A.Nbr, env: dict) -> A.Node:
-        return A.Nbr(self.node(n.value, env), span=n.span)
+        return A.Nbr(self.node(n.value, env), span=self.sp(n.span))
 
     def n_NbrSense(self, n: A.NbrSense, env: dict) -> A.Node:
-        return A.NbrSense(n.what, span=n.span)
+        return A.NbrSense(n.what, span=self.sp(n.span))
 
     def n_Hood(self, n: A.Hood, env: dict) -> A.Node:
         body = self.node(n.body, env)
         if n.fn_key is None:
-            return A.Hood(n.kind, body, span=n.span)
+            return A.Hood(n.kind, body, span=self.sp(n.span))
         fk = self.node(n.fn_key, env)
         if not isinstance(fk, A.FnVal):
-            self.diag.error(n.fn_key.span, "the key of a neighbourhood minimum must be a function, like 1st")
-            return A.Hood(n.kind, body, span=n.span)
+            self.error(n.fn_key.span, "the key of a neighbourhood minimum must be a function, like 1st")
+            return A.Hood(n.kind, body, span=self.sp(n.span))
         kb = A.Binding("element", n.span)
-        key = self.apply(fk, [A.Var(kb, span=n.span)], n.fn_key.span)
-        return A.Hood(n.kind, body, key=key, key_binding=kb, span=n.span)
+        key = self.apply(fk, [A.Var(kb, span=self.sp(n.span))], n.fn_key.span)
+        return A.Hood(n.kind, body, key=key, key_binding=kb, span=self.sp(n.span))
 
     def n_Fold(self, n: A.Fold, env: dict) -> A.Node:
         assert n.fn is not None
         f = self.node(n.fn, env)
         if not isinstance(f, A.FnVal):
-            self.diag.error(n.fn.span, "the first argument of fold must be a function, like +")
-            f = A.FnVal("prim", "+", None, span=n.span)
+            self.error(n.fn.span, "the first argument of fold must be a function, like +")
+            f = A.FnVal("prim", "+", None, span=self.sp(n.span))
         init = self.node(n.init, env)
         if isinstance(init, A.FnVal):
-            self.diag.error(n.init.span, "the initial value of fold must be a value, not a function")
-            init = A.Const(0.0, span=n.init.span)
+            self.error(n.init.span, "the initial value of fold must be a value, not a function")
+            init = A.Const(0.0, span=self.sp(n.init.span))
         acc, elt = A.Binding("acc", n.span), A.Binding("elt", n.span)
-        step = self.apply(f, [A.Var(acc, span=n.span), A.Var(elt, span=n.span)], n.span)
-        return A.Fold(init, self.node(n.tup, env), step=step, acc=acc, elt=elt, span=n.span)
+        step = self.apply(f, [A.Var(acc, span=self.sp(n.span)), A.Var(elt, span=self.sp(n.span))], n.span)
+        return A.Fold(init, self.node(n.tup, env), step=step, acc=acc, elt=elt, span=self.sp(n.span))
 
     # ---- calls ----------------------------------------------------------------------------
     def apply(self, f: A.FnVal, args: list[A.Node], span: Span | None) -> A.Node:
@@ -252,13 +280,13 @@ class Inliner:
                 return self._call(f, args, span)
             except CompileError as e:
                 self.diag.add(e)
-                return A.Const(0.0, span=span)
+                return A.Const(0.0, span=self.sp(span))
         return self._call(f, args, span)
 
     def _call(self, f: A.FnVal, args: list[A.Node], span: Span | None) -> A.Node:
         result = self._apply(f, args, span)
         for b, v in reversed(f.lets or []):
-            result = A.Let(b, v, result, span=span)
+            result = A.Let(b, v, result, span=self.sp(span))
         return result
 
     def _apply(self, f: A.FnVal, args: list[A.Node], span: Span | None) -> A.Node:
@@ -268,21 +296,32 @@ class Inliner:
             assert info is not None
             n = len(args)
             if n < info.min_args or (info.max_args is not None and n > info.max_args):
-                self.diag.error(span, f"'{name}' cannot take {n} argument(s)")
-                return A.Const(0.0, span=span)
+                self.error(span, f"'{name}' cannot take {n} argument(s)")
+                return A.Const(0.0, span=self.sp(span))
             for a in args:
                 if isinstance(a, A.FnVal):
-                    self.diag.error(a.span, f"'{name}' takes values, not functions")
-                    return A.Const(0.0, span=span)
-            return A.Prim(name, args, span=span)  # type: ignore[arg-type]
+                    self.error(a.span, f"'{name}' takes values, not functions")
+                    return A.Const(0.0, span=self.sp(span))
+            return A.Prim(name, args, span=self.sp(span))  # type: ignore[arg-type]
         if f.kind == "def":
             d: Def = f.target  # type: ignore[assignment]
+            library, name = d.origin == "library", d.name
+        else:
+            lam: A.Lambda = f.target  # type: ignore[assignment]
+            library, name = lam.span is not None and lam.span.file == LIBRARY, lam.name
+        saved = self.via
+        if not library:
+            self.via = None  # the user's code: a library call in it leads there from here
+        elif self.via is None and span is not None:
+            self.via = (span, name)  # from the user's code into the library
+        try:
+            if f.kind == "lambda":
+                return self.apply_lambda(lam, f.env or {}, args, span, name)
             if d in self.cycles:
                 return self.call_recursive(d, args, span)
-            assert d.lam is not None
-            return self.apply_lambda(d.lam, {}, args, span, d.name)
-        lam: A.Lambda = f.target  # type: ignore[assignment]
-        return self.apply_lambda(lam, f.env or {}, args, span, lam.name)
+            return self.apply_lambda(d.lam, {}, args, span, name)  # type: ignore[arg-type]
+        finally:
+            self.via = saved
 
     def bind_args(self, lam: A.Lambda, closure: dict, args: list[A.Node], span: Span | None,
                   name: str) -> tuple[dict, list[tuple[A.Binding, A.Node]]] | None:
@@ -290,7 +329,7 @@ class Inliner:
         required = sum(1 for p in params if p.default is None)
         if not required <= len(args) <= len(params):
             want = str(len(params)) if required == len(params) else f"{required} to {len(params)}"
-            self.diag.error(span, f"'{name}' takes {want} argument(s), got {len(args)}")
+            self.error(span, f"'{name}' takes {want} argument(s), got {len(args)}")
             return None
         env = dict(closure)
         lets: list[tuple[A.Binding, A.Node]] = []
@@ -308,12 +347,12 @@ class Inliner:
                      name: str) -> A.Node:
         bound = self.bind_args(lam, closure, args, span, name)
         if bound is None:
-            return A.Const(0.0, span=span)
+            return A.Const(0.0, span=self.sp(span))
         env, lets = bound
         if self.depth >= MAX_INLINE_DEPTH:
             chain = " -> ".join(n for n, _ in self.call_stack[-6:])
-            raise CompileError(span, f"calls nest more than {MAX_INLINE_DEPTH} deep while inlining ({chain} ...); "
-                               "is a function recursing through a function value?")
+            raise CompileError(self.sp(span), f"calls nest more than {MAX_INLINE_DEPTH} deep while inlining "
+                               f"({chain} ...); is a function recursing through a function value?")
         self.depth += 1
         self.call_stack.append((name, span))
         try:
@@ -322,21 +361,21 @@ class Inliner:
             self.depth -= 1
             self.call_stack.pop()
         if isinstance(body, A.FnVal):  # a closure: its captured arguments travel with it
-            return A.FnVal(body.kind, body.target, body.env, [*lets, *(body.lets or [])], span=body.span)
+            return A.FnVal(body.kind, body.target, body.env, [*lets, *(body.lets or [])], span=self.sp(body.span))
         for b, v in reversed(lets):
-            body = A.Let(b, v, body, span=span)
+            body = A.Let(b, v, body, span=self.sp(span))
         return body
 
     def call_recursive(self, d: Def, args: list[A.Node], span: Span | None) -> A.Node:
         assert d.lam is not None
         for a in args:
             if isinstance(a, A.FnVal):
-                self.diag.error(a.span, f"'{d.name}' is recursive, so its arguments must be values, not functions")
-                return A.Const(0.0, span=span)
+                self.error(a.span, f"'{d.name}' is recursive, so its arguments must be values, not functions")
+                return A.Const(0.0, span=self.sp(span))
         required = sum(1 for p in d.lam.params if p.default is None)
         if not required <= len(args) <= len(d.lam.params):
-            self.diag.error(span, f"'{d.name}' takes {len(d.lam.params)} argument(s), got {len(args)}")
-            return A.Const(0.0, span=span)
+            self.error(span, f"'{d.name}' takes {len(d.lam.params)} argument(s), got {len(args)}")
+            return A.Const(0.0, span=self.sp(span))
         full = list(args) + [self.node(p.default, {}) for p in d.lam.params[len(args):]]  # type: ignore[arg-type]
         if d.name not in self.functions:
             params = [self.fresh(p.binding) for p in d.lam.params]
@@ -348,15 +387,20 @@ class Inliner:
                         A.NbrSense: type(bad).__name__, A.Loop: "loop"}.get(type(bad), "state")
                 if isinstance(bad, A.NbrSense):
                     what = bad.what
-                self.diag.error(d.span, f"recursion through {what}: {' -> '.join(self.cycles[d])}; only functions "
+                cycle = " -> ".join(_cycle_from(d, self.cycles[d], self.graph))
+                self.error(d.span, f"recursion through {what}: {cycle}; only functions "
                                 "without nbr, rep or neighbourhood operations may recurse",
                                 [(bad.span, f"{what} is here")])
             self.functions[d.name].body = body
-        return A.CallRec(d.name, full, span=span)
+        return A.CallRec(d.name, full, span=self.sp(span))
 
 
 def inline_program(prog: Expanded, diag: Diagnostics) -> Inlined | None:
     """The first-order program; None after errors (every one found is in diag)."""
-    inl = Inliner(diag, prog.defs, _find_cycles(prog.defs))
-    main = inl.node(prog.main, {})
+    inl = Inliner(diag, prog.defs, *_find_cycles(prog.defs))
+    try:
+        main = inl.node(prog.main, {})
+    except CompileError as e:
+        diag.add(e)
+        return None
     return None if diag else Inlined(main, inl.functions)

@@ -51,11 +51,17 @@ class FnGen:
         self.sp = sp  # S depth, from the frame base
         self.env: dict[A.Binding, Loc] = {}
         self.domain: int | None = None  # the domain flag of the branch being lowered
-        self.pos: tuple[str, int, int] | None = None
+        self.pos: tuple[str, int, int] | None = None  # of the node being lowered, for the debug section
+        self.span: Span | None = None  # of the node being lowered, for errors
         self.labels = 0
         self.fn = table().function
 
     # ---- emission -------------------------------------------------------------------------
+    def at(self, n: A.Node) -> None:
+        """Code from here on comes from n (for the debug section and for errors)."""
+        if n.span is not None:
+            self.pos, self.span = (n.span.file, n.span.line, n.span.col), n.span
+
     def emit(self, op: str, *args: int | Label) -> None:
         self.out.append(Ins(op, tuple(args), self.pos))
         o = table().op(op)
@@ -81,22 +87,20 @@ class FnGen:
         elif math.isfinite(x) and x == int(x) and -128 <= x <= 127 and x != 0.0:
             self.emit("INT", int(x))
         else:
-            self.emit("CONST", self.slots.const(x))
+            self.emit("CONST", self.slots.const(x, self.span))
 
     def slide(self, keep: int, drop: int) -> None:
-        if drop == 0:
-            return
-        if keep == 0:
-            self.emit("POP", drop)
-        else:
-            self.emit("SLIDE", keep, drop)
+        while drop > 0:  # a one-byte operand: more than 255 scalars are dropped in steps
+            step = min(drop, 0xFF)
+            self.emit("POP", step) if keep == 0 else self.emit("SLIDE", keep, step)
+            drop -= step
 
     def read(self, loc: Loc, offset: int, width: int, span: Span | None) -> None:
         """Push components [offset, offset+width) of a located value."""
         if loc.kind == "S":
             p = loc.pos + offset
             if p >= MAX_SLOT:
-                raise TooMany(span, "too many local values in one function for the VM (over 256)")
+                raise TooMany(span or self.span, "too many local values in one function for the VM (over 256)")
             self.emit("LOCAL", p) if width == 1 else self.emit("LOCALN", p, width) if width else None
         elif loc.kind == "REP":
             s = loc.pos + offset
@@ -110,9 +114,9 @@ class FnGen:
     # ---- scalar code ----------------------------------------------------------------------
     def gen(self, n: A.Node) -> None:
         """Push n's value. An error is reported and lowering goes on as if the value were pushed."""
-        saved = self.pos
+        saved = self.pos, self.span
         if n.span is not None:
-            self.pos = (n.span.file, n.span.line, n.span.col)
+            self.pos, self.span = (n.span.file, n.span.line, n.span.col), n.span
         start = self.sp
         try:
             getattr(self, "g_" + type(n).__name__)(n)
@@ -122,7 +126,7 @@ class FnGen:
             self.diag.add(e)
             self.sp = start + n.shape.width  # type: ignore[union-attr]
         assert self.sp == start + n.shape.width, (type(n).__name__, self.sp, start, n.shape)  # type: ignore[union-attr]
-        self.pos = saved
+        self.pos, self.span = saved
 
     def g_Const(self, n: A.Const) -> None:
         self.number(n.value)
@@ -379,6 +383,8 @@ class FnGen:
 
     def p_probe(self, n: A.Prim, info: prims.PrimInfo) -> None:
         name, v = n.args
+        if self.slots.probe_ids[name.name] >= MAX_SLOT:  # type: ignore[attr-defined]
+            raise TooMany(n.span, f"the program has more than {MAX_SLOT} probes")
         self.gen(v)
         if v.shape.width:  # type: ignore[union-attr]
             self.emit("PROBE", self.slots.probe_ids[name.name], v.shape.width)  # type: ignore[attr-defined,union-attr]
@@ -502,6 +508,9 @@ class FnGen:
         for a in n.args:
             self.gen(a)
         inst: Instance = n.instance  # type: ignore[assignment]
+        if inst.index >= MAX_SLOT:
+            raise TooMany(n.span, f"the program needs more than {MAX_SLOT} recursive functions (one for each "
+                          "recursive def and shape of its arguments)")
         self.emit("CALL", inst.index)
         self.sp += n.shape.width - sum(a.shape.width for a in n.args)  # type: ignore[union-attr]
 
@@ -518,10 +527,11 @@ class FnGen:
 
 def lower_program(typed: Typed, diag: Diagnostics) -> Lowered | None:
     """The instructions of main and of each recursive function instance; None after errors."""
-    slots = Slots(typed)
     try:
+        slots = Slots(typed)
         main = FnGen(slots, diag)
         main.gen(typed.main)
+        main.at(typed.main)
         main.emit("RET")
         functions = []
         for inst in typed.instances:
@@ -533,6 +543,7 @@ def lower_program(typed: Typed, diag: Diagnostics) -> Lowered | None:
                 pos += s.width
             assert inst.body is not None
             g.gen(inst.body)
+            g.at(inst.body)
             g.slide(inst.shape.width, nargs)  # RET wants exactly the result above the frame base
             g.emit("RET")
             functions.append((g.out, nargs, inst.shape.width))

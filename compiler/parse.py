@@ -5,7 +5,9 @@ reported and read as 0, so that every bad literal of the file is reported."""
 
 from __future__ import annotations
 
+import math
 import re
+import struct
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
@@ -13,6 +15,7 @@ from importlib import resources
 import lark
 
 from .errors import CompileError, Diagnostics, Span
+from .limits import MAX_DEPTH
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,14 @@ def _atom(file: str, tok: lark.Token, diag: Diagnostics) -> Atom:
     text = str(tok)
     span = _tok_span(file, tok)
     if _NUMBER.match(text):
+        try:
+            value = struct.unpack("<f", struct.pack("<f", float(text)))[0]  # rounded to float32, as the VM holds it
+        except OverflowError:
+            value = math.inf
+        if math.isinf(value):
+            diag.error(span, f"number '{text}' is beyond the range of float32, whose largest finite value is "
+                       "about 3.4028235e38 (for infinity write inf)")
+            return Atom(0.0, span, text)
         return Atom(float(text), span, text)
     if _NUMBERISH.match(text):
         diag.error(span, f"bad number '{text}'")
@@ -96,30 +107,53 @@ def _convert(file: str, node: lark.Tree | lark.Token, diag: Diagnostics) -> SExp
 
 
 _BREAK = " \t\r\n\f()'"  # what ends an atom
+_ALLOWED_CONTROL = "\t\n\r\f"  # the control characters the grammar reads as white space
 
 
-def _unbalanced(text: str, file: str) -> CompileError | None:
-    """A clearer message than the parser's for the commonest mistake: unbalanced parentheses."""
+def _control(ch: str) -> str | None:
+    """What to call a control character that has no place outside a comment, if ch is one."""
+    if ch == "\0":
+        return "NUL byte in source (is the file UTF-16 or binary?)"
+    if (ch < " " or "\x7f" <= ch <= "\x9f") and ch not in _ALLOWED_CONTROL:
+        return f"control character U+{ord(ch):04X} in source"
+    return None
+
+
+def _scan(text: str, file: str) -> CompileError | None:
+    """What the grammar would report less clearly, found in one pass over the text, with no
+    recursion: unbalanced parentheses, nesting deeper than MAX_DEPTH (so that no later pass
+    meets it), an unterminated block comment, a control character outside a comment."""
     stack: list[tuple[int, int]] = []
     line, col = 1, 1
     i = 0
+
+    def at(ln: int, c: int, message: str) -> CompileError:
+        return CompileError(Span(file, ln, c, ln, c + 1), message)
+
     while i < len(text):
         ch = text[i]
         if ch == ";":
             while i < len(text) and text[i] != "\n":
                 i += 1
             continue
-        end = text.find("|#", i + 2) if text.startswith("#|", i) and (i == 0 or text[i - 1] in _BREAK) else -1
-        if end != -1:  # a block comment, as the grammar reads it (at a token's start)
+        if text.startswith("#|", i) and (i == 0 or text[i - 1] in _BREAK):  # as the grammar reads it
+            end = text.find("|#", i + 2)
+            if end == -1:
+                return at(line, col, "unterminated block comment: no '|#' closes this '#|'")
             skipped, i = text[i:end + 2], end + 2
             line, col = (line + skipped.count("\n"), len(skipped) - skipped.rfind("\n")) if "\n" in skipped \
                 else (line, col + len(skipped))
             continue
+        bad = _control(ch)
+        if bad:
+            return at(line, col, bad)
         if ch == "(":
             stack.append((line, col))
+            if len(stack) > MAX_DEPTH:
+                return at(line, col, f"expressions nest more than {MAX_DEPTH} levels deep here (the compiler's limit)")
         elif ch == ")":
             if not stack:
-                return CompileError(Span(file, line, col, line, col + 1), "unexpected ')' with no '(' to close")
+                return at(line, col, "unexpected ')' with no '(' to close")
             stack.pop()
         if ch == "\n":
             line, col = line + 1, 1
@@ -127,14 +161,13 @@ def _unbalanced(text: str, file: str) -> CompileError | None:
             col += 1
         i += 1
     if stack:
-        ln, c = stack[-1]
-        return CompileError(Span(file, ln, c, ln, c + 1), "'(' is never closed")
+        return at(*stack[-1], "'(' is never closed")
     return None
 
 
 def parse(text: str, file: str, diag: Diagnostics) -> list[SExpr]:
     """The file's top-level forms; errors go to diag."""
-    err = _unbalanced(text, file)
+    err = _scan(text, file)
     if err:
         diag.add(err)
         return []

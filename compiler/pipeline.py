@@ -5,19 +5,24 @@ any, as CompileErrors."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .bytecode import Bytecode
-from .emit import MAX_DEPTH_DEFAULT, emit_program
-from .errors import CompileError, CompileErrors, Diagnostics
+from .emit import MAX_CALL_DEPTH, MAX_DEPTH_DEFAULT, emit_program
+from .errors import LIBRARY, CompileError, CompileErrors, Diagnostics, Span
 from .expand import expand_program
 from .expand import library as expand_library
 from .infer import infer_program
 from .inline import inline_program
+from .limits import FRAMES_PER_LEVEL, MAX_DEPTH
 from .lower import lower_program
 from .parse import parse
 from .simplify import simplify
+from .walk import check_depth
 
 
 @dataclass(frozen=True)
@@ -30,23 +35,54 @@ class Compiled:
         return (self.bytecode.stripped() if strip else self.bytecode).to_bytes()
 
 
+@contextmanager
+def recursion_room() -> Iterator[None]:
+    """Python's recursion limit raised, while the passes run, to what a tree of limits.MAX_DEPTH
+    needs (and put back after): the passes recurse, and every tree they meet is checked first."""
+    old = sys.getrecursionlimit()
+    here, frame = 0, sys._getframe()
+    while frame is not None:
+        here, frame = here + 1, frame.f_back
+    sys.setrecursionlimit(max(old, here + MAX_DEPTH * FRAMES_PER_LEVEL + 200))
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(old)
+
+
 def compile_source(text: str, file: str = "<string>", *, max_depth: int = MAX_DEPTH_DEFAULT) -> Compiled:
     """Compile Protoswarm source. Raises CompileErrors (every error found, with positions)."""
-    sources = {file: text, "<library>": expand_library()[1]}
+    if not (isinstance(max_depth, int) and 0 <= max_depth <= MAX_CALL_DEPTH):
+        raise ValueError(f"max_depth must be an integer from 0 to {MAX_CALL_DEPTH}, not {max_depth!r}")
+    text = text.removeprefix("\ufeff")  # a byte order mark is no part of the program
+    with recursion_room():
+        return _compile(text, file, max_depth)
+
+
+def _compile(text: str, file: str, max_depth: int) -> Compiled:
+    sources = {file: text, LIBRARY: expand_library()[1]}
     diag = Diagnostics()
 
     def checked(result):
         if diag or result is None:
-            raise CompileErrors(diag.errors, sources)
+            somewhere = Span(file, 1, 1, 1, 2)  # an error about the whole program is the file's
+            raise CompileErrors([e if e.span else replace(e, span=somewhere) for e in diag.errors], sources)
         return result
+
+    def shallow(roots: list) -> None:  # what the next pass recurses on is never too deep for it
+        checked(check_depth(roots, diag) or None)
 
     forms = checked(parse(text, file, diag))
     expanded = checked(expand_program(forms, diag, file))
+    shallow([expanded.main, *(d.lam for d in expanded.defs.values() if d.origin == "user")])
     inlined = checked(inline_program(expanded, diag))
+    shallow([inlined.main, *(f.body for f in inlined.functions.values())])
     typed = checked(infer_program(inlined, diag))
+    shallow([typed.main, *(inst.body for inst in typed.instances)])
     typed.main = simplify(typed.main)
     for inst in typed.instances:
         inst.body = simplify(inst.body)  # type: ignore[arg-type]
+    shallow([typed.main, *(inst.body for inst in typed.instances)])
     lowered = checked(lower_program(typed, diag))
     return Compiled(checked(emit_program(lowered, file, diag, max_depth)), text, file)
 

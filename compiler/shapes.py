@@ -83,6 +83,19 @@ def describe(s: Shape) -> str:
     return {NUM: "a number", SYM: "a symbol"}.get(s, f"a {s}")
 
 
+def shape_depth(s: Shape) -> int:
+    """How many tuples deep s nests (a number: 0), without recursion."""
+    deepest, todo = 0, [(s, 0)]
+    while todo:
+        x, d = todo.pop()
+        if isinstance(x, StreamShape):
+            todo.append((x.value, d))
+        elif isinstance(x, TupShape):
+            deepest = max(deepest, d + 1)
+            todo.extend((i, d + 1) for i in x.items)
+    return deepest
+
+
 def to_json(s: Shape) -> object:
     if s == NUM:
         return "num"

@@ -70,6 +70,8 @@ def _rewrite(n: A.Node, subst: dict[A.Binding, A.Node], counts: dict[A.Binding, 
         if counts.get(n.binding, 0) == 1 and pure(value) and not isinstance(value, A.Var):
             subst[n.binding] = value
             return _rewrite(n.body, subst, counts)
+        n.body = _rewrite(n.body, subst, counts)  # the value once only: twice would be exponential in nested lets
+        return n
     replace_children(n, lambda c: _rewrite(c, subst, counts))
     return _fold(n)
 

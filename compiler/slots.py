@@ -39,14 +39,16 @@ def f32(x: float) -> float:
     return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
-def _count_domains(n: A.Node, memo: dict[int, bool]) -> int:
-    """Domain flags: one per branch of an if (or stage of a loop) that holds a neighbourhood operation."""
-    own = 0
+def _domain_branches(n: A.Node, memo: dict[int, bool], out: list[A.Node]) -> list[A.Node]:
+    """The branches that own a domain flag: each branch of an if (or stage of a loop) that holds a
+    neighbourhood operation, in the order lowering meets them."""
     if isinstance(n, A.If):
-        own = int(contains_hood(n.then, memo)) + int(contains_hood(n.orelse, memo))
+        out += [b for b in (n.then, n.orelse) if contains_hood(b, memo)]
     elif isinstance(n, A.Loop):
-        own = sum(int(contains_hood(s, memo)) for s in n.stages)
-    return own + sum(_count_domains(c, memo) for c in children(n))
+        out += [s for s in n.stages if contains_hood(s, memo)]
+    for c in children(n):
+        _domain_branches(c, memo, out)
+    return out
 
 
 class Slots:
@@ -54,9 +56,14 @@ class Slots:
 
     def __init__(self, typed: Typed):
         self.consts: list[float] = []
+        self.const_ids: dict[bytes, int] = {}  # by the float32's bits
         self.nstate = 0
         self.hood_memo: dict[int, bool] = {}
-        self.ndomain = _count_domains(typed.main, self.hood_memo)
+        branches = _domain_branches(typed.main, self.hood_memo, [])
+        if len(branches) > MAX_SLOT:  # the flags are export slots, sent every round
+            raise TooMany(branches[MAX_SLOT].span, f"more than {MAX_SLOT} branches of if or loop hold a neighbourhood "
+                          "operation; each needs a domain flag, an export slot of its own")
+        self.ndomain = len(branches)
         self.next_domain = 0
         self.nexport = self.ndomain
         self.probe_ids = {name: i for i, (name, _) in enumerate(typed.probes)}
@@ -64,15 +71,15 @@ class Slots:
         self.hood_uid = 0
         self.mirrors: list[tuple[int, int]] = []
 
-    def const(self, x: float) -> int:
+    def const(self, x: float, span: Span | None) -> int:
         bits = struct.pack("<f", x)
-        for i, c in enumerate(self.consts):
-            if struct.pack("<f", c) == bits:
-                return i
-        if len(self.consts) >= MAX_SLOT:
-            raise TooMany(None, f"the program needs more than {MAX_SLOT} distinct constants")
-        self.consts.append(f32(x))
-        return len(self.consts) - 1
+        if bits not in self.const_ids:
+            if len(self.consts) >= MAX_SLOT:
+                raise TooMany(span, f"the program needs more than {MAX_SLOT} distinct constants (numbers other "
+                              "than small integers, and symbols beyond the first 128)")
+            self.const_ids[bits] = len(self.consts)
+            self.consts.append(f32(x))
+        return self.const_ids[bits]
 
     def alloc(self, what: str, width: int, span: Span | None) -> int:
         """`width` consecutive "state" or "export" slots; the first one's number."""

@@ -1,6 +1,7 @@
 """Walks over the core AST that several passes share (no pass of its own): a node's
-sub-expressions, whether a tree is pure or holds a neighbourhood operation, and the copy of a
-first-order tree with fresh variables that unrolling `fold` needs.
+sub-expressions, whether a tree is pure or holds a neighbourhood operation, its depth (checked
+against limits.MAX_DEPTH), and the copy of a first-order tree with fresh variables that unrolling
+`fold` needs.
 
 Function values (FnVal) are data, not sub-expressions: nothing here walks into them.
 """
@@ -12,6 +13,8 @@ from dataclasses import replace
 
 from . import ast as A
 from . import prims
+from .errors import Diagnostics
+from .limits import MAX_DEPTH, TOO_DEEP
 
 _NOT_CHILDREN = ("span", "shape", "instance")
 # the fields of a node that bind variables (in the node's other fields)
@@ -45,20 +48,47 @@ def replace_children(n: A.Node, f: Callable[[A.Node], A.Node]) -> None:
 
 def pure(n: A.Node) -> bool:
     """No effects and no state: safe to skip or to compute in another order."""
-    if isinstance(n, (A.Rep, A.Hood, A.Nbr, A.Loop, A.CallRec, A.If)):
-        return False
-    if isinstance(n, A.Prim) and prims.info(n.name).kind in _EFFECTS:  # type: ignore[union-attr]
-        return False
-    return all(pure(c) for c in children(n))
+    todo = [n]
+    while todo:  # no recursion: a substituted value can be deeper than the tree it came from
+        m = todo.pop()
+        if isinstance(m, (A.Rep, A.Hood, A.Nbr, A.Loop, A.CallRec, A.If)):
+            return False
+        if isinstance(m, A.Prim) and prims.info(m.name).kind in _EFFECTS:  # type: ignore[union-attr]
+            return False
+        todo.extend(children(m))
+    return True
 
 
 def contains_hood(n: A.Node, memo: dict[int, bool]) -> bool:
     """Whether n holds a neighbourhood operation; `memo` (by node id) keeps repeated asks linear."""
-    if id(n) in memo:
-        return memo[id(n)]
-    r = isinstance(n, A.Hood) or any(contains_hood(c, memo) for c in children(n))
-    memo[id(n)] = r
-    return r
+    todo: list[tuple[A.Node, bool]] = [(n, False)]
+    while todo:  # post-order without recursion: a node is decided once its children are
+        m, expanded = todo.pop()
+        if id(m) in memo:
+            continue
+        kids = children(m)
+        if expanded or isinstance(m, A.Hood) or not kids:
+            memo[id(m)] = isinstance(m, A.Hood) or any(memo[id(c)] for c in kids)
+            continue
+        todo.append((m, True))
+        todo.extend((c, False) for c in kids if id(c) not in memo)
+    return memo[id(n)]
+
+
+def check_depth(roots: list[A.Node], diag: Diagnostics) -> bool:
+    """Whether no tree of `roots` is deeper than MAX_DEPTH (limits.py), measured without recursion,
+    so that the passes after this one, which recurse, stay within their room. The first node
+    found deeper is reported."""
+    todo = [(r, 1) for r in roots]
+    while todo:
+        n, depth = todo.pop()
+        if depth > MAX_DEPTH:
+            diag.error(n.span, TOO_DEEP)
+            return False
+        todo.extend((c, depth + 1) for c in children(n))
+        if isinstance(n, A.Lambda):  # before inlining: parameter defaults are expressions too
+            todo.extend((p.default, depth + 1) for p in n.params if p.default is not None)
+    return True
 
 
 def instantiate(n: A.Node, values: dict[A.Binding, A.Node]) -> A.Node:

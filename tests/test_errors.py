@@ -130,9 +130,17 @@ def test_parentheses_in_comments_are_not_counted(tmp_path: Path) -> None:
 
 
 def test_what_the_vm_cannot_encode_is_an_error_not_a_traceback(tmp_path: Path) -> None:
-    r = compile_text(tmp_path, "(all (tup" + " (id)" * 300 + ") 1)")  # drops 300 scalars: a one-byte operand
+    r = compile_text(tmp_path, "(let ((x (id))) (tup" + " (id)" * 300 + "))")  # keeps 300 scalars over x: one byte
     assert_clean_failure(r)
-    assert "prog.proto:1:1: error: the VM cannot encode this: SLIDE 1 300" in r.stderr
+    assert "prog.proto:1:1: error: the VM cannot encode this: SLIDE 300 1" in r.stderr
+
+
+def test_more_than_255_scalars_are_dropped_in_steps() -> None:
+    """SLIDE and POP drop at most 255 scalars; 300 take two instructions, not an error."""
+    prog = protoswarm.compile("(all (tup" + " (id)" * 300 + ") 7)")
+    swarm = protoswarm.Swarm(prog, [(0.0, 0.0), (1.0, 0.0)], comm_range=1.5)
+    swarm.run(1)
+    assert [swarm.value(i) for i in range(2)] == [7.0, 7.0]
 
 
 def test_empty_file(tmp_path: Path) -> None:
