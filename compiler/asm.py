@@ -88,6 +88,47 @@ MAX_OPEN_JUMPS = 64  # PS_VERIFY_MAX_PENDING in vm/ps_config.h: the verifier's t
 MAX_DEPTH = 0xFFFF  # a max_stack (main's in the header, a function's in its u16 entry) and max_fstack
 
 
+def read_listing(text: str) -> list[Ins | Label]:
+    """The instructions of a listing (disasm.listing: `pc  NAME operands ; file:line:col` lines;
+    lines starting with `;` are comments) as assemble() takes them: each jump target `@pc` a
+    label placed before the instruction at that pc. Assembling them gives the code back."""
+    t = table()
+    spelled = {"f": {f.spelling: f.fid for f in t.functions}, "k": {h.spelling: h.kind for h in t.hoods}}
+    code: list[tuple[int, Ins]] = []
+    labels: dict[int, Label] = {}
+    for line in text.splitlines():
+        words = line.split(";", 1)[0].split()
+        if not words:
+            continue
+        if len(words) < 2 or not words[0].isdigit():
+            raise AsmError(f"not an instruction line: {line!r}")
+        pc, name, operands = int(words[0]), words[1], words[2:]
+        try:
+            op = t.op(name)
+        except KeyError:
+            raise AsmError(f"unknown instruction {name!r} at pc {pc}") from None
+        if len(operands) != len(op.operands):
+            raise AsmError(f"{name} takes {len(op.operands)} operands, got {len(operands)}, at pc {pc}")
+        args: list[int | Label] = []
+        for kind, word in zip(op.operands, operands):
+            if kind == "j":
+                target = int(word.removeprefix("@"))
+                args.append(labels.setdefault(target, Label(f"@{target}", target)))
+            elif kind in spelled and word in spelled[kind]:
+                args.append(spelled[kind][word])
+            else:
+                args.append(int(word))
+        code.append((pc, Ins(name, tuple(args))))
+    items: list[Ins | Label] = []
+    for pc, ins in code:
+        if pc in labels:
+            items.append(labels.pop(pc))
+        items.append(ins)
+    if labels:
+        raise AsmError(f"a jump to @{min(labels)}, which starts no instruction")
+    return items
+
+
 def stack_depths(items: list[Ins | Label], start: int = 0,
                  calls: dict[int, tuple[int, int]] | None = None) -> tuple[int, int]:
     """The maximum S and F depth of code with forward jumps (as the verifier sees it).

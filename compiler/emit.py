@@ -5,11 +5,10 @@ from __future__ import annotations
 from .asm import AsmError, Ins, assemble, stack_depths
 from .bytecode import MAX_OUTPUT_NESTING, Bytecode, Debug, FunctionEntry
 from .errors import Diagnostics, Span
+from .limits import MAX_DEPTH_DEFAULT
 from .lower import Lowered
 from .shapes import shape_depth, to_json
 
-MAX_DEPTH_DEFAULT = 16
-MAX_CALL_DEPTH = 0xFFFF  # the header's max_depth, as the VM's loader takes it
 MAX_CODE = 0xFFFF  # bytes of code: a function's offset and a jump are 16 bits
 
 

@@ -32,8 +32,8 @@ class CompileError(Exception):
         return f"{where}error: {self.message}"
 
 
-class TooDeep(CompileError):
-    """A tree nests deeper than limits.MAX_DEPTH: the pass that meets it stops there."""
+class OverLimit(CompileError):
+    """A tree beyond a limit of limits.py (too deep, too large): the pass that meets it stops there."""
 
 
 class CompileErrors(Exception):

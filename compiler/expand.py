@@ -77,7 +77,7 @@ class _Expander:
         n = len(form.items) - 1
         if n < lo or (hi is not None and n > hi):
             want = f"{lo}" if lo == hi else (f"at least {lo}" if hi is None else f"{lo} to {hi}")
-            plural = "" if (lo == hi == 1) else "s"
+            plural = "" if (lo if hi is None else hi) == 1 else "s"  # at least 1 argument, 0 to 1 argument
             self.diag.error(form.span, f"'{what}' takes {want} argument{plural}, got {n}")
             return False
         return True
@@ -179,6 +179,8 @@ class _Expander:
             return A.Prim(name, [], span=span)
         if prims.info(name) is not None:
             return A.PrimRef(name, span=span)
+        if name in prims.SPECIAL_FORMS:
+            return self.fail(span, f"'{name}' is a special form, not a value: write ({name} ...)")
         return self.fail(span, f"unknown name '{name}'{self.suggest(name, scope)}")
 
     def call_def(self, sx: SList, d: Def, scope: _Scope) -> A.Node:
@@ -228,13 +230,13 @@ class _Expander:
         if binds is None:
             return A.Const(0.0, span=sx.span)
         bs = []
+        inner = _Scope(scope)  # one scope, each name entered after its value: a chain would make lookups O(n)
         for n, e, sp in binds:
-            v = self.expr(e, scope)
-            scope = _Scope(scope)
+            v = self.expr(e, inner)
             b = A.Binding(n, sp)
-            scope.vars[n] = b
+            inner.vars[n] = b
             bs.append((b, v))
-        node = self.body(sx.items[2:], scope, sx.span)
+        node = self.body(sx.items[2:], inner, sx.span)
         for b, v in reversed(bs):
             node = A.Let(b, v, node, span=sx.span)
         return node

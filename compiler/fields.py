@@ -48,7 +48,10 @@ def lower_hood(gen: FnGen, n: A.Hood) -> None:
         if n.key is not None:
             gen.env[n.key_binding] = Loc("F", 0, w, hood=sec.uid)  # type: ignore[index]
             sec.fgen(n.key)
-            fold = Ins("FOLDKEY", (kind, n.key.shape.width, w), gen.pos)  # type: ignore[union-attr]
+            kw = n.key.shape.width  # type: ignore[union-attr]
+            if kw == 0:  # every key the empty tuple: all tie, as a key of zeros does
+                sec.zero()
+            fold = Ins("FOLDKEY", (kind, max(kw, 1), w), gen.pos)
         elif w == 1:
             fold = Ins("FOLD", (kind,), gen.pos)
         else:
@@ -57,9 +60,10 @@ def lower_hood(gen: FnGen, n: A.Hood) -> None:
         hoisted_code, gen.out = gen.out, outer
     hoisted = gen.sp - sp0
     gen.out.extend(hoisted_code)
-    gen.out.append(Ins("FBEGIN", (), gen.pos) if gen.domain is None else Ins("FBEGINIF", (gen.domain,), gen.pos))
-    gen.out.extend(sec.code)
-    gen.out.append(fold)
+    if w:  # the fold of empty tuples is the empty tuple: no section (the VM refuses folds of width 0)
+        gen.out.append(Ins("FBEGIN", (), gen.pos) if gen.domain is None else Ins("FBEGINIF", (gen.domain,), gen.pos))
+        gen.out.extend(sec.code)
+        gen.out.append(fold)
     gen.sp += w
     gen.slide(w, hoisted)
 

@@ -12,9 +12,9 @@ from dataclasses import dataclass, field, replace
 
 from . import ast as A
 from . import prims
-from .errors import CompileError, Diagnostics, Span, TooDeep
+from .errors import CompileError, Diagnostics, OverLimit, Span
 from .inline import Inlined
-from .limits import MAX_DEPTH, TOO_DEEP
+from .limits import MAX_DEPTH, MAX_NODES, MAX_VALUE, TOO_DEEP, TOO_LARGE
 from .opcodes import table
 from .shapes import NUM, SYM, Shape, StreamShape, TupShape, describe, tup
 from .walk import instantiate
@@ -108,8 +108,9 @@ class Infer:
         self.env: dict[A.Binding, Shape] = {}
         self.unknown_below: list[bool] = []  # per node being typed: did a part of it get UNKNOWN?
         self.instances: dict[tuple[str, tuple[Shape, ...]], Instance] = {}
-        self.symbols: list[str] = []
+        self.symbols: dict[str, None] = {}  # in order of first use (a dict: a list's `in` was quadratic)
         self.probes: dict[str, Shape] = {}
+        self.made = 0  # nodes typed so far
 
     def err(self, span: Span | None, msg: str) -> None:
         raise CompileError(span, msg)
@@ -125,16 +126,22 @@ class Infer:
             for p, s in zip(fn.params, inst.param_shapes):
                 self.env[p] = s
             inst.body = self.vnode(fn.body, _Ctx(fn=inst.name))
-        return Typed(main, sorted(self.instances.values(), key=lambda i: i.index), self.symbols,
+        return Typed(main, sorted(self.instances.values(), key=lambda i: i.index), list(self.symbols),
                      list(self.probes.items()))
 
     def node(self, n: A.Node, ctx: _Ctx) -> A.Node:
         if len(self.unknown_below) >= MAX_DEPTH:  # an unrolled fold, or recursive functions typed one in another
-            raise TooDeep(n.span, TOO_DEEP)
+            raise OverLimit(n.span, TOO_DEEP)
+        self.made += 1
+        if self.made > MAX_NODES:  # folds unrolled in folds
+            raise OverLimit(n.span, TOO_LARGE)
         self.unknown_below.append(False)
         try:
             typed = getattr(self, "t_" + type(n).__name__)(n, ctx)
-        except TooDeep:
+            if isinstance(typed.shape, (TupShape, StreamShape)) and typed.shape.size > MAX_VALUE:
+                self.err(n.span, f"this value is too large for the VM: its shape has {typed.shape.size} parts "
+                         f"(numbers, symbols and tuples), more than the {MAX_VALUE} its stack could hold")
+        except OverLimit:
             raise
         except CompileError as e:
             if not self.unknown_below[-1]:
@@ -167,8 +174,7 @@ class Infer:
         return replace(n, shape=NUM)
 
     def t_SymConst(self, n: A.SymConst, ctx: _Ctx) -> A.Node:
-        if n.name not in self.symbols:
-            self.symbols.append(n.name)
+        self.symbols.setdefault(n.name, None)
         return replace(n, shape=SYM)
 
     def t_Var(self, n: A.Var, ctx: _Ctx) -> A.Node:
@@ -187,6 +193,8 @@ class Infer:
             self.err(v.span, "internal: function value reached the shape pass")
         self.env[n.binding] = v.shape
         body = self.node(n.body, ctx)
+        if isinstance(body, A.FnVal):  # a let whose value is a function that nothing calls
+            self.value(body)
         return A.Let(n.binding, v, body, span=n.span, shape=body.shape)
 
     # ---- primitives -----------------------------------------------------------------------

@@ -10,9 +10,9 @@ from dataclasses import dataclass, replace
 
 from . import ast as A
 from . import prims
-from .errors import LIBRARY, CompileError, Diagnostics, Span, TooDeep
+from .errors import LIBRARY, CompileError, Diagnostics, OverLimit, Span
 from .expand import Def, Expanded
-from .limits import MAX_DEPTH, TOO_DEEP
+from .limits import MAX_DEPTH, MAX_NODES, TOO_DEEP, TOO_LARGE
 from .walk import children
 
 MAX_INLINE_DEPTH = 64
@@ -137,6 +137,7 @@ class Inliner:
         self.depth = 0
         self.call_stack: list[tuple[str, Span | None]] = []
         self.level = 0  # how deep the walk is: the depth of the tree it builds
+        self.made = 0  # nodes made so far
         self.via: tuple[Span, str] | None = None  # in library code: the user's call that led there
 
     def fresh(self, b: A.Binding) -> A.Binding:
@@ -156,9 +157,12 @@ class Inliner:
     def node(self, n: A.Node, env: dict) -> A.Node:
         m = getattr(self, "n_" + type(n).__name__)
         self.level += 1
+        self.made += 1
         try:
             if self.level > MAX_DEPTH:  # inlined bodies nest inside their calls: the tree outgrows its source
-                raise TooDeep(self.sp(n.span), TOO_DEEP)
+                raise OverLimit(self.sp(n.span), TOO_DEEP)
+            if self.made > MAX_NODES:  # a body inlined at two calls, each of which does the same, ...
+                raise OverLimit(self.sp(n.span), TOO_LARGE)
             return m(n, env)
         finally:
             self.level -= 1
@@ -278,6 +282,8 @@ class Inliner:
         if self.depth == 0:
             try:
                 return self._call(f, args, span)
+            except OverLimit:
+                raise
             except CompileError as e:
                 self.diag.add(e)
                 return A.Const(0.0, span=self.sp(span))
@@ -309,6 +315,12 @@ class Inliner:
         else:
             lam: A.Lambda = f.target  # type: ignore[assignment]
             library, name = lam.span is not None and lam.span.file == LIBRARY, lam.name
+        params = (lam if f.kind == "lambda" else d.lam).params  # type: ignore[union-attr]
+        required = sum(1 for p in params if p.default is None)
+        if not required <= len(args) <= len(params):  # the caller's mistake: reported in the caller's code
+            want = str(len(params)) if required == len(params) else f"{required} to {len(params)}"
+            self.error(span, f"'{name}' takes {want} argument(s), got {len(args)}")
+            return A.Const(0.0, span=self.sp(span))
         saved = self.via
         if not library:
             self.via = None  # the user's code: a library call in it leads there from here
@@ -323,14 +335,11 @@ class Inliner:
         finally:
             self.via = saved
 
-    def bind_args(self, lam: A.Lambda, closure: dict, args: list[A.Node], span: Span | None,
-                  name: str) -> tuple[dict, list[tuple[A.Binding, A.Node]]] | None:
+    def bind_args(self, lam: A.Lambda, closure: dict,
+                  args: list[A.Node]) -> tuple[dict, list[tuple[A.Binding, A.Node]]]:
+        """The environment of lam's body (function values bound directly) and the lets of the
+        other arguments, defaults filled in; the count of args is checked already."""
         params = lam.params
-        required = sum(1 for p in params if p.default is None)
-        if not required <= len(args) <= len(params):
-            want = str(len(params)) if required == len(params) else f"{required} to {len(params)}"
-            self.error(span, f"'{name}' takes {want} argument(s), got {len(args)}")
-            return None
         env = dict(closure)
         lets: list[tuple[A.Binding, A.Node]] = []
         for i, p in enumerate(params):
@@ -345,10 +354,7 @@ class Inliner:
 
     def apply_lambda(self, lam: A.Lambda, closure: dict, args: list[A.Node], span: Span | None,
                      name: str) -> A.Node:
-        bound = self.bind_args(lam, closure, args, span, name)
-        if bound is None:
-            return A.Const(0.0, span=self.sp(span))
-        env, lets = bound
+        env, lets = self.bind_args(lam, closure, args)
         if self.depth >= MAX_INLINE_DEPTH:
             chain = " -> ".join(n for n, _ in self.call_stack[-6:])
             raise CompileError(self.sp(span), f"calls nest more than {MAX_INLINE_DEPTH} deep while inlining "
@@ -372,10 +378,6 @@ class Inliner:
             if isinstance(a, A.FnVal):
                 self.error(a.span, f"'{d.name}' is recursive, so its arguments must be values, not functions")
                 return A.Const(0.0, span=self.sp(span))
-        required = sum(1 for p in d.lam.params if p.default is None)
-        if not required <= len(args) <= len(d.lam.params):
-            self.error(span, f"'{d.name}' takes {len(d.lam.params)} argument(s), got {len(args)}")
-            return A.Const(0.0, span=self.sp(span))
         full = list(args) + [self.node(p.default, {}) for p in d.lam.params[len(args):]]  # type: ignore[arg-type]
         if d.name not in self.functions:
             params = [self.fresh(p.binding) for p in d.lam.params]

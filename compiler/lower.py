@@ -406,8 +406,9 @@ class FnGen:
 
     def g_Rep(self, n: A.Rep) -> None:
         w = n.shape.width  # type: ignore[union-attr]
-        if w == 0:
+        if w == 0:  # nothing to keep: the update sees the empty value
             self.gen(n.init)
+            self.bind_target(n.target, n.shape, 0)
             self.gen(n.update)
             return
         slot = self.slots.alloc("state", w, n.span)

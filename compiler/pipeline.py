@@ -12,13 +12,13 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .bytecode import Bytecode
-from .emit import MAX_CALL_DEPTH, MAX_DEPTH_DEFAULT, emit_program
+from .emit import emit_program
 from .errors import LIBRARY, CompileError, CompileErrors, Diagnostics, Span
 from .expand import expand_program
 from .expand import library as expand_library
 from .infer import infer_program
 from .inline import inline_program
-from .limits import FRAMES_PER_LEVEL, MAX_DEPTH
+from .limits import FRAMES_PER_LEVEL, MAX_CALL_DEPTH, MAX_DEPTH, MAX_DEPTH_DEFAULT
 from .lower import lower_program
 from .parse import parse
 from .simplify import simplify
@@ -87,10 +87,23 @@ def _compile(text: str, file: str, max_depth: int) -> Compiled:
     return Compiled(checked(emit_program(lowered, file, diag, max_depth)), text, file)
 
 
+def decode_source(data: bytes, file: str) -> str:
+    """Source bytes as text: UTF-8 (a byte order mark is skipped later). Anything else is a
+    CompileErrors at the first byte that is not UTF-8."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        col = len(data[data.rfind(b"\n", 0, e.start) + 1:e.start].decode("utf-8", "replace")) + 1
+        err = CompileError(Span(file, line, col, line, col + 1), f"the file is not UTF-8 text: byte "
+                           f"0x{data[e.start]:02x} cannot start or continue a character here")
+        raise CompileErrors([err], {}) from None
+
+
 def compile_file(path: str | Path, **kw) -> Compiled:
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise CompileErrors([CompileError(None, f"cannot read {p}: {e}")], {}) from None
-    return compile_source(text, str(path), **kw)
+        data = p.read_bytes()
+    except OSError as e:
+        raise CompileErrors([CompileError(None, f"cannot read {p}: {e.strerror}")], {}) from None
+    return compile_source(decode_source(data, str(path)), str(path), **kw)

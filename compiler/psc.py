@@ -9,15 +9,21 @@ compile errors are listed as a C compiler lists them (`file:line:col: error: ...
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
+import tempfile
 from pathlib import Path
+from typing import BinaryIO
 
 from ..errors import Parser, PscError, handled
 from ..firmware.build import TARGETS as FIRMWARE_TARGETS
 from ..native import Program
-from . import compile_source
+from . import CompileErrors, compile_source
 from .bytecode import Bytecode, BytecodeError
 from .disasm import listing
+from .limits import MAX_CALL_DEPTH, MAX_DEPTH_DEFAULT
+from .pipeline import decode_source
 
 NBR_CAPACITY_REPORTED = 16  # the neighbour count RAM figures are given for
 
@@ -30,11 +36,14 @@ def _ram(data: bytes, capacity: int) -> tuple[int, int]:
 
 def _read_source(path: Path) -> str:
     try:
-        return path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except OSError as e:
         raise PscError(f"cannot read {path}: {e.strerror}") from None
-    except UnicodeDecodeError:
-        raise PscError(f"cannot read {path}: it is not UTF-8 text") from None
+    try:
+        return decode_source(data, str(path))
+    except CompileErrors as e:
+        raise PscError(f"cannot read {path}: {e.errors[0].message} (line {e.errors[0].span.line}, "  # type: ignore[union-attr]
+                       f"column {e.errors[0].span.col})") from None  # type: ignore[union-attr]
 
 
 def _verified(path: Path, data: bytes) -> None:
@@ -45,19 +54,49 @@ def _verified(path: Path, data: bytes) -> None:
         raise PscError(f"{path}: {e}") from None
 
 
-def cmd_compile(args: argparse.Namespace) -> int:
-    src = Path(args.source)
-    compiled = compile_source(_read_source(src), str(src), max_depth=args.max_depth)
-    data = compiled.to_bytes(strip=args.strip)
-    out = Path(args.output) if args.output else src.with_suffix(".psb")
+def _open_output(out: Path) -> tuple[BinaryIO, Path]:
+    """A temporary file beside `out`, opened before the work, so an output that cannot be written
+    is reported first and nothing but a whole file ever appears under its name."""
     try:
-        out.write_bytes(data)
+        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
     except OSError as e:
         raise PscError(f"cannot write {out}: {e.strerror}") from None
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o666 & ~umask)  # as open() would have made it, not mkstemp's 0600
+    return os.fdopen(fd, "wb"), Path(tmp)
+
+
+def cmd_compile(args: argparse.Namespace) -> int:
+    if not 0 <= args.max_depth <= MAX_CALL_DEPTH:
+        raise PscError(f"--max-depth must be an integer from 0 to {MAX_CALL_DEPTH}, not {args.max_depth}")
+    src = Path(args.source)
+    out = Path(args.output) if args.output else src.with_suffix(".psb")
+    if out.exists() and src.exists() and out.samefile(src):
+        raise PscError(f"the output {out} is the source file; give another with -o")
+    text = _read_source(src)
+    f, tmp = _open_output(out)
+    try:
+        compiled = compile_source(text, str(src), max_depth=args.max_depth)
+        data = compiled.to_bytes(strip=args.strip)
+        try:
+            state, scratch = _ram(data, NBR_CAPACITY_REPORTED)  # the VM's verifier, before anything is written
+        except BytecodeError as e:
+            raise PscError(f"the VM refuses the compiled program ({e}); this is a compiler bug, please report "
+                           "it") from None
+        try:
+            f.write(data)
+            f.close()
+            os.replace(tmp, out)
+        except OSError as e:
+            raise PscError(f"cannot write {out}: {e.strerror}") from None
+    finally:
+        f.close()
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()  # still there unless it became the output
     bc = compiled.bytecode
     stripped = len(bc.stripped().to_bytes())
     report = [f"{out}: {len(data)} bytes ({stripped} stripped; code {len(bc.code)})"]
-    state, scratch = _ram(data, NBR_CAPACITY_REPORTED)
     report.append(f"RAM per robot {state + scratch} bytes ({state} state + {scratch} scratch "
                   f"for {NBR_CAPACITY_REPORTED} neighbours)")
     report.append(f"export {4 * bc.nexport} bytes per round ({15 + 4 * bc.nexport} as a radio packet)")
@@ -140,8 +179,9 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("-o", dest="output", metavar="OUT.psb", help="output file (default: SRC.psb)")
     c.add_argument("--strip", action="store_true", help="leave out the debug section")
     c.add_argument("--listing", action="store_true", help="print the disassembly to stdout")
-    c.add_argument("--max-depth", type=int, default=16, metavar="N",
-                   help="call depth allowed for recursive functions (default 16)")
+    c.add_argument("--max-depth", type=int, default=MAX_DEPTH_DEFAULT, metavar="N",
+                   help=f"call depth allowed for recursive functions, 0 to {MAX_CALL_DEPTH} "
+                   f"(default {MAX_DEPTH_DEFAULT})")
     c.set_defaults(run=cmd_compile)
 
     d = sub.add_parser("disasm", help="print the instructions of a .psb file")

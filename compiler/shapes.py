@@ -7,6 +7,7 @@ pair_components says which scalars of two shapes an elementwise operation pairs.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 
 @dataclass(frozen=True)
@@ -40,9 +41,14 @@ class SymShape(Shape):
 class TupShape(Shape):
     items: tuple[Shape, ...]
 
-    @property
-    def width(self) -> int:
+    @cached_property
+    def width(self) -> int:  # cached: shapes share parts, so a tuple of n tuples of ... is no exponential work
         return sum(s.width for s in self.items)
+
+    @cached_property
+    def size(self) -> int:
+        """Parts of the shape, counted as a tree (numbers, symbols and tuples), each repeat again."""
+        return 1 + sum(getattr(s, "size", 1) for s in self.items)
 
     def offset(self, i: int) -> int:
         return sum(s.width for s in self.items[:i])
@@ -60,6 +66,10 @@ class StreamShape(Shape):
     @property
     def width(self) -> int:
         return 1 + self.value.width
+
+    @property
+    def size(self) -> int:
+        return 1 + getattr(self.value, "size", 1)
 
     def __str__(self) -> str:
         return f"(stream {self.value})"

@@ -85,9 +85,10 @@ def check_depth(roots: list[A.Node], diag: Diagnostics) -> bool:
         if depth > MAX_DEPTH:
             diag.error(n.span, TOO_DEEP)
             return False
-        todo.extend((c, depth + 1) for c in children(n))
         if isinstance(n, A.Lambda):  # before inlining: parameter defaults are expressions too
             todo.extend((p.default, depth + 1) for p in n.params if p.default is not None)
+        todo.extend((c, depth + 1) for c in reversed(children(n)))  # the first child first: the chain of a
+        # variadic operator (or a fold) is reported at its form, not at one of its arguments
     return True
 
 
