@@ -79,14 +79,16 @@ def test_nesting_just_under_the_limit_compiles_and_runs(form: str) -> None:
     assert value(nest(open_, leaf, close, n)) == want
 
 
-ARGS = {"+": "(+ " + "(id) " * 100_000 + ")", "max": "(max " + "(id) " * 100_000 + ")",
-        "and": "(and " + "(id) " * 100_000 + ")", "def": "(def f (" + " ".join(f"a{i}" for i in range(100_000))
-        + ") a0)\n(f " + "1 " * 100_000 + ")", "let": "(let (" + " ".join(f"(x{i} (id))" for i in range(100_000))
-        + ") x0)", "fold": "(fold + 0 (tup " + "(id) " * 100_000 + "))"}
+N, n = 100_000, 5_000  # every kind past the limit; the call and the sum with 100,000 arguments
+ARGS = {"+": "(+ " + "(id) " * N + ")", "max": "(max " + "(id) " * n + ")", "and": "(and " + "(id) " * n + ")",
+        "def": "(def f (" + " ".join(f"a{i}" for i in range(N)) + ") a0)\n(f " + "1 " * N + ")",
+        "let": "(let (" + " ".join(f"(x{i} (id))" for i in range(n)) + ") x0)",
+        "let*": "(let* (" + " ".join(f"(x{i} (id))" for i in range(n)) + ") x0)",
+        "fold": "(fold + 0 (tup " + "(id) " * n + "))"}
 
 
 @pytest.mark.parametrize("form", sorted(ARGS))
-def test_100000_arguments_are_an_error_at_the_form_not_a_recursion_error(form: str) -> None:
+def test_many_arguments_are_an_error_at_the_form_not_a_recursion_error(form: str) -> None:
     heads = errors(ARGS[form])
     assert len(heads) == 1 and re.match(r"p\.proto:\d+:\d+: error: (this expression nests more than 1000 levels "
                                         r"deep once calls are inlined|this value is too large for the VM)", heads[0])
