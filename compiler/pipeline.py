@@ -6,6 +6,7 @@ any, as CompileErrors."""
 from __future__ import annotations
 
 import sys
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
@@ -35,19 +36,28 @@ class Compiled:
         return (self.bytecode.stripped() if strip else self.bytecode).to_bytes()
 
 
+_room = threading.Lock()
+_room_users: list[int] = []  # the limit before the first compilation that is still running raised it
+
+
 @contextmanager
 def recursion_room() -> Iterator[None]:
     """Python's recursion limit raised, while the passes run, to what a tree of limits.MAX_DEPTH
-    needs (and put back after): the passes recurse, and every tree they meet is checked first."""
-    old = sys.getrecursionlimit()
+    needs (and put back when the last compilation running ends): the passes recurse, and every
+    tree they meet is checked first."""
     here, frame = 0, sys._getframe()
     while frame is not None:
         here, frame = here + 1, frame.f_back
-    sys.setrecursionlimit(max(old, here + MAX_DEPTH * FRAMES_PER_LEVEL + 200))
+    with _room:
+        _room_users.append(sys.getrecursionlimit())
+        sys.setrecursionlimit(max(sys.getrecursionlimit(), here + MAX_DEPTH * FRAMES_PER_LEVEL + 200))
     try:
         yield
     finally:
-        sys.setrecursionlimit(old)
+        with _room:
+            old = _room_users.pop()
+            if not _room_users:
+                sys.setrecursionlimit(old)
 
 
 def compile_source(text: str, file: str = "<string>", *, max_depth: int = MAX_DEPTH_DEFAULT) -> Compiled:

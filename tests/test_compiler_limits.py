@@ -197,3 +197,16 @@ def test_max_depth_is_checked_by_the_api() -> None:
     for bad in (-1, 65536, 10**400):
         with pytest.raises(ValueError, match="max_depth must be an integer from 0 to 65535"):
             compile_source("1", max_depth=bad)
+
+
+def test_the_recursion_limit_is_put_back_after_compiling_in_threads() -> None:
+    import sys
+    import threading
+
+    before = sys.getrecursionlimit()
+    threads = [threading.Thread(target=compile_source, args=(nest("(+ 1 ", "1", ")", 990),)) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sys.getrecursionlimit() == before
