@@ -9,16 +9,13 @@ compile errors are listed as a C compiler lists them (`file:line:col: error: ...
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
 import sys
-import tempfile
 from pathlib import Path
-from typing import BinaryIO
 
 from ..errors import Parser, PscError, handled
 from ..firmware.build import TARGETS as FIRMWARE_TARGETS
 from ..native import Program
+from ..outputs import Output, check_dir
 from . import CompileErrors, compile_source
 from .bytecode import Bytecode, BytecodeError
 from .disasm import listing
@@ -54,19 +51,6 @@ def _verified(path: Path, data: bytes) -> None:
         raise PscError(f"{path}: {e}") from None
 
 
-def _open_output(out: Path) -> tuple[BinaryIO, Path]:
-    """A temporary file beside `out`, opened before the work, so an output that cannot be written
-    is reported first and nothing but a whole file ever appears under its name."""
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    except OSError as e:
-        raise PscError(f"cannot write {out}: {e.strerror}") from None
-    umask = os.umask(0)
-    os.umask(umask)
-    os.fchmod(fd, 0o666 & ~umask)  # as open() would have made it, not mkstemp's 0600
-    return os.fdopen(fd, "wb"), Path(tmp)
-
-
 def cmd_compile(args: argparse.Namespace) -> int:
     if not 0 <= args.max_depth <= MAX_CALL_DEPTH:
         raise PscError(f"--max-depth must be an integer from 0 to {MAX_CALL_DEPTH}, not {args.max_depth}")
@@ -75,8 +59,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     if out.exists() and src.exists() and out.samefile(src):
         raise PscError(f"the output {out} is the source file; give another with -o")
     text = _read_source(src)
-    f, tmp = _open_output(out)
-    try:
+    with Output(out, "-o" if args.output else None) as output:  # checked now; written whole, or not at all
         compiled = compile_source(text, str(src), max_depth=args.max_depth)
         data = compiled.to_bytes(strip=args.strip)
         try:
@@ -84,16 +67,8 @@ def cmd_compile(args: argparse.Namespace) -> int:
         except BytecodeError as e:
             raise PscError(f"the VM refuses the compiled program ({e}); this is a compiler bug, please report "
                            "it") from None
-        try:
-            f.write(data)
-            f.close()
-            os.replace(tmp, out)
-        except OSError as e:
-            raise PscError(f"cannot write {out}: {e.strerror}") from None
-    finally:
-        f.close()
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()  # still there unless it became the output
+        output.write(data)
+        output.commit()
     bc = compiled.bytecode
     stripped = len(bc.stripped().to_bytes())
     report = [f"{out}: {len(data)} bytes ({stripped} stripped; code {len(bc.code)})"]
@@ -156,6 +131,7 @@ def cmd_firmware(args: argparse.Namespace) -> int:
     from ..firmware import BuildError, build_firmware
 
     path = Path(args.program)
+    check_dir(Path(args.output or "."), "-o")  # before anything is compiled
     if path.suffix == ".psb":
         data = _read_psb(path)[1]
     else:
@@ -222,8 +198,12 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    return handled(_main, argv)  # the parser too: whatever goes wrong anywhere is one line
+
+
+def _main(argv: list[str] | None) -> int:
     args = parser().parse_args(argv)
-    return handled(args.run, args)
+    return args.run(args)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 
 random and grid fill a square (default sqrt(N) m: one robot per m²), random also a rectangle
 avoiding obstacles; hex is a triangular lattice and line a row, both `spacing` apart; disk is
-uniform in a disk centred on the origin; from_csv reads one `x,y` line per robot.
+uniform in a disk centred on the origin; from_csv reads one `x,y` line per robot. spatial_order
+renumbers any of them along a Z-order curve.
 """
 
 from __future__ import annotations
@@ -20,9 +21,14 @@ class LayoutError(PscError, ValueError):
     """A layout that cannot be made: a bad count or arena, or a bad positions file."""
 
 
+MAX_COUNT = 0xFFFFFFFF - 1  # robot ids are uint32 in the simulator
+
+
 def _count(n: int) -> int:
-    if isinstance(n, bool) or int(n) != n or n < 1:
-        raise LayoutError(f"a layout needs at least one robot, got {n!r}")
+    whole = isinstance(n, (int, np.integer)) or isinstance(n, float) and n.is_integer()
+    if isinstance(n, bool) or not whole or not 1 <= n <= MAX_COUNT:
+        text = "a number of more than 20 digits" if isinstance(n, int) and n.bit_length() > 64 else _quote(repr(n))
+        raise LayoutError(f"a layout places 1 to {MAX_COUNT} robots, got {text}")
     return int(n)
 
 
@@ -63,18 +69,21 @@ def random(n: int, seed: int = 0, arena: float | Sequence[float] | None = None,
         if not (lo[0] < hi[0] and lo[1] < hi[1]):
             raise LayoutError(f"robots of radius {margin} do not fit in the arena {tuple(arena)}")
         pos = rng.uniform(lo, hi, size=(n, 2))
+    todo = np.flatnonzero(blocked(pos, obstacles, margin) | crowded(pos, clearance))
     for _ in range(1000):
-        todo = np.flatnonzero(blocked(pos, obstacles, margin) | crowded(pos, clearance))
         if not len(todo):
             return pos
         pos[todo] = rng.uniform(lo, hi, size=(len(todo), 2))
+        # only the robots drawn again can be blocked now, or crowd (or be crowded by) another
+        todo = np.union1d(todo[blocked(pos[todo], obstacles, margin)], np.flatnonzero(crowded(pos, clearance, todo)))
     raise LayoutError(f"no room for {n} robots {clearance:g} m apart clear of the obstacles in the arena "
                       f"{(*lo, *hi)}")
 
 
-def crowded(pos: np.ndarray, clearance: float) -> np.ndarray:
+def crowded(pos: np.ndarray, clearance: float, changed: np.ndarray | None = None) -> np.ndarray:
     """Which robots' centres are closer than `clearance` to a robot of lower index (as float32, as
-    the simulator sees them); none when clearance is 0."""
+    the simulator sees them); none when clearance is 0. `changed`: the robots moved since a check
+    that flagged no others, so that only their pairs need measuring (the same answer)."""
     n = len(pos)
     if not clearance > 0 or n < 2:
         return np.zeros(n, bool)
@@ -90,7 +99,12 @@ def crowded(pos: np.ndarray, clearance: float) -> np.ndarray:
         setattr(g, name, ptr("uint32_t *", a))
     lib.ps_grid_build(g, ptr("float *", p), n, clearance)
     flags = np.zeros(n, np.uint8)
-    lib.ps_grid_crowded(g, ptr("float *", p), n, clearance, ptr("uint8_t *", flags))
+    if changed is None:
+        lib.ps_grid_crowded(g, ptr("float *", p), n, clearance, ffi.NULL, 0, ptr("uint8_t *", flags))
+    else:
+        moved = np.ascontiguousarray(changed, np.uint32)
+        lib.ps_grid_crowded(g, ptr("float *", p), n, clearance, ptr("uint32_t *", moved), len(moved),
+                            ptr("uint8_t *", flags))
     return flags.astype(bool)
 
 
@@ -124,7 +138,10 @@ def grid(n: int, arena: float | None = None) -> np.ndarray:
 
 
 def _spacing(spacing: float) -> float:
-    s = float(spacing)
+    try:
+        s = float(spacing)
+    except (TypeError, ValueError, OverflowError):
+        s = math.nan
     if not (math.isfinite(s) and s > 0):
         raise LayoutError(f"the spacing must be a positive number of metres, got {spacing!r}")
     return s
@@ -164,6 +181,30 @@ def disk(n: int, seed: int = 0, radius: float | None = None) -> np.ndarray:
     return np.stack([rho * np.cos(theta), rho * np.sin(theta)], axis=1)
 
 
+def _interleave(v: np.ndarray) -> np.ndarray:
+    """The 16 low bits of each value spread to the even bits of 32."""
+    v = v.astype(np.uint32)
+    for shift, mask in ((8, 0x00FF00FF), (4, 0x0F0F0F0F), (2, 0x33333333), (1, 0x55555555)):
+        v = (v | (v << np.uint32(shift))) & np.uint32(mask)
+    return v
+
+
+def spatial_order(pos: np.ndarray) -> np.ndarray:
+    """The permutation that numbers the points along a Z-order (Morton) curve over their bounding
+    box, 65,536 steps a side, ties in the given order: robots near each other get ids near each
+    other, so a round's reads of its neighbours' exports stay in cache (World.order)."""
+    code = np.zeros(len(pos), np.uint32)
+    for axis in (0, 1):  # a column at a time, in place: at millions of robots the copies cost most
+        v = np.array(np.asarray(pos)[:, axis], np.float64)
+        lo, hi = v.min(), v.max()
+        v -= lo
+        v *= 65535.0 / max(hi - lo, 1e-30)
+        code |= _interleave(np.minimum(v, 65535.0, out=v)) << np.uint32(axis)
+    # (code, index) in one word sorts faster than a stable argsort, to the same order
+    key = (code.astype(np.uint64) << np.uint64(32)) | np.arange(len(code), dtype=np.uint64)
+    return (np.sort(key) & np.uint64(0xFFFFFFFF)).astype(np.intp)
+
+
 NAMES = ("random", "grid", "hex", "line", "disk")
 
 
@@ -188,47 +229,72 @@ def by_name(name: str, n: int, seed: int = 0, spacing: float | None = None,
 
 
 def from_csv(path: str | Path) -> np.ndarray:
-    """Positions from a file of `x,y` lines (robot ids 0..N-1 in file order). The first line may be
-    a header; blank lines are skipped. Errors name the file and the line."""
-    return _csv(path, ("x", "y"), "positions", "one 'x,y' line per robot")
+    """Positions from a file of `x,y` lines (robot ids 0..N-1 in file order). Errors name the
+    file and the line (read_csv has the rules: a header, comments, blank lines)."""
+    return read_csv(path, ("x", "y"), "positions", "one 'x,y' line per robot")
 
 
 def path_from_csv(path: str | Path) -> np.ndarray:
     """A scripted robot's waypoints (World.drive) from a file of `t,x,y` lines: seconds, metres."""
-    return _csv(path, ("t", "x", "y"), "waypoints", "one 't,x,y' line per waypoint")
+    return read_csv(path, ("t", "x", "y"), "waypoints", "one 't,x,y' line per waypoint")
 
 
-def _csv(path: str | Path, columns: tuple[str, ...], what: str, form: str) -> np.ndarray:
+F32_MAX = float(np.finfo(np.float32).max)  # the simulator's positions are float32
+
+
+def _quote(text: str) -> str:
+    """A line or a field as a message quotes it: cut when long (a line may be megabytes)."""
+    return repr(text) if len(text) <= 60 else f"{text[:40]!r}... ({len(text)} characters)"
+
+
+def _number(field: str) -> float | None:
+    try:
+        return float(field)
+    except ValueError:
+        return None
+
+
+def read_csv(path: str | Path, columns: tuple[str, ...], what: str, form: str) -> np.ndarray:
+    """Rows of numbers, one per line of `columns` comma-separated fields (the simulator keeps them
+    as float32, so each is finite and at most F32_MAX in size). A UTF-8 byte-order mark is
+    skipped, as are blank lines and lines starting with '#'. The first other line is a header
+    when none of its fields is a number (`x,y`); any other line that does not read is an error
+    at FILE:LINE naming the field, never a row dropped."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as e:
-        raise LayoutError(f"{path}: cannot read: {e}") from None
+        raise LayoutError(f"{path}: cannot read: {getattr(e, 'strerror', None) or e}") from None
     rows: list[list[float]] = []
+    lines: list[int] = []
     pattern = ",".join(columns)
-    for lineno, line in enumerate(text.splitlines(), 1):
-        if not line.strip():
+    first = True
+    for lineno, line in enumerate(text.split("\n"), 1):
+        line = line.strip()
+        if not line or line.startswith("#"):
             continue
         fields = [f.strip() for f in line.split(",")]
-        try:
-            if len(fields) != len(columns):
-                raise ValueError
-            row = [float(f) for f in fields]
-        except ValueError:
-            if not rows and lineno == _first_line(text):
-                continue  # a header
-            msg = f"{path}:{lineno}: expected '{pattern}' ({len(columns)} numbers), got {line.strip()!r}"
-            raise LayoutError(msg) from None
-        if not all(math.isfinite(v) for v in row):
-            raise LayoutError(f"{path}:{lineno}: {what} must be finite, got {line.strip()!r}")
-        rows.append(row)
+        values = [_number(f) for f in fields]
+        if first and all(v is None for v in values):
+            first = False
+            continue  # a header
+        first = False
+        if len(fields) != len(columns):
+            raise LayoutError(f"{path}:{lineno}: expected {len(columns)} numbers '{pattern}', got {len(fields)} "
+                              f"fields: {_quote(line)}")
+        for name, field, v in zip(columns, fields, values):
+            if v is None:
+                raise LayoutError(f"{path}:{lineno}: {name} is not a number: {_quote(field)}")
+        rows.append(values)  # type: ignore[arg-type]
+        lines.append(lineno)
     if not rows:
         raise LayoutError(f"{path}: no {what} (expected {form})")
-    return np.array(rows, dtype=np.float64)
-
-
-def _first_line(text: str) -> int:
-    for lineno, line in enumerate(text.splitlines(), 1):
-        if line.strip():
-            return lineno
-    return 0
+    a = np.array(rows, dtype=np.float64)
+    with np.errstate(over="ignore"):
+        bad = ~np.isfinite(a.astype(np.float32))
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        v = a[row, col]
+        why = "must be finite" if not np.isfinite(v) else f"must be at most {F32_MAX:.6g} in size (float32)"
+        raise LayoutError(f"{path}:{lines[row]}: {columns[col]} {why}, got {v:g}")
+    return a

@@ -42,14 +42,20 @@ def test_max_depth_at_its_bounds_compiles(src: Path) -> None:
         assert Bytecode.from_bytes((src.parent / f"d{depth}.psb").read_bytes()).max_depth == int(depth)
 
 
-@pytest.mark.parametrize(("where", "reason"), [("missing/x.psb", "No such file or directory"),
-                                               ("fact.proto/x.psb", "Not a directory"), ("sub", "Is a directory")])
+@pytest.mark.parametrize(("where", "reason"), [("fact.proto/x.psb", "fact.proto is not a directory"),
+                                               ("sub", "Is a directory")])
 def test_an_output_that_cannot_be_written_is_one_line(src: Path, where: str, reason: str) -> None:
     (src.parent / "sub").mkdir()
     r = psc("compile", "fact.proto", "-o", where, cwd=src.parent)
     assert_clean_failure(r)
-    assert r.stderr.splitlines() == [f"psc: error: cannot write {where}: {reason}"]
+    assert r.stderr.splitlines() == [f"psc: error: -o: cannot write {where}: {reason}"]
     assert leftovers(src.parent) == ["sub"] and not any((src.parent / "sub").iterdir())
+
+
+def test_an_output_in_a_missing_directory_is_made(src: Path) -> None:
+    r = psc("compile", "fact.proto", "-o", "new/dir/fact.psb", cwd=src.parent)  # as every psc output (outputs.py)
+    assert r.returncode == 0, r.stderr
+    assert Bytecode.from_bytes((src.parent / "new" / "dir" / "fact.psb").read_bytes()).functions
 
 
 def test_the_output_may_not_be_the_source(src: Path) -> None:

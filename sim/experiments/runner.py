@@ -37,7 +37,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from ..world import World
+from ...outputs import Output, check_dir
+from ..world import Bad, FieldError, World, cut, from_text, show, whole
 from . import setting
 
 NAMES = ("fig2", "fig3", "fig5", "fig6", "fig7", "disperse", "gradcast", "scaling")
@@ -73,6 +74,17 @@ class Run:
 
 
 WORLD_FIELDS = {f.name for f in dataclasses.fields(World)}
+SEEDS = whole(1, 10_000)        # seeds 0..K-1 of each variant: every run is listed before any starts
+WORKERS = whole(1, 1024)        # processes (or threads), local
+
+
+def option(flag: str, rule: Any, value: Any) -> Any:
+    """An option's value (text, as psc gives it, or a number) by its rule, or an ExperimentError
+    naming the option."""
+    try:
+        return rule(from_text(value) if isinstance(value, str) else value)
+    except Bad as e:
+        raise ExperimentError(f"{flag} {e}") from None
 
 
 def parse_sweep(items: Iterable[str]) -> dict[str, list[Any]]:
@@ -86,19 +98,20 @@ def parse_sweep(items: Iterable[str]) -> dict[str, list[Any]]:
         if key in out:
             raise ExperimentError(f"--sweep {key} is given twice")
         out[key] = [_value(v.strip()) for v in values.split(",")]
+        for text, v in zip(values.split(","), out[key]):
+            if key in WORLD_FIELDS:  # World's rule, before anything runs (a parameter is its experiment's)
+                try:
+                    World.check(key, v)
+                except FieldError as e:
+                    raise ExperimentError(f"--sweep {key}={cut(text.strip())}: {e.problem}") from None
     return out
 
 
 def _value(text: str) -> Any:
-    for kind in (int, float):
-        try:
-            v = kind(text)
-        except ValueError:
-            continue
-        if isinstance(v, float) and not math.isfinite(v):
-            raise ExperimentError(f"--sweep values must be finite, got {text!r}")
-        return v
-    return text
+    v = from_text(text)
+    if isinstance(v, float) and not math.isfinite(v):
+        raise ExperimentError(f"--sweep values must be finite, got {show(text)}")
+    return v
 
 
 def runs(name: str, seeds: int | None, quick: bool, sweep: dict[str, list[Any]]) -> list[Run]:
@@ -108,13 +121,12 @@ def runs(name: str, seeds: int | None, quick: bool, sweep: dict[str, list[Any]])
         if key not in mod.PARAMS and key not in WORLD_FIELDS:
             raise ExperimentError(f"--sweep {key}: not a parameter of {name} ({', '.join(mod.PARAMS) or 'none'}) "
                                   f"nor a World field")
-    n = seeds if seeds is not None else (mod.QUICK_SEEDS if quick else mod.SEEDS)
-    if n < 1:
-        raise ExperimentError(f"--seeds must be at least 1, got {n}")
+    n = option("--seeds", SEEDS, seeds if seeds is not None else (mod.QUICK_SEEDS if quick else mod.SEEDS))
     grid: list[dict[str, Any]] = [{}]
     for key, values in sweep.items():
         grid = [{**g, key: v} for g in grid for v in values]
     out: list[Run] = []
+    seen: set[str] = set()
     for point in mod.points(quick):
         for g in grid:
             params = {**mod.PARAMS, **point, **{k: v for k, v in g.items() if k in mod.PARAMS}}
@@ -124,7 +136,8 @@ def runs(name: str, seeds: int | None, quick: bool, sweep: dict[str, list[Any]])
                     continue
                 for seed in range(n):
                     run = Run(name, variant, seed, quick, params, world)
-                    if run not in out:  # a swept value that one of the points also sets
+                    if repr(run) not in seen:  # a swept value that one of the points also sets
+                        seen.add(repr(run))
                         out.append(run)
     return out
 
@@ -162,9 +175,7 @@ def executor(workers: int | None, scheduler: str | None) -> Iterator[Executor]:
         finally:
             client.close()
         return
-    n = os.cpu_count() or 1 if workers is None else workers
-    if n < 1:
-        raise ExperimentError(f"--workers must be at least 1, got {n}")
+    n = os.cpu_count() or 1 if workers is None else option("--workers", WORKERS, workers)
     with ThreadPoolExecutor(1) if n == 1 else ProcessPoolExecutor(n) as pool:
         yield pool
 
@@ -187,11 +198,21 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
     cols: list[str] = []
     for row in rows:
         cols.extend(k for k in public(row) if k not in cols)
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.DictWriter(f, fieldnames=cols)
-        w.writeheader()
-        for row in rows:
-            w.writerow({k: _cell(v) for k, v in public(row).items()})
+    with Output(path) as out:  # written whole or not at all
+        try:
+            w = csv.DictWriter(out.open(), fieldnames=cols)
+            w.writeheader()
+            for row in rows:
+                w.writerow({k: _cell(v) for k, v in public(row).items()})
+        except OSError as e:
+            raise out.error(e) from None
+        out.commit()
+
+
+def write_text(text: str, path: Path) -> None:
+    with Output(path) as out:
+        out.write(text)
+        out.commit()
 
 
 def _cell(v: Any) -> Any:
@@ -234,14 +255,7 @@ def experiment(name: str, out: Path, seeds: int | None = None, quick: bool = Fal
     False). The output folder is made and checked before anything runs."""
     mod = module(name)
     todo = runs(name, seeds, quick, sweep or {})
-    where = out / name
-    try:
-        where.mkdir(parents=True, exist_ok=True)
-        probe = where / f".{name}.writable"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as e:
-        raise ExperimentError(f"cannot write to {where}: {e.strerror}") from None
+    where = check_dir(out / name)  # OutputError (a PscError) before anything runs
     start = time.monotonic()
     with executor(workers, scheduler) as pool:
         rows = run_all(todo, pool)
@@ -258,5 +272,5 @@ def experiment(name: str, out: Path, seeds: int | None = None, quick: bool = Fal
            "seeds": len({r.seed for r in todo}), "runs": len(todo), "variants": list(mod.VARIANTS),
            "sweep": sweep or {}, "params": mod.PARAMS, "points": mod.points(quick), "setting": setting.SWARMBOT,
            "seconds": round(seconds, 2), **summary}
-    paths["json"].write_text(json.dumps(jsonable(doc), indent=1) + "\n", encoding="utf-8")
+    write_text(json.dumps(jsonable(doc), indent=1) + "\n", paths["json"])
     return Result(name, rows, summary, files, seconds)
