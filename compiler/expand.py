@@ -10,7 +10,7 @@ from importlib import resources
 
 from . import ast as A
 from . import prims
-from .errors import Diagnostics, Span
+from .errors import LIBRARY, Diagnostics, Span
 from .parse import Atom, Quoted, SExpr, SList, parse
 
 
@@ -77,7 +77,7 @@ class _Expander:
         n = len(form.items) - 1
         if n < lo or (hi is not None and n > hi):
             want = f"{lo}" if lo == hi else (f"at least {lo}" if hi is None else f"{lo} to {hi}")
-            plural = "" if (lo == hi == 1) else "s"
+            plural = "" if (lo if hi is None else hi) == 1 else "s"  # at least 1 argument, 0 to 1 argument
             self.diag.error(form.span, f"'{what}' takes {want} argument{plural}, got {n}")
             return False
         return True
@@ -95,20 +95,26 @@ class _Expander:
 
     def params(self, sx: SExpr, scope: _Scope, what: str) -> list[A.Param]:
         """Bind the parameters in `scope`, the function's own; defaults see the scope around it."""
-        outer = scope.parent
-        assert outer is not None
+        outer = scope.parent or scope
         if not isinstance(sx, SList):
             self.diag.error(sx.span, f"expected a parameter list for {what}, like (x y)")
             return []
         out: list[A.Param] = []
         seen: set[str] = set()
+        optional: Atom | None = None  # the first parameter with a default
         for p in sx.items:
             default = None
             if isinstance(p, SList) and len(p.items) == 2:
                 name = self.name_of(p.items[0], "a parameter")
                 default = self.expr(p.items[1], outer)
+                if name is not None and optional is None:
+                    optional = p.items[0]  # type: ignore[assignment]
             else:
                 name = self.name_of(p, "a parameter")
+                if name is not None and optional is not None:  # arguments fill parameters from the left
+                    self.diag.error(p.span, f"parameter '{name}' has no default but follows '{optional.text}', "
+                                    "which has one; parameters with defaults come last",
+                                    [(optional.span, f"'{optional.text}' has a default here")])
             if name is None:
                 continue
             if name in seen:
@@ -173,6 +179,8 @@ class _Expander:
             return A.Prim(name, [], span=span)
         if prims.info(name) is not None:
             return A.PrimRef(name, span=span)
+        if name in prims.SPECIAL_FORMS:
+            return self.fail(span, f"'{name}' is a special form, not a value: write ({name} ...)")
         return self.fail(span, f"unknown name '{name}'{self.suggest(name, scope)}")
 
     def call_def(self, sx: SList, d: Def, scope: _Scope) -> A.Node:
@@ -222,13 +230,13 @@ class _Expander:
         if binds is None:
             return A.Const(0.0, span=sx.span)
         bs = []
+        inner = _Scope(scope)  # one scope, each name entered after its value: a chain would make lookups O(n)
         for n, e, sp in binds:
-            v = self.expr(e, scope)
-            scope = _Scope(scope)
+            v = self.expr(e, inner)
             b = A.Binding(n, sp)
-            scope.vars[n] = b
+            inner.vars[n] = b
             bs.append((b, v))
-        node = self.body(sx.items[2:], scope, sx.span)
+        node = self.body(sx.items[2:], inner, sx.span)
         for b, v in reversed(bs):
             node = A.Let(b, v, node, span=sx.span)
         return node
@@ -366,7 +374,7 @@ def library() -> tuple[dict[str, Def], str]:
     """The paper's library, written in Protoswarm (library.proto), expanded once."""
     text = (resources.files(__package__) / "library.proto").read_text(encoding="utf-8")
     diag = Diagnostics()
-    defs, rest = _collect_defs(parse(text, "<library>", diag), "library", diag)
+    defs, rest = _collect_defs(parse(text, LIBRARY, diag), "library", diag)
     if rest:
         diag.error(rest[0].span, "the library holds only definitions")
     _expand_defs(defs, defs, diag)

@@ -48,7 +48,10 @@ def lower_hood(gen: FnGen, n: A.Hood) -> None:
         if n.key is not None:
             gen.env[n.key_binding] = Loc("F", 0, w, hood=sec.uid)  # type: ignore[index]
             sec.fgen(n.key)
-            fold = Ins("FOLDKEY", (kind, n.key.shape.width, w), gen.pos)  # type: ignore[union-attr]
+            kw = n.key.shape.width  # type: ignore[union-attr]
+            if kw == 0:  # every key the empty tuple: all tie, as a key of zeros does
+                sec.zero()
+            fold = Ins("FOLDKEY", (kind, max(kw, 1), w), gen.pos)
         elif w == 1:
             fold = Ins("FOLD", (kind,), gen.pos)
         else:
@@ -57,9 +60,10 @@ def lower_hood(gen: FnGen, n: A.Hood) -> None:
         hoisted_code, gen.out = gen.out, outer
     hoisted = gen.sp - sp0
     gen.out.extend(hoisted_code)
-    gen.out.append(Ins("FBEGIN", (), gen.pos) if gen.domain is None else Ins("FBEGINIF", (gen.domain,), gen.pos))
-    gen.out.extend(sec.code)
-    gen.out.append(fold)
+    if w:  # the fold of empty tuples is the empty tuple: no section (the VM refuses folds of width 0)
+        gen.out.append(Ins("FBEGIN", (), gen.pos) if gen.domain is None else Ins("FBEGINIF", (gen.domain,), gen.pos))
+        gen.out.extend(sec.code)
+        gen.out.append(fold)
     gen.sp += w
     gen.slide(w, hoisted)
 
@@ -116,7 +120,7 @@ class FieldSection:
         o = table().op(op)
         self.fsp += o.effect("fpush", args) - o.effect("fpop", args)
         if self.fsp > MAX_SLOT:
-            raise TooMany(None, "a neighbourhood expression is too wide for the VM (over 256 fields)")
+            raise TooMany(self.gen.span, "a neighbourhood expression is too wide for the VM (over 256 fields)")
 
     def hoist(self, n: A.Node) -> Loc:
         """Evaluate a neighbour-independent value before the field section (once)."""
@@ -132,7 +136,7 @@ class FieldSection:
     def scalar(self, loc: Loc, i: int) -> None:
         """Push a field equal everywhere to component i of a hoisted value."""
         if loc.pos + i >= MAX_SLOT:
-            raise TooMany(None, "too many local values in one function for the VM (over 256)")
+            raise TooMany(self.gen.span, "too many local values in one function for the VM (over 256)")
         self.emit("FSCALAR", loc.pos + i)
 
     def zero(self) -> None:
@@ -141,9 +145,9 @@ class FieldSection:
     def fgen(self, n: A.Node) -> None:
         """Push n's components as fields. An error is reported and the section goes on as if
         n's fields were pushed, to find more."""
-        saved = self.gen.pos
+        saved = self.gen.pos, self.gen.span
         if n.span is not None:
-            self.gen.pos = (n.span.file, n.span.line, n.span.col)
+            self.gen.pos, self.gen.span = (n.span.file, n.span.line, n.span.col), n.span
         start = self.fsp
         try:
             if not self.fieldy.get(id(n), False):
@@ -162,7 +166,7 @@ class FieldSection:
             self.gen.diag.add(e)
             self.fsp = start + n.shape.width  # type: ignore[union-attr]
         assert self.fsp == start + n.shape.width, (type(n).__name__, self.fsp, start)  # type: ignore[union-attr]
-        self.gen.pos = saved
+        self.gen.pos, self.gen.span = saved
 
     def components(self, n: A.Node) -> int:
         """Push n as fields and return the F position of its first component."""
