@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import re
 import shutil
 import struct
 import subprocess
@@ -57,18 +56,18 @@ def _psb(debug: bytes) -> bytes:
     return bytes(data) + debug
 
 
-# Crashes of issue 11's classes that the fuzzers found and that other parts of issue 11 fix
-# (harness: [(what the crash says, the smallest input that shows it)]). The bounded runs absorb
-# them (run.py --ignore), so that a run that happens upon one does not fail here, and
-# test_known_crashes_still_crash proves each is still there: when a fix lands, that test fails,
-# and its entry goes.
-KNOWN = {
+# Crashes the fuzzers found (harness: [(what the crash said, the smallest input that showed it)]),
+# all of issue 11's classes, all fixed: each is an expected error now (a line psc can print),
+# test_found_crashes_are_errors_now. A new crash goes here with its fix.
+FOUND = {
     "compile": [
         (r"OverflowError: float too large to pack", lambda: b"(+ 1e39)"),
         (r"RecursionError: maximum recursion depth", lambda: b"(max " + b"1 " * 300 + b")"),
+        (r"RecursionError: maximum recursion depth", lambda: b"(+ 1 " * 300 + b")" * 300),
     ],
     "psb": [
         (r"AttributeError: '\w+' object has no attribute 'get'", lambda: _psb(b"null")),
+        (r"AttributeError: '\w+' object has no attribute 'get'", lambda: _psb(b"[]")),
         (r"ValueError: (not enough|too many) values to unpack", lambda: _psb(b'{"lines": [[0]]}')),
         (r"IndexError: tuple index out of range", lambda: _psb(b'{"lines": [[0, -1, 1, 1]]}')),
         (r"TypeError: '<' not supported between instances", lambda: _psb(b'{"lines": [[0, "a", 1, 1]]}')),
@@ -99,21 +98,19 @@ def test_harness_runs_its_seeds_and_finds_nothing(work, tmp_path, name):
     h = next(h for h in runner.HARNESSES if h.name == name)
     _needs(h.kind)
     assert runner._files(h.seeds), f"{name} has no seeds"
-    r = runner.fuzz(h, _args(work, tmp_path, RUNS, tuple(what for what, _ in KNOWN.get(name, ()))))
+    r = runner.fuzz(h, _args(work, tmp_path, RUNS))
     assert not r.not_run, r.not_run
     assert not r.crashes, r.line() + "\n" + "".join(p.read_text(errors="replace")[-3000:]
                                                     for p in (tmp_path / name).glob("log-*"))
     assert r.runs == RUNS and r.corpus > 0, r.line()
 
 
-@pytest.mark.parametrize("name, what, make", [pytest.param(n, w, m, id=f"{n}-{i}") for n, cases in KNOWN.items()
+@pytest.mark.parametrize("name, what, make", [pytest.param(n, w, m, id=f"{n}-{i}") for n, cases in FOUND.items()
                                               for i, (w, m) in enumerate(cases)])
-def test_known_crashes_still_crash(name, what, make):
-    """Each KNOWN crash still happens, as the fuzzer found it; once fixed, delete its entry."""
-    harness = _harness(name)
-    with pytest.raises(Exception) as e:
-        expected.run(harness.one_input, make())
-    assert re.search(what, f"{e.type.__name__}: {e.value}"), f"{e.type.__name__}: {e.value}"
+def test_found_crashes_are_errors_now(name, what, make):
+    """Each crash the fuzzers found is an error psc can print now (expected.run raises on any other)."""
+    _needs("py")
+    expected.run(_harness(name).one_input, make())
 
 
 CANARY_PY = """

@@ -173,7 +173,8 @@ def files(tmp_path: Path) -> Path:
 
 USER_ERRORS = [  # argv (in the files' folder), exit status, what the line says
     (["compile", "none.proto"], 1, "cannot read none.proto"),
-    (["compile", "ok.proto", "-o", "no/such/dir/x.psb"], 1, "cannot write no/such/dir/x.psb"),
+    (["compile", "ok.proto", "-o", "ok.proto/x.psb"], 1,
+     "-o: cannot write ok.proto/x.psb: ok.proto is not a directory"),
     (["disasm", "bad.psb"], 1, "bad.psb: truncated"),
     (["sim", "ok.proto", "--drift", "0.7"], 1, "--drift must be a non-negative finite number below 0.5"),
     (["sim", "bad.psb"], 1, "bad.psb: truncated"),
