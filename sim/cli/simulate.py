@@ -78,7 +78,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _add(lay, "--spacing", "M", "metres between neighbours in a grid, hex or line layout (default 1 "
          "for hex and line; grid fills sqrt(N) m)")
     _add(lay, "--order", "layout|spatial", "robot ids as the layout numbers them (default), or spatial: "
-         "renumbered along a Z-order curve so that near robots have near ids (rounds 2x faster at millions "
+         "renumbered along a Z-order curve so that near robots have near ids (rounds several times faster at millions "
          "of robots; which robot has which id changes)")
 
     time = parser.add_argument_group("time")

@@ -1,6 +1,6 @@
 /* fuzz_common.h: what the libFuzzer harnesses share: a check that aborts (libFuzzer saves the
  * input as a crash), exact-size allocation (so an overrun of the memory the VM was given
- * trips AddressSanitizer), and the program hash. Header-only: each harness is one file.
+ * trips AddressSanitizer), the program hash, and the packets' CRC. Header-only: each harness is one file.
  */
 #ifndef PS_FUZZ_COMMON_H
 #define PS_FUZZ_COMMON_H
@@ -30,6 +30,20 @@ static inline uint32_t fuzz_fnv1a(const uint8_t *p, size_t n)
     size_t i;
     for (i = 0; i < n; i++) h = (h ^ p[i]) * 0x01000193u;
     return h;
+}
+
+/* CRC-16/CCITT-FALSE bit by bit: an implementation apart from vm/packet.c's table, so the
+ * harnesses check the decoder against a second reading of the rule */
+static inline uint16_t fuzz_crc16(const uint8_t *p, size_t n)
+{
+    uint32_t crc = 0xFFFFu;
+    size_t i;
+    int bit;
+    for (i = 0; i < n; i++) {
+        crc ^= (uint32_t)p[i] << 8;
+        for (bit = 0; bit < 8; bit++) crc = (crc & 0x8000u) ? ((crc << 1) ^ 0x1021u) & 0xFFFFu : (crc << 1) & 0xFFFFu;
+    }
+    return (uint16_t)crc;
 }
 
 #endif

@@ -30,18 +30,6 @@ uint64_t fuzz_periph_words[PS_PERIPH_SIZE / 8];   /* word-aligned, as the board'
 #define fuzz_periph ((uint8_t *)fuzz_periph_words)
 fw_stats ps_fw_stats;
 
-static uint16_t crc16(const uint8_t *p, size_t n)
-{
-    uint32_t crc = 0xFFFFu;
-    size_t i;
-    int bit;
-    for (i = 0; i < n; i++) {
-        crc ^= (uint32_t)p[i] << 8;
-        for (bit = 0; bit < 8; bit++) crc = (crc & 0x8000u) ? ((crc << 1) ^ 0x1021u) & 0xFFFFu : (crc << 1) & 0xFFFFu;
-    }
-    return (uint16_t)crc;
-}
-
 static void wr32(uint8_t *p, uint32_t v)
 {
     p[0] = (uint8_t)v;
@@ -109,7 +97,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             if ((flags & 8u) && stored >= 9) wr32(pkt + 5, self);
             else if ((flags >> 4) && stored >= 9) wr32(pkt + 5, flags >> 4);
             if ((flags & 4u) && stored >= 2) {
-                uint16_t c = crc16(pkt, stored - 2);
+                uint16_t c = fuzz_crc16(pkt, stored - 2);
                 pkt[stored - 2] = (uint8_t)c;
                 pkt[stored - 1] = (uint8_t)(c >> 8);
             }

@@ -21,19 +21,6 @@
 #define PS_FUZZ_MAX_EXPORT 40u
 #define PS_FUZZ_HASH 0x5EEDC0DEu
 
-/* CRC-16/CCITT-FALSE bit by bit: an implementation apart from vm/packet.c's table */
-static uint16_t crc16(const uint8_t *p, size_t n)
-{
-    uint32_t crc = 0xFFFFu;
-    size_t i;
-    int bit;
-    for (i = 0; i < n; i++) {
-        crc ^= (uint32_t)p[i] << 8;
-        for (bit = 0; bit < 8; bit++) crc = (crc & 0x8000u) ? ((crc << 1) ^ 0x1021u) & 0xFFFFu : (crc << 1) & 0xFFFFu;
-    }
-    return (uint16_t)crc;
-}
-
 static uint32_t rd32(const uint8_t *p)
 {
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
@@ -70,7 +57,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         pkt[12] = (uint8_t)(prog.nexport >> 8);
     }
     if ((data[1] & 4u) && n >= 2) {
-        uint16_t c = crc16(pkt, n - 2);
+        uint16_t c = fuzz_crc16(pkt, n - 2);
         pkt[n - 2] = (uint8_t)c;
         pkt[n - 1] = (uint8_t)(c >> 8);
     }
@@ -95,7 +82,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         /* a refused packet breaks one of the rules (checked here as ps_vm.h states them) */
         FUZZ_CHECK(n != psize || pkt[0] != 0xA5u || rd32(pkt + 1) != prog.hash
                    || pkt[11] != (uint8_t)prog.nexport || pkt[12] != (uint8_t)(prog.nexport >> 8)
-                   || crc16(pkt, n - 2) != (uint16_t)(pkt[n - 2] | (pkt[n - 1] << 8)));
+                   || fuzz_crc16(pkt, n - 2) != (uint16_t)(pkt[n - 2] | (pkt[n - 1] << 8)));
     }
     free(pkt);
     return 0;
