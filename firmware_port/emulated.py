@@ -134,10 +134,8 @@ class EmulatedSwarm(Swarm):
 
     @property
     def nbytes(self) -> int:
-        """The world's arrays and every robot's RAM, register page and UART buffer (not counting
-        what unicorn allocates for each engine: its translations and TLB)."""
-        m = self.machines
-        return super().nbytes + m.ram.nbytes + m.periph.nbytes + m._uart.nbytes
+        """The world's arrays and the machines' (Machines.nbytes)."""
+        return super().nbytes + self.machines.nbytes
 
     @property
     def period_us(self) -> int:

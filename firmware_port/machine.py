@@ -151,6 +151,12 @@ class Machines:
         st["halt"] = int(self.c[i].halted) or st["halt"]
         return st
 
+    @property
+    def nbytes(self) -> int:
+        """Host bytes of every robot's RAM, register page and UART buffer (unicorn's own
+        allocations for each engine, its translations and TLB, are not counted)."""
+        return self.ram.nbytes + self.periph.nbytes + self._uart.nbytes
+
     def stats_all(self, field: str) -> np.ndarray:
         """One ps_fw_stats field of every robot."""
         return self._stats[:, STATS_FIELDS.index(field)]

@@ -256,3 +256,11 @@ def test_async_lossy_world_with_failures_equal_native(threads):
     assert nat.alive.sum() == 70 - 2 and emu.counters()["rx_accepted"] > 0 and emu.refused == 0
     lags = nat.outputs[:, 1][np.isfinite(nat.outputs[:, 1])]
     assert lags.size > 40 and lags.max() > 0.05                # neighbours heard late, as the lag says
+
+
+def test_an_emulated_robot_counts_its_boards_memory():
+    pos = protoswarm.layouts.grid(4, arena=2.0)
+    emu = emulated.EmulatedSwarm(psb("(id)"), pos, comm_range=1.5, seed=1)
+    nat = protoswarm.Swarm(psb("(id)"), pos, comm_range=1.5, seed=1, nbr_capacity=emu.nbr_capacity)
+    ram = emu.machines.image.board["ram_size"]
+    assert emu.nbytes - nat.nbytes >= 4 * ram  # each robot's RAM at least, beside the world's arrays
