@@ -134,6 +134,13 @@ class Rep(Node):
 
 
 @dataclass(eq=False)
+class Share(Rep):
+    """(share x init body): a rep whose value is also this robot's export. In `update`, `x` inside a
+    neighbourhood operation is the field of the neighbours' latest share values; elsewhere it is
+    this robot's own (docs/language.md, section 4)."""
+
+
+@dataclass(eq=False)
 class If(Node):
     cond: Node
     then: Node

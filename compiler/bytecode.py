@@ -7,7 +7,7 @@ import struct
 from dataclasses import dataclass, field, replace
 
 MAGIC = b"PS"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 FLAG_DEBUG = 0x01
 HEADER_FIELDS = ("code_len", "nconst", "nstate", "nexport", "ndomain", "out_width", "max_stack",
                  "max_fstack", "nfunc", "max_depth", "nprobe", "nmirror")

@@ -130,16 +130,16 @@ class _Expander:
         ps = self.params(params_sx, inner, f"'{name}'")
         return A.Lambda(ps, self.body(body, inner, span), name, span=span)
 
-    def pattern(self, sx: SExpr, scope: _Scope) -> A.Binding | list | None:
-        """A rep target: a name, or (tup pattern ...)."""
+    def pattern(self, sx: SExpr, scope: _Scope, form: str = "rep") -> A.Binding | list | None:
+        """A rep or share target: a name, or (tup pattern ...)."""
         if isinstance(sx, Atom) and sx.is_name:
             b = A.Binding(sx.value, sx.span)  # type: ignore[arg-type]
             scope.vars[b.name] = b
             return b
         if isinstance(sx, SList) and sx.head_name() == "tup":
-            parts = [self.pattern(p, scope) for p in sx.items[1:]]
+            parts = [self.pattern(p, scope, form) for p in sx.items[1:]]
             return None if any(p is None for p in parts) else parts
-        self.diag.error(sx.span, "a rep variable must be a name or (tup name ...)")
+        self.diag.error(sx.span, f"a {form} variable must be a name or (tup name ...)")
         return None
 
     # ---- expressions ---------------------------------------------------------------------
@@ -250,6 +250,17 @@ class _Expander:
         if target is None:
             return A.Const(0.0, span=sx.span)
         return A.Rep(target, init, self.expr(sx.items[3], inner), span=sx.span)
+
+    def form_share(self, sx: SList, scope: _Scope) -> A.Node:
+        if len(sx.items) != 4:
+            return self.fail(sx.span, "'share' takes a variable, an initial value and a body: "
+                             "(share d (inf) (min-hood (+ d (nbr-range))))")
+        init = self.expr(sx.items[2], scope)
+        inner = _Scope(scope)
+        target = self.pattern(sx.items[1], inner, "share")
+        if target is None:
+            return A.Const(0.0, span=sx.span)
+        return A.Share(target, init, self.expr(sx.items[3], inner), span=sx.span)
 
     def form_once(self, sx: SList, scope: _Scope) -> A.Node:
         if not self.check_arity(sx, "once", 1, 1):

@@ -31,10 +31,10 @@ def lower_hood(gen: FnGen, n: A.Hood) -> None:
     its field section."""
     w = n.shape.width  # type: ignore[union-attr]
     sec = FieldSection(gen, gen.slots.new_hood())
-    bad = mark_fields(n.body, set(), sec.fieldy)
+    bad = mark_fields(n.body, set(), sec.fieldy, gen.shares)
     if n.key is not None:
         assert n.key_binding is not None
-        bad += mark_fields(n.key, {n.key_binding}, sec.fieldy)
+        bad += mark_fields(n.key, {n.key_binding}, sec.fieldy, gen.shares)
     if bad:
         for e in bad:
             gen.diag.add(e)
@@ -68,17 +68,21 @@ def lower_hood(gen: FnGen, n: A.Hood) -> None:
     gen.slide(w, hoisted)
 
 
-def mark_fields(n: A.Node, fieldvars: set, out: dict[int, bool]) -> list[CompileError]:
+def mark_fields(n: A.Node, fieldvars: set, out: dict[int, bool], shares: set) -> list[CompileError]:
     """Record in `out`, for each node of a neighbourhood body, whether it differs per neighbour;
-    return the errors: state that would depend on the neighbours."""
+    return the errors: state that would depend on the neighbours. `shares` are the variables of
+    the shares around: each is the field of the neighbours' share values here."""
     bad: list[CompileError] = []
-    _mark(n, fieldvars, out, bad)
+    _mark(n, fieldvars | shares, out, bad, shares)
     return bad
 
 
-def _mark(n: A.Node, fieldvars: set, out: dict[int, bool], bad: list[CompileError]) -> bool:
+def _mark(n: A.Node, fieldvars: set, out: dict[int, bool], bad: list[CompileError], shares: set) -> bool:
     if isinstance(n, A.Nbr):
-        _mark(n.value, set(), {}, bad)
+        _mark(n.value, set(), {}, bad, shares)
+        for v in _share_reads(n.value, shares):
+            bad.append(CompileError(v.span, f"'{v.binding.name}' is a share's variable: inside a neighbourhood "
+                                    f"operation it already is the neighbours' values, so write it without 'nbr'"))
         r = True
     elif isinstance(n, A.NbrSense):
         r = True
@@ -87,20 +91,36 @@ def _mark(n: A.Node, fieldvars: set, out: dict[int, bool], bad: list[CompileErro
     elif isinstance(n, A.Hood):
         r = False
     elif isinstance(n, A.Let):
-        fv = _mark(n.value, fieldvars, out, bad)
-        r = _mark(n.body, fieldvars | {n.binding} if fv else fieldvars, out, bad)
+        fv = _mark(n.value, fieldvars, out, bad, shares)
+        r = _mark(n.body, fieldvars | {n.binding} if fv else fieldvars, out, bad, shares)
     elif isinstance(n, A.Rep):
-        if _mark(n.init, fieldvars, out, bad) or _mark(n.update, fieldvars, out, bad):
-            bad.append(CompileError(n.span, "a rep inside a neighbourhood operation cannot depend on the neighbours"))
+        if _mark(n.init, fieldvars, out, bad, shares) or _mark(n.update, fieldvars, out, bad, shares):
+            word = "share" if isinstance(n, A.Share) else "rep"
+            bad.append(CompileError(n.span, f"a {word} inside a neighbourhood operation cannot depend on "
+                                    "the neighbours"))
         r = False
     else:
         r = False
         for c in children(n):
-            r = _mark(c, fieldvars, out, bad) or r
+            r = _mark(c, fieldvars, out, bad, shares) or r
         if r and isinstance(n, A.Loop):
             bad.append(CompileError(n.span, "a loop cannot depend on the neighbours"))
     out[id(n)] = r
     return r
+
+
+def _share_reads(n: A.Node, shares: set) -> list[A.Var]:
+    """The uses of share variables in n, outside the neighbourhood operations it holds."""
+    if not shares:
+        return []
+    out, todo = [], [n]
+    while todo:
+        m = todo.pop()
+        if isinstance(m, A.Var) and m.binding in shares:
+            out.append(m)
+        elif not isinstance(m, A.Hood):
+            todo.extend(children(m))
+    return out
 
 
 class FieldSection:
@@ -195,6 +215,10 @@ class FieldSection:
 
     def f_Var(self, n: A.Var) -> None:
         loc = self.gen.env[n.binding]
+        if loc.kind == "SHARE":  # the neighbours' latest share values
+            for i in range(n.shape.width):  # type: ignore[union-attr]
+                self.emit("FNBR", loc.export + i)
+            return
         if loc.kind != "F" or loc.hood != self.uid:
             raise CompileError(n.span, "a neighbour field of one neighbourhood operation cannot be used "
                                "inside another")

@@ -416,9 +416,12 @@ class Infer:
         self.bind_pattern(n.target, init.shape, n.span)
         update = self.vnode(n.update, ctx)
         if _same(init.shape, update.shape) is None:
-            self.err(n.update.span, f"rep's update gives {describe(update.shape)} but its initial value is "
+            word = "share's body" if isinstance(n, A.Share) else "rep's update"
+            self.err(n.update.span, f"{word} gives {describe(update.shape)} but its initial value is "
                      f"{describe(init.shape)}")
-        return A.Rep(n.target, init, update, span=n.span, shape=init.shape)
+        return type(n)(n.target, init, update, span=n.span, shape=init.shape)
+
+    t_Share = t_Rep
 
     def choice(self, n: A.If | A.Mux, ctx: _Ctx) -> A.Node:
         c = self.vnode(n.cond, ctx)

@@ -226,7 +226,9 @@ class Inliner:
             return nb
 
         target = rename(n.target)
-        return A.Rep(target, init, self.node(n.update, inner), span=self.sp(n.span))
+        return type(n)(target, init, self.node(n.update, inner), span=self.sp(n.span))
+
+    n_Share = n_Rep
 
     def n_If(self, n: A.If, env: dict) -> A.Node:
         return A.If(self.node(n.cond, env), self.node(n.then, env), self.node(n.orelse, env), span=self.sp(n.span))
@@ -385,7 +387,7 @@ class Inliner:
             body = self.node(d.lam.body, {p.binding: nb for p, nb in zip(d.lam.params, params)})
             bad = _stateful(body)
             if bad is not None:
-                what = {A.Nbr: "nbr", A.Rep: "rep", A.Hood: "a neighbourhood operation",
+                what = {A.Nbr: "nbr", A.Rep: "rep", A.Share: "share", A.Hood: "a neighbourhood operation",
                         A.NbrSense: type(bad).__name__, A.Loop: "loop"}.get(type(bad), "state")
                 if isinstance(bad, A.NbrSense):
                     what = bad.what

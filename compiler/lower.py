@@ -50,6 +50,7 @@ class FnGen:
         self.out: list = []  # instructions and labels
         self.sp = sp  # S depth, from the frame base
         self.env: dict[A.Binding, Loc] = {}
+        self.shares: set[A.Binding] = set()  # the variables of shares (their bodies hold neighbourhood operations)
         self.domain: int | None = None  # the domain flag of the branch being lowered
         self.pos: tuple[str, int, int] | None = None  # of the node being lowered, for the debug section
         self.span: Span | None = None  # of the node being lowered, for errors
@@ -102,7 +103,7 @@ class FnGen:
             if p >= MAX_SLOT:
                 raise TooMany(span or self.span, "too many local values in one function for the VM (over 256)")
             self.emit("LOCAL", p) if width == 1 else self.emit("LOCALN", p, width) if width else None
-        elif loc.kind == "REP":
+        elif loc.kind in ("REP", "SHARE"):  # a share's variable, outside a neighbourhood operation: its own value
             s = loc.pos + offset
             self.emit("GETREP", s) if width == 1 else self.emit("GETREPN", s, width) if width else None
         elif loc.kind == "K":
@@ -155,6 +156,8 @@ class FnGen:
     def g_Let(self, n: A.Let) -> None:
         outer = self.env.get(n.binding)  # a closure's captured value may be bound again inside
         loc = self.simple_loc(n.value)
+        if loc is not None and loc.kind == "SHARE":  # another name for a share's variable is its own value
+            loc = Loc("REP", loc.pos, loc.width)
         if loc is not None:
             self.env[n.binding] = loc
             self.gen(n.body)
@@ -396,13 +399,18 @@ class FnGen:
         self.release(before, n.shape.width)  # type: ignore[union-attr]
 
     # ---- state, choice, streams -----------------------------------------------------------
-    def bind_target(self, target: A.Binding | list, shape, slot: int) -> None:
+    def bind_target(self, target: A.Binding | list, shape, slot: int, export: int = -1) -> None:
+        """Bind a rep's (or, with its export slot, a share's) variables to its state slots."""
         if isinstance(target, A.Binding):
-            self.env[target] = Loc("REP", slot, shape.width)
+            self.env[target] = Loc("REP", slot, shape.width) if export < 0 else \
+                Loc("SHARE", slot, shape.width, export=export)
+            if export >= 0:
+                self.shares.add(target)
             return
         for t, s in zip(target, shape.items):
-            self.bind_target(t, s, slot)
+            self.bind_target(t, s, slot, export)
             slot += s.width
+            export += s.width if export >= 0 else 0
 
     def g_Rep(self, n: A.Rep) -> None:
         w = n.shape.width  # type: ignore[union-attr]
@@ -420,6 +428,25 @@ class FnGen:
         self.bind_target(n.target, n.shape, slot)
         self.gen(n.update)
         self.emit("SETREP", slot) if w == 1 else self.emit("SETREPN", slot, w)
+
+    def g_Share(self, n: A.Share) -> None:
+        """A rep whose value is also exported: SHARE stores and exports it in one step, so a
+        neighbour's next round reads what this round's share gave. Without a neighbourhood
+        operation in its body nothing reads the export, and a share is a rep."""
+        w = n.shape.width  # type: ignore[union-attr]
+        if w == 0 or not contains_hood(n.update, self.slots.hood_memo):
+            self.g_Rep(n)
+            return
+        slot = self.slots.alloc("state", w, n.span)
+        export = self.slots.alloc("export", w, n.span)
+        skip = self.label("share")
+        self.emit("REPFRESH", slot, skip)
+        self.gen(n.init)
+        self.emit("PUTREP", slot) if w == 1 else self.emit("PUTREPN", slot, w)
+        self.place(skip)
+        self.bind_target(n.target, n.shape, slot, export)
+        self.gen(n.update)
+        self.emit("SHARE", slot, export) if w == 1 else self.emit("SHAREN", slot, export, w)
 
     def branch(self, body: A.Node) -> None:
         saved = self.domain

@@ -89,7 +89,7 @@ _TABLE = _build()
 HOODS = {h.spelling: h.name for h in table().hoods}
 ALIASES = {f"{spelling}+": spelling for spelling in HOODS}
 
-SPECIAL_FORMS = ("def", "fun", "let", "let*", "rep", "once", "if", "mux", "nbr", "while", "loop", "wait",
+SPECIAL_FORMS = ("def", "fun", "let", "let*", "rep", "share", "once", "if", "mux", "nbr", "while", "loop", "wait",
                  *NBR_SENSE, "fold", *HOODS, *ALIASES)
 
 

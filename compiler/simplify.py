@@ -54,29 +54,50 @@ def _fold(n: A.Node) -> A.Node:
     return A.Const(float(np.float32(value)), span=n.span, shape=NUM)
 
 
-def _count(n: A.Node, counts: dict[A.Binding, int]) -> None:
+def _targets(t: A.Binding | list) -> list[A.Binding]:
+    return [t] if isinstance(t, A.Binding) else [b for x in t for b in _targets(x)]
+
+
+def _count(n: A.Node, counts: dict[A.Binding, int], shared: set[A.Binding]) -> None:
     if isinstance(n, A.Var):
         counts[n.binding] = counts.get(n.binding, 0) + 1
+    elif isinstance(n, A.Share):
+        shared.update(_targets(n.target))
     for c in children(n):
-        _count(c, counts)
+        _count(c, counts, shared)
 
 
-def _rewrite(n: A.Node, subst: dict[A.Binding, A.Node], counts: dict[A.Binding, int]) -> A.Node:
+def _reads(n: A.Node, shared: set[A.Binding]) -> bool:
+    """Whether n reads a share's variable. Such a value stays where it is bound: inside a
+    neighbourhood operation the variable would mean the neighbours' values, not the robot's."""
+    todo = [n]
+    while todo:
+        m = todo.pop()
+        if isinstance(m, A.Var) and m.binding in shared:
+            return True
+        todo.extend(children(m))
+    return False
+
+
+def _rewrite(n: A.Node, subst: dict[A.Binding, A.Node], counts: dict[A.Binding, int],
+             shared: set[A.Binding]) -> A.Node:
     if isinstance(n, A.Var) and n.binding in subst:
         return subst[n.binding]
     if isinstance(n, A.Let):
-        value = _rewrite(n.value, subst, counts)
+        value = _rewrite(n.value, subst, counts, shared)
         n.value = value
-        if counts.get(n.binding, 0) == 1 and pure(value) and not isinstance(value, A.Var):
+        if counts.get(n.binding, 0) == 1 and pure(value) and not isinstance(value, A.Var) and \
+                not (shared and _reads(value, shared)):
             subst[n.binding] = value
-            return _rewrite(n.body, subst, counts)
-        n.body = _rewrite(n.body, subst, counts)  # the value once only: twice would be exponential in nested lets
+            return _rewrite(n.body, subst, counts, shared)
+        n.body = _rewrite(n.body, subst, counts, shared)  # the value once only: twice would be exponential
         return n
-    replace_children(n, lambda c: _rewrite(c, subst, counts))
+    replace_children(n, lambda c: _rewrite(c, subst, counts, shared))
     return _fold(n)
 
 
 def simplify(node: A.Node) -> A.Node:
     counts: dict[A.Binding, int] = {}
-    _count(node, counts)
-    return _rewrite(node, {}, counts)
+    shared: set[A.Binding] = set()
+    _count(node, counts, shared)
+    return _rewrite(node, {}, counts, shared)

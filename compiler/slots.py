@@ -22,17 +22,19 @@ class TooMany(CompileError):
 
 @dataclass(frozen=True)
 class Loc:
-    kind: str  # "S" stack slot, "REP" state slot, "F" field slot, "K" constants
+    kind: str  # "S" stack slot, "REP" state slot, "SHARE" a share's state slot, "F" field slot, "K" constants
     pos: int = 0
     width: int = 1
     values: tuple[float, ...] = ()  # for "K"
     hood: int = -1  # for "F": which field section it belongs to
+    export: int = -1  # for "SHARE": the export slot neighbours read it from
 
     def part(self, offset: int, width: int) -> Loc:
         """Components [offset, offset+width) of this value."""
         if self.kind == "K":
             return Loc("K", 0, width, self.values[offset:offset + width])
-        return Loc(self.kind, self.pos + offset, width, (), self.hood)
+        return Loc(self.kind, self.pos + offset, width, (), self.hood,
+                   self.export + offset if self.kind == "SHARE" else -1)
 
 
 def f32(x: float) -> float:

@@ -18,8 +18,8 @@ from .limits import MAX_DEPTH, TOO_DEEP
 
 _NOT_CHILDREN = ("span", "shape", "instance")
 # the fields of a node that bind variables (in the node's other fields)
-_BINDERS: dict[type, tuple[str, ...]] = {A.Let: ("binding",), A.Rep: ("target",), A.Hood: ("key_binding",),
-                                         A.Fold: ("acc", "elt")}
+_BINDERS: dict[type, tuple[str, ...]] = {A.Let: ("binding",), A.Rep: ("target",), A.Share: ("target",),
+                                         A.Hood: ("key_binding",), A.Fold: ("acc", "elt")}
 _EFFECTS = ("actuate", "probe", "rnd")  # primitive kinds that act, show or draw
 
 

@@ -378,6 +378,20 @@ def test_tuple_reps(vm):
     assert same(vm.out(data, rounds=4), [8, 13])
 
 
+def test_share_keeps_and_exports(vm):
+    a = label()
+    # (share (tup x y) (tup 1 2) (tup y (+ x y))), fibonacci pairs kept in state 0-1 and exported in
+    # slots 1-2, then (share z 0 1) in state 2 and slot 0; the other robot reads the three exports
+    mn = hood("MIN")
+    items = [I("REPFRESH", 0, a), I("ONE"), I("INT", 2), I("PUTREPN", 0, 2), a, I("GETREPN", 0, 2),
+             I("LOCAL", 1), I("LOCAL", 0), I("LOCAL", 1), I("ADD"), I("SLIDE", 2, 2), I("SHAREN", 0, 1, 2),
+             I("FBEGIN"), I("FNBR", 1), I("FOLD", mn), I("FBEGIN"), I("FNBR", 2), I("FOLD", mn),
+             I("ONE"), I("SHARE", 2, 0), I("POP", 1), I("FBEGIN"), I("FNBR", 0), I("FOLD", mn), I("RET")]
+    data = program(items, nstate=3, nexport=3, out_width=5)
+    outs, _ = vm.run(data, [(0.0, 0.0), (1.0, 0.0)], rounds=4)
+    assert same(outs[0], [8, 13, 5, 8, 1])   # round 4 reads the neighbour's round 3
+
+
 # ---- the robot ----
 
 def test_sensors_dt_id(vm):

@@ -47,7 +47,7 @@ def test_bad_magic(vm):
 @pytest.mark.parametrize("version", [FORMAT_VERSION - 1, FORMAT_VERSION + 1])
 def test_bad_version(vm, version):
     d = bytearray(good())
-    d[2] = version  # FORMAT_VERSION - 1 numbered AND and OR one higher (it had NE)
+    d[2] = version  # FORMAT_VERSION - 1 had no SHARE or SHAREN, so every later opcode was numbered lower
     assert vm.status(bytes(d)) == "PS_ERR_VERSION"
 
 
@@ -111,6 +111,13 @@ OPERAND_CASES = {
     "state width": ([I("GETREPN", 0, 2), I("POP", 1), I("RET")], dict(nstate=1)),
     "rep width 0": ([I("ZERO"), I("SETREPN", 0, 0), I("RET")], dict(nstate=1)),
     "repfresh": ([I("ZERO"), I("REPFRESH", 2, "end"), "end", I("RET")], dict(nstate=2)),
+    "share state": ([I("ZERO"), I("SHARE", 1, 0), I("RET")], dict(nstate=1, nexport=1)),
+    "share export": ([I("ZERO"), I("SHARE", 0, 1), I("RET")], dict(nstate=1, nexport=1)),
+    "share width 0": ([I("ZERO"), I("SHAREN", 0, 0, 0), I("RET")], dict(nstate=1, nexport=1)),
+    "sharen state": ([I("ZERO"), I("ZERO"), I("SHAREN", 0, 0, 2), I("POP", 1), I("RET")],
+                     dict(nstate=1, nexport=2)),
+    "sharen export": ([I("ZERO"), I("ZERO"), I("SHAREN", 0, 0, 2), I("POP", 1), I("RET")],
+                      dict(nstate=2, nexport=1)),
     "export": ([I("ZERO"), I("ZERO"), I("EXPORT", 1), I("RET")], dict(nexport=1)),
     "export width": ([I("ZERO"), I("ZERO"), I("ZERO"), I("EXPORTN", 0, 2), I("RET")], dict(nexport=1)),
     "domain": ([I("DOMAIN", 0), I("ZERO"), I("RET")], dict(nexport=1)),

@@ -65,7 +65,7 @@ struct ps_scratch {
     const ps_program *prog;
     uint32_t capacity;        /* neighbours a round can see (more are ignored) */
     uint32_t has_fields;      /* the program has a field section: read the neighbour table */
-    uint32_t writes_exports;  /* the code has EXPORT, EXPORTN or DOMAIN */
+    uint32_t writes_exports;  /* the code has EXPORT, EXPORTN, DOMAIN, SHARE or SHAREN */
     uint32_t s_size;          /* floats in S */
     float *S;
     ps_frame *frames;         /* prog->max_depth of them */

@@ -23,7 +23,7 @@
 
 #define PS_MAGIC0 0x50u          /* 'P' */
 #define PS_MAGIC1 0x53u          /* 'S' */
-#define PS_FORMAT_VERSION 2u
+#define PS_FORMAT_VERSION 3u
 #define PS_FLAG_DEBUG 0x01u      /* a debug section follows the body */
 
 typedef enum ps_status {

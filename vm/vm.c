@@ -122,13 +122,13 @@ uint32_t ps_scratch_size(const ps_program *prog, uint32_t nbr_capacity)
     return n == SIZE_OVERFLOW ? 0 : n;
 }
 
-/* does the (verified) code contain opcode a, b or c? */
-static uint32_t has_op(const ps_program *prog, uint32_t a, uint32_t b, uint32_t c)
+/* does the (verified) code contain one of the n opcodes ops[]? */
+static uint32_t has_op(const ps_program *prog, const uint8_t *ops, uint32_t n)
 {
-    uint32_t pc = 0;
+    uint32_t pc = 0, i;
     while (pc < prog->code_len) {
         uint32_t op = prog->code[pc];
-        if (op == a || op == b || op == c) return 1;
+        for (i = 0; i < n; i++) if (op == ops[i]) return 1;
         pc += ps_op_size(op);
     }
     return 0;
@@ -136,6 +136,8 @@ static uint32_t has_op(const ps_program *prog, uint32_t a, uint32_t b, uint32_t 
 
 ps_scratch *ps_scratch_init(void *mem, uint32_t size, const ps_program *prog, uint32_t nbr_capacity)
 {
+    static const uint8_t sections[] = {PS_OP_FBEGIN, PS_OP_FBEGINIF};
+    static const uint8_t writers[] = {PS_OP_EXPORT, PS_OP_EXPORTN, PS_OP_DOMAIN, PS_OP_SHARE, PS_OP_SHAREN};
     struct ps_scratch *sc = (struct ps_scratch *)mem;
     uint8_t *at;
     uint32_t need;
@@ -146,8 +148,8 @@ ps_scratch *ps_scratch_init(void *mem, uint32_t size, const ps_program *prog, ui
     memset(sc, 0, sizeof *sc);
     sc->prog = prog;
     sc->capacity = nbr_capacity;
-    sc->has_fields = has_op(prog, PS_OP_FBEGIN, PS_OP_FBEGINIF, PS_OP_FBEGIN);
-    sc->writes_exports = has_op(prog, PS_OP_EXPORT, PS_OP_EXPORTN, PS_OP_DOMAIN);
+    sc->has_fields = has_op(prog, sections, sizeof sections);
+    sc->writes_exports = has_op(prog, writers, sizeof writers);
     sc->s_size = s_floats(prog);
     at = (uint8_t *)mem + align_up((uint32_t)sizeof(struct ps_scratch));
     sc->S = (float *)(void *)at;
@@ -306,12 +308,20 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             sp[-3] = sp[-3] != 0.0f ? sp[-2] : sp[-1];
             sp -= 2;
 #if PS_UNROLL && !defined(PS_TRACE)
-            /* MUX; SETREP a, the end of every rep whose update is an if: one dispatch */
+            /* MUX; SETREP a (or SHARE a b), the end of every rep (share) whose update is an if:
+             * one dispatch */
             if (*ip == PS_OP_SETREP && left > 0) {
                 A = ip[1];
                 ip += 2;
                 left--;
                 state[A] = sp[-1];
+                stamp[A] = round;
+            } else if (*ip == PS_OP_SHARE && left > 0) {
+                A = ip[1];
+                B = ip[2];
+                ip += 3;
+                left--;
+                state[A] = ex[B] = sp[-1];
                 stamp[A] = round;
             }
 #endif
@@ -380,6 +390,23 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             for (i = 0; i < B; i++) state[A + i] = sp[(int32_t)i - (int32_t)B];
             stamp[A] = round;
             break;
+
+        case PS_OP_SHARE:
+            A = ip[0]; B = ip[1]; ip += 2;
+            IN_RANGE(A, 1, p->nstate);
+            IN_RANGE(B, 1, p->nexport);
+            state[A] = ex[B] = sp[-1];
+            stamp[A] = round;
+            break;
+        case PS_OP_SHAREN: {
+            uint32_t C;
+            A = ip[0]; B = ip[1]; C = ip[2]; ip += 3;
+            IN_RANGE(A, C, p->nstate);
+            IN_RANGE(B, C, p->nexport);
+            for (i = 0; i < C; i++) state[A + i] = ex[B + i] = sp[(int32_t)i - (int32_t)C];
+            stamp[A] = round;
+            break;
+        }
 
         /* exports */
         case PS_OP_EXPORT: IN_RANGE(ip[0], 1, p->nexport); ex[*ip++] = *--sp; break;
