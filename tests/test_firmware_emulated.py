@@ -67,6 +67,15 @@ def test_cortex_m0_equal_native():
     assert_lockstep_equal(psb(DILATE_LEADER), pos, rounds=12, target="cortex-m0")
 
 
+def test_share_equal_native():
+    """SHARE and SHAREN (a share's state and export in one step) run on the robot as natively."""
+    src = """(tup (share d (inf) (mux (= (id) 0) 0 (min-hood (+ d (nbr-range)))))
+                  (share (tup a b) (tup 0 (id)) (tup (+ a 1) (min b (min-hood b)))))"""
+    pos = protoswarm.layouts.random(20, seed=4)
+    emu, nat = assert_lockstep_equal(psb(src), pos, rounds=8)
+    assert np.isfinite(nat.outputs[:, 0]).sum() > 1     # the gradient spread
+
+
 def test_maths_equal_native():
     """Transcendental functions give the same bits on the robot as in the simulator."""
     src = """(let ((x (+ 0.37 (* 0.731 (id)))))

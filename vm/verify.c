@@ -85,11 +85,10 @@ static ps_status check_operands(const ps_program *p, uint32_t op, uint32_t A, ui
         NEED(A + B <= p->nstate, "state slots out of range");
         break;
     case PS_OP_SHARE:
-        NEED(A < p->nstate, "state slot out of range");
-        NEED(B < p->nexport, "export slot out of range");
-        break;
+        C = 1;
+        /* fall through */
     case PS_OP_SHAREN:
-        NEED(C > 0, "share of width 0");
+        NEED(C > 0, "rep of width 0");
         NEED(A + C <= p->nstate, "state slots out of range");
         NEED(B + C <= p->nexport, "export slots out of range");
         break;

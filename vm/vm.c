@@ -392,15 +392,9 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             break;
 
         case PS_OP_SHARE:
-            A = ip[0]; B = ip[1]; ip += 2;
-            IN_RANGE(A, 1, p->nstate);
-            IN_RANGE(B, 1, p->nexport);
-            state[A] = ex[B] = sp[-1];
-            stamp[A] = round;
-            break;
         case PS_OP_SHAREN: {
-            uint32_t C;
-            A = ip[0]; B = ip[1]; C = ip[2]; ip += 3;
+            const uint32_t one = ip[-1] == PS_OP_SHARE, C = one ? 1u : ip[2];
+            A = ip[0]; B = ip[1]; ip += one ? 2 : 3;
             IN_RANGE(A, C, p->nstate);
             IN_RANGE(B, C, p->nexport);
             for (i = 0; i < C; i++) state[A + i] = ex[B + i] = sp[(int32_t)i - (int32_t)C];
