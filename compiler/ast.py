@@ -177,6 +177,22 @@ class Loop(Node):
     stages: list[Node]
 
 
+@dataclass(eq=False)
+class Spawn(Node):
+    """(spawn capacity process keys): up to `capacity` keyed instances of `process` at once
+    (docs/language.md, aggregate processes). Inlining makes `step`, the process's body called with
+    the variable `key`; the shape pass copies it once per instance (`copies`, each called with its
+    own variable of `copy_keys`)."""
+
+    capacity: int
+    keys: Node
+    fn: Node | None = None
+    step: Node | None = None
+    key: Binding | None = None
+    copies: list[Node] = field(default_factory=list)
+    copy_keys: list[Binding] = field(default_factory=list)
+
+
 # ---- neighbourhoods ---------------------------------------------------------------------------
 
 @dataclass(eq=False)

@@ -5,12 +5,13 @@ from __future__ import annotations
 import json
 import struct
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 MAGIC = b"PS"
 FORMAT_VERSION = 3
 FLAG_DEBUG = 0x01
 HEADER_FIELDS = ("code_len", "nconst", "nstate", "nexport", "ndomain", "out_width", "max_stack",
-                 "max_fstack", "nfunc", "max_depth", "nprobe", "nmirror")
+                 "max_fstack", "nfunc", "max_depth", "nprobe", "nmirror", "nproc")
 VARINT_MAX = 1 << 21  # at most 3 LEB128 bytes
 MAX_OUTPUT_NESTING = 64  # an output shape nesting deeper is left out of the debug section
 
@@ -46,6 +47,18 @@ class FunctionEntry:
     nargs: int
     nret: int
     max_stack: int
+
+
+class ProcEntry(NamedTuple):
+    """One spawn form's table of process instances (docs/bytecode.md "Processes"): how many, the
+    first instance's export block and state slots, and the stride of each; its flags per instance."""
+
+    capacity: int
+    export: int
+    export_stride: int
+    nflag: int
+    state: int
+    state_stride: int
 
 
 @dataclass(frozen=True)
@@ -130,6 +143,7 @@ class Bytecode:
     max_depth: int = 0
     nprobe: int = 0
     mirrors: tuple[tuple[int, int], ...] = ()  # (export slot, state slot): sent as the state ends the round
+    procs: tuple[ProcEntry, ...] = ()  # the spawn forms' instance tables
     debug: Debug | None = field(default=None, compare=False)
     hash: int = 0  # filled in by to_bytes/from_bytes
 
@@ -138,7 +152,7 @@ class Bytecode:
                 "nexport": self.nexport, "ndomain": self.ndomain, "out_width": self.out_width,
                 "max_stack": self.max_stack, "max_fstack": self.max_fstack,
                 "nfunc": len(self.functions), "max_depth": self.max_depth, "nprobe": self.nprobe,
-                "nmirror": len(self.mirrors)}
+                "nmirror": len(self.mirrors), "nproc": len(self.procs)}
 
     def body(self) -> bytes:
         out = bytearray()
@@ -151,6 +165,8 @@ class Bytecode:
             out += struct.pack("<4H", f.offset, f.nargs, f.nret, f.max_stack)
         for e, s in self.mirrors:
             out += bytes([e, s])
+        for p in self.procs:
+            out += bytes(p)
         return bytes(out)
 
     def to_bytes(self) -> bytes:
@@ -193,7 +209,8 @@ class Bytecode:
                 if shift >= 21:
                     raise BytecodeError(f"header field {name} is too long")
             vals[name] = n
-        end = pos + vals["code_len"] + 4 * vals["nconst"] + 8 * vals["nfunc"] + 2 * vals["nmirror"]
+        end = pos + vals["code_len"] + 4 * vals["nconst"] + 8 * vals["nfunc"] + 2 * vals["nmirror"] + \
+            6 * vals["nproc"]
         if end > len(data):
             raise BytecodeError(f"truncated: the header promises {end} bytes, the file has {len(data)}")
         if fnv1a(data[8:end]) != hash_:
@@ -205,6 +222,8 @@ class Bytecode:
         funcs = tuple(FunctionEntry(*struct.unpack_from("<4H", data, pos + 8 * i)) for i in range(vals["nfunc"]))
         pos += 8 * vals["nfunc"]
         mirrors = tuple((data[pos + 2 * i], data[pos + 2 * i + 1]) for i in range(vals["nmirror"]))
+        pos += 2 * vals["nmirror"]
+        procs = tuple(ProcEntry(*data[pos + 6 * i:pos + 6 * i + 6]) for i in range(vals["nproc"]))
         debug = None
         if flags & FLAG_DEBUG:
             debug = Debug.from_bytes(bytes(data[end:]))
@@ -212,4 +231,4 @@ class Bytecode:
             raise BytecodeError(f"{len(data) - end} stray bytes after the body")
         return Bytecode(code, tuple(consts), vals["nstate"], vals["nexport"], vals["ndomain"],
                         vals["out_width"], vals["max_stack"], vals["max_fstack"], funcs,
-                        vals["max_depth"], vals["nprobe"], mirrors, debug, hash_)
+                        vals["max_depth"], vals["nprobe"], mirrors, procs, debug, hash_)

@@ -78,4 +78,4 @@ def emit_program(low: Lowered, file: str, diag: Diagnostics, max_depth: int = MA
                   tuple(low.probes), tuple(low.symbols), output)
     return Bytecode(code, tuple(low.consts), low.nstate, low.nexport, low.ndomain, low.out_width,
                     main_stack, max_f, tuple(entries), max_depth if entries else 0, len(low.probes),
-                    tuple(low.mirrors), debug)
+                    tuple(low.mirrors), tuple(low.procs), debug)

@@ -13,6 +13,8 @@ from . import prims
 from .errors import LIBRARY, Diagnostics, Span
 from .parse import Atom, Quoted, SExpr, SList, parse
 
+MAX_PROCESSES = 127  # instances of one spawn: each exports at least its key and status, 256 slots in all
+
 
 @dataclass(eq=False)
 class Def:
@@ -333,6 +335,18 @@ class _Expander:
         if not self.check_arity(sx, "loop", 1, None):
             return A.Const(0.0, span=sx.span)
         return A.Loop([self.expr(x, scope) for x in sx.items[1:]], span=sx.span)
+
+    def form_spawn(self, sx: SList, scope: _Scope) -> A.Node:
+        if len(sx.items) != 4:
+            return self.fail(sx.span, "'spawn' takes a capacity, a process and the keys to start: "
+                             "(spawn 8 (fun (k) (tup value status)) keys)")
+        cap = sx.items[1]
+        v = cap.value if isinstance(cap, Atom) and not cap.is_name else None
+        if not (isinstance(v, (int, float)) and v in range(1, MAX_PROCESSES + 1)):
+            return self.fail(cap.span, f"a spawn's capacity must be a whole number from 1 to {MAX_PROCESSES} "
+                             "(the most instances a robot runs at once)")
+        fn, keys = self.expr(sx.items[2], scope), self.expr(sx.items[3], scope)
+        return A.Spawn(int(v), keys, fn=fn, span=sx.span)
 
     def form_probe(self, sx: SList, scope: _Scope) -> A.Node:
         if not self.check_arity(sx, "probe", 2, 2):

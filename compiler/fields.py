@@ -61,7 +61,11 @@ def lower_hood(gen: FnGen, n: A.Hood) -> None:
     hoisted = gen.sp - sp0
     gen.out.extend(hoisted_code)
     if w:  # the fold of empty tuples is the empty tuple: no section (the VM refuses folds of width 0)
-        gen.out.append(Ins("FBEGIN", (), gen.pos) if gen.domain is None else Ins("FBEGINIF", (gen.domain,), gen.pos))
+        if gen.proc is not None:  # the neighbours running this instance's key (with its branch's flag)
+            gen.out.append(Ins("FBEGINPROC", (gen.proc[0], gen.proc[1], gen.pflag), gen.pos))
+        else:
+            gen.out.append(Ins("FBEGIN", (), gen.pos) if gen.domain is None else
+                           Ins("FBEGINIF", (gen.domain,), gen.pos))
         gen.out.extend(sec.code)
         gen.out.append(fold)
     gen.sp += w
@@ -103,8 +107,9 @@ def _mark(n: A.Node, fieldvars: set, out: dict[int, bool], bad: list[CompileErro
         r = False
         for c in children(n):
             r = _mark(c, fieldvars, out, bad, shares) or r
-        if r and isinstance(n, A.Loop):
-            bad.append(CompileError(n.span, "a loop cannot depend on the neighbours"))
+        if r and isinstance(n, (A.Loop, A.Spawn)):
+            word = "loop" if isinstance(n, A.Loop) else "spawn"
+            bad.append(CompileError(n.span, f"a {word} cannot depend on the neighbours"))
     out[id(n)] = r
     return r
 

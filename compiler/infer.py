@@ -111,6 +111,7 @@ class Infer:
         self.symbols: dict[str, None] = {}  # in order of first use (a dict: a list's `in` was quadratic)
         self.probes: dict[str, Shape] = {}
         self.made = 0  # nodes typed so far
+        self.in_spawn = 0  # how many process bodies the node being typed is in
 
     def err(self, span: Span | None, msg: str) -> None:
         raise CompileError(span, msg)
@@ -463,6 +464,37 @@ class Infer:
                 self.err(s.span, f"the parts of 'loop' differ in shape: {describe(first)} and "
                          f"{describe(s.shape.value)}")  # type: ignore[union-attr]
         return A.Loop(stages, span=n.span, shape=first)
+
+    def t_Spawn(self, n: A.Spawn, ctx: _Ctx) -> A.Node:
+        if self.in_spawn:
+            self.err(n.span, "a spawn inside a process is not supported: spawn the processes side by side")
+        keys = self.vnode(n.keys, ctx)
+        if keys.shape != NUM and not (isinstance(keys.shape, TupShape) and all(s == NUM for s in keys.shape.items)):
+            self.err(keys.span, f"the keys of spawn must be a number or a tuple of numbers, not {describe(keys.shape)}")
+        assert n.step is not None and n.key is not None
+        copies, copy_keys = [], []
+        before = len(self.diag.errors)
+        self.in_spawn += 1
+        try:
+            for _ in range(n.capacity):  # one copy of the process per instance, each with its own state
+                kb = A.Binding(n.key.name, n.key.span)
+                self.env[kb] = NUM
+                body = self.vnode(instantiate(n.step, {n.key: A.Var(kb, span=n.span)}), ctx)
+                s = body.shape
+                if not copies and not _has_unknown(s) and not (
+                        isinstance(s, TupShape) and len(s.items) == 2 and s.items[1] == NUM):
+                    self.err(body.span, "a process must give (tup value status), the status a number "
+                             f"((internal), (border) or (external)), not {describe(s)}")
+                if len(self.diag.errors) > before or _has_unknown(s):  # reported once, for the first copy
+                    return A.Const(0.0, span=n.span, shape=UNKNOWN)
+                copies.append(body)
+                copy_keys.append(kb)
+        finally:
+            self.in_spawn -= 1
+        value = copies[0].shape.items[0]  # type: ignore[union-attr]
+        entry = TupShape((NUM, value))
+        return A.Spawn(n.capacity, keys, copies=copies, copy_keys=copy_keys, span=n.span,
+                       shape=TupShape((entry,) * n.capacity))
 
     # ---- neighbourhoods -------------------------------------------------------------------
     def outside(self, n: A.Node, what: str) -> None:

@@ -6,6 +6,7 @@ the tuple's length, copies that body once per element."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 from . import ast as A
@@ -120,7 +121,7 @@ def _stateful(node: A.Node) -> A.Node | None:
     todo = [node]
     while todo:  # no recursion: the let chain of a call's arguments may be long
         n = todo.pop()
-        if isinstance(n, (A.Nbr, A.Rep, A.Hood, A.NbrSense, A.Loop)):
+        if isinstance(n, (A.Nbr, A.Rep, A.Hood, A.NbrSense, A.Loop, A.Spawn)):
             return n
         todo.extend(reversed(children(n)))
     return None
@@ -277,6 +278,20 @@ class Inliner:
         step = self.apply(f, [A.Var(acc, span=self.sp(n.span)), A.Var(elt, span=self.sp(n.span))], n.span)
         return A.Fold(init, self.node(n.tup, env), step=step, acc=acc, elt=elt, span=self.sp(n.span))
 
+    def n_Spawn(self, n: A.Spawn, env: dict) -> A.Node:
+        assert n.fn is not None
+        f = self.node(n.fn, env)
+        keys = self.node(n.keys, env)
+        if isinstance(keys, A.FnVal):
+            self.error(n.keys.span, "the keys of spawn must be a number or a tuple of numbers, not a function")
+            keys = A.Const(math.inf, span=self.sp(n.keys.span))
+        if not isinstance(f, A.FnVal):
+            self.error(n.fn.span, "the process of spawn must be a function of the key, like (fun (k) (tup v 1))")
+            return A.Const(0.0, span=self.sp(n.span))
+        key = A.Binding("key", n.span)
+        step = self.apply(f, [A.Var(key, span=self.sp(n.span))], n.fn.span)
+        return A.Spawn(n.capacity, keys, step=step, key=key, span=self.sp(n.span))
+
     # ---- calls ----------------------------------------------------------------------------
     def apply(self, f: A.FnVal, args: list[A.Node], span: Span | None) -> A.Node:
         """The call of f with args, inlined. Calls that nest too deep are reported at the
@@ -387,8 +402,9 @@ class Inliner:
             body = self.node(d.lam.body, {p.binding: nb for p, nb in zip(d.lam.params, params)})
             bad = _stateful(body)
             if bad is not None:
-                what = {A.Nbr: "nbr", A.Rep: "rep", A.Share: "share", A.Hood: "a neighbourhood operation",
-                        A.NbrSense: type(bad).__name__, A.Loop: "loop"}.get(type(bad), "state")
+                what = {A.Nbr: "nbr", A.Rep: "rep", A.Share: "share", A.Spawn: "spawn",
+                        A.Hood: "a neighbourhood operation", A.NbrSense: type(bad).__name__,
+                        A.Loop: "loop"}.get(type(bad), "state")
                 if isinstance(bad, A.NbrSense):
                     what = bad.what
                 cycle = " -> ".join(_cycle_from(d, self.cycles[d], self.graph))

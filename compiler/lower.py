@@ -16,12 +16,13 @@ from dataclasses import dataclass
 from . import ast as A
 from . import prims
 from .asm import Ins, Label
+from .bytecode import ProcEntry
 from .errors import CompileError, Diagnostics, Span
 from .fields import lower_hood
 from .infer import Instance, Typed
 from .opcodes import table
 from .shapes import NUM, StreamShape, TupShape, pair_components
-from .slots import MAX_SLOT, Loc, Slots, TooMany, f32
+from .slots import MAX_SLOT, Loc, Slots, TooMany, domain_branches, f32
 from .walk import contains_hood, pure
 
 
@@ -38,6 +39,7 @@ class Lowered:
     symbols: list[str]
     out_shape: object
     mirrors: list[tuple[int, int]]
+    procs: list[ProcEntry]
 
 
 class FnGen:
@@ -52,6 +54,9 @@ class FnGen:
         self.env: dict[A.Binding, Loc] = {}
         self.shares: set[A.Binding] = set()  # the variables of shares (their bodies hold neighbourhood operations)
         self.domain: int | None = None  # the domain flag of the branch being lowered
+        self.proc: tuple[int, int, int] | None = None  # in a process instance: process, instance, export block
+        self.pflag = 0  # in a process instance: 1 + the instance flag of the branch being lowered, 0 none
+        self.pflags = 0  # instance flags handed out in this instance
         self.pos: tuple[str, int, int] | None = None  # of the node being lowered, for the debug section
         self.span: Span | None = None  # of the node being lowered, for errors
         self.labels = 0
@@ -449,12 +454,17 @@ class FnGen:
         self.emit("SHARE", slot, export) if w == 1 else self.emit("SHAREN", slot, export, w)
 
     def branch(self, body: A.Node) -> None:
-        saved = self.domain
+        saved = self.domain, self.pflag
         if contains_hood(body, self.slots.hood_memo):
-            self.domain = self.slots.domain()
-            self.emit("DOMAIN", self.domain)
+            if self.proc is not None:  # a flag of the instance, in its export block after key and status
+                self.pflags += 1
+                self.pflag = self.pflags
+                self.emit("DOMAIN", self.proc[2] + 1 + self.pflag)
+            else:
+                self.domain = self.slots.domain()
+                self.emit("DOMAIN", self.domain)
         self.gen(body)
-        self.domain = saved
+        self.domain, self.pflag = saved
 
     def g_If(self, n: A.If) -> None:
         self.gen(n.cond)
@@ -532,6 +542,62 @@ class FnGen:
         self.emit("POP", 1)
         self.slide(w, 1)
 
+    def g_Spawn(self, n: A.Spawn) -> None:
+        """SPAWN admits this round's instances; then each instance's copy of the process runs if
+        it holds a key, in its own state slots and export block (key, status, its branches' flags,
+        its exports), every block laid out alike, and gives (tup key value): (inf 0...) when the
+        instance is free or the process left it this round."""
+        q = len(self.slots.procs)
+        if q >= MAX_SLOT:
+            raise TooMany(n.span, f"the program has more than {MAX_SLOT} spawns")
+        self.slots.procs.append(None)  # type: ignore[arg-type]
+        self.gen(n.keys)
+        self.emit("SPAWN", q, n.keys.shape.width)  # type: ignore[union-attr]
+        nflag = len(domain_branches(n.copies[0], self.slots.hood_memo, []))
+        w = n.copies[0].shape.items[0].width  # type: ignore[union-attr]
+        blocks = []
+        for j, (body, kb) in enumerate(zip(n.copies, n.copy_keys)):
+            export, state = self.slots.alloc("export", 2 + nflag, n.span), self.slots.nstate
+            saved = self.proc, self.pflag, self.pflags, self.domain
+            self.proc, self.pflag, self.pflags, self.domain = (q, j, export), 0, 0, None
+            k = self.sp
+            self.emit("PROCKEY", q, j)
+            free, end = self.label("free"), self.label("end")
+            self.read(Loc("S", k, 1), 0, 1, n.span)
+            self.emit("INF")
+            self.emit("LT")
+            self.emit("JZ", free)
+            self.sp -= 1
+            self.env[kb] = Loc("S", k, 1)
+            self.gen(body)  # k, value, status
+            self.emit("PROCEND", q, j)  # k, value, stays
+            stays = Loc("S", self.sp - 1, 1)
+            self.read(stays, 0, 1, n.span)
+            self.read(Loc("S", k, 1), 0, 1, n.span)
+            self.emit("INF")
+            self.emit("MUX")  # the key, or inf where the process left
+            if w:
+                self.read(stays, 0, 1, n.span)
+                self.read(Loc("S", k + 1, w), 0, w, n.span)
+                self.emit("ZERO")
+                self.emit("SPLAT", w) if w > 1 else None
+                self.emit("MUX") if w == 1 else self.emit("MUXN", w)
+            self.slide(1 + w, 2 + w)
+            self.emit("JMP", end)
+            self.place(free)
+            self.sp = k + 1  # the key, inf
+            if w:
+                self.emit("ZERO")
+                self.emit("SPLAT", w) if w > 1 else None
+            self.place(end)
+            self.proc, self.pflag, pflags, self.domain = saved
+            assert pflags == nflag, (pflags, nflag)
+            blocks.append((export, self.slots.nexport - export, state, self.slots.nstate - state))
+        export, es, state, ss = blocks[0]
+        if any(b != (export + j * es, es, state + j * ss, ss) for j, b in enumerate(blocks)):
+            raise CompileError(n.span, "internal: the instances of this spawn are not laid out alike")
+        self.slots.procs[q] = ProcEntry(n.capacity, export, es, nflag, state, ss)
+
     def g_CallRec(self, n: A.CallRec) -> None:
         for a in n.args:
             self.gen(a)
@@ -584,4 +650,4 @@ def lower_program(typed: Typed, diag: Diagnostics) -> Lowered | None:
         out_shape = out_shape.value
     return Lowered(main.out, functions, slots.consts, slots.nstate, slots.nexport, slots.ndomain,
                    typed.main.shape.width, [name for name, _ in typed.probes], typed.symbols,  # type: ignore[union-attr]
-                   out_shape, slots.mirrors)
+                   out_shape, slots.mirrors, slots.procs)

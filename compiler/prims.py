@@ -90,6 +90,7 @@ HOODS = {h.spelling: h.name for h in table().hoods}
 ALIASES = {f"{spelling}+": spelling for spelling in HOODS}
 
 SPECIAL_FORMS = ("def", "fun", "let", "let*", "rep", "share", "once", "if", "mux", "nbr", "while", "loop", "wait",
+                 "spawn",
                  *NBR_SENSE, "fold", *HOODS, *ALIASES)
 
 

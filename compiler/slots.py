@@ -9,6 +9,7 @@ import struct
 from dataclasses import dataclass
 
 from . import ast as A
+from .bytecode import ProcEntry
 from .errors import CompileError, Span
 from .infer import Typed
 from .walk import children, contains_hood
@@ -41,15 +42,18 @@ def f32(x: float) -> float:
     return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
-def _domain_branches(n: A.Node, memo: dict[int, bool], out: list[A.Node]) -> list[A.Node]:
+def domain_branches(n: A.Node, memo: dict[int, bool], out: list[A.Node]) -> list[A.Node]:
     """The branches that own a domain flag: each branch of an if (or stage of a loop) that holds a
-    neighbourhood operation, in the order lowering meets them."""
+    neighbourhood operation, in the order lowering meets them. Those inside a process are its
+    instances' flags, not the program's."""
+    if isinstance(n, A.Spawn):
+        return domain_branches(n.keys, memo, out)
     if isinstance(n, A.If):
         out += [b for b in (n.then, n.orelse) if contains_hood(b, memo)]
     elif isinstance(n, A.Loop):
         out += [s for s in n.stages if contains_hood(s, memo)]
     for c in children(n):
-        _domain_branches(c, memo, out)
+        domain_branches(c, memo, out)
     return out
 
 
@@ -61,7 +65,7 @@ class Slots:
         self.const_ids: dict[bytes, int] = {}  # by the float32's bits
         self.nstate = 0
         self.hood_memo: dict[int, bool] = {}
-        branches = _domain_branches(typed.main, self.hood_memo, [])
+        branches = domain_branches(typed.main, self.hood_memo, [])
         if len(branches) > MAX_SLOT:  # the flags are export slots, sent every round
             raise TooMany(branches[MAX_SLOT].span, f"more than {MAX_SLOT} branches of if or loop hold a neighbourhood "
                           "operation; each needs a domain flag, an export slot of its own")
@@ -72,6 +76,7 @@ class Slots:
         self.symbol_ids = {name: i for i, name in enumerate(typed.symbols)}
         self.hood_uid = 0
         self.mirrors: list[tuple[int, int]] = []
+        self.procs: list[ProcEntry] = []  # one per spawn, filled once its instances are laid out
 
     def const(self, x: float, span: Span | None) -> int:
         bits = struct.pack("<f", x)

@@ -19,7 +19,8 @@ from .limits import MAX_DEPTH, TOO_DEEP
 _NOT_CHILDREN = ("span", "shape", "instance")
 # the fields of a node that bind variables (in the node's other fields)
 _BINDERS: dict[type, tuple[str, ...]] = {A.Let: ("binding",), A.Rep: ("target",), A.Share: ("target",),
-                                         A.Hood: ("key_binding",), A.Fold: ("acc", "elt")}
+                                         A.Hood: ("key_binding",), A.Fold: ("acc", "elt"),
+                                         A.Spawn: ("key", "copy_keys")}
 _EFFECTS = ("actuate", "probe", "rnd")  # primitive kinds that act, show or draw
 
 
@@ -51,7 +52,7 @@ def pure(n: A.Node) -> bool:
     todo = [n]
     while todo:  # no recursion: a substituted value can be deeper than the tree it came from
         m = todo.pop()
-        if isinstance(m, (A.Rep, A.Hood, A.Nbr, A.Loop, A.CallRec, A.If)):
+        if isinstance(m, (A.Rep, A.Hood, A.Nbr, A.Loop, A.CallRec, A.If, A.Spawn)):
             return False
         if isinstance(m, A.Prim) and prims.info(m.name).kind in _EFFECTS:  # type: ignore[union-attr]
             return False

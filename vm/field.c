@@ -29,11 +29,17 @@ uint32_t ps_field_select(const ps_nbr_table *nbr, uint32_t slot, uint32_t *idx)
     return m;
 }
 
-/* FNBR: d := the section's neighbours' export[slot]. */
-void ps_field_nbr(float *d, const ps_nbr_table *nbr, const uint32_t *sel, uint32_t m, uint32_t slot)
+/* FNBR: d := the section's neighbours' export[slot] (in a process section, export[slot + off[j]]:
+ * the same slot of that neighbour's instance of the process). */
+void ps_field_nbr(float *d, const ps_nbr_table *nbr, const uint32_t *sel, const int32_t *off, uint32_t m,
+                  uint32_t slot)
 {
     const float *const *nx = nbr->exports;
     uint32_t j;
+    if (off) {
+        for (j = 0; j < m; j++) d[j] = ps_nbr_row(nbr, sel[j])[(int32_t)slot + off[j]];
+        return;
+    }
 #if PS_NBR_INDEX
     if (nbr->export_index) {
         const uint32_t *ix = nbr->export_index, stride = nbr->export_stride;
@@ -257,15 +263,6 @@ void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, f
 }
 
 #if PS_UNROLL
-/* Neighbour k's export values, in either form of the table (hal.h). */
-static const float *nbr_row(const ps_nbr_table *nbr, uint32_t k)
-{
-#if PS_NBR_INDEX
-    if (nbr->export_index) return nbr->export_base + (size_t)nbr->export_index[k] * nbr->export_stride;
-#endif
-    return nbr->exports[k];
-}
-
 /* FNBR a; FNBR b; FLOCAL j; FOLDKEY kind 1 2 (gradcast's step): the values (export[a],
  * export[b]) of the section's neighbour whose export[key] is least (MIN) or greatest (MAX),
  * exactly as ps_fold_key does it over the gathered fields, but read in place. */
@@ -292,17 +289,17 @@ void ps_fold_key_nbr(const ps_nbr_table *nbr, const uint32_t *sel, uint32_t m, u
     } else
 #endif
     {
-        if (max) KEYFOLD(nbr_row(nbr, sel ? sel[i] : i)[key], >)
-        else KEYFOLD(nbr_row(nbr, sel ? sel[i] : i)[key], <)
+        if (max) KEYFOLD(ps_nbr_row(nbr, sel ? sel[i] : i)[key], >)
+        else KEYFOLD(ps_nbr_row(nbr, sel ? sel[i] : i)[key], <)
     }
 #undef KEYFOLD
     if (best == m)   /* every key is the identity or NaN: the first identity, if any */
         for (i = 0; i < m && best == m; i++) {
-            const float v = nbr_row(nbr, sel ? sel[i] : i)[key];
+            const float v = ps_nbr_row(nbr, sel ? sel[i] : i)[key];
             if (v == v) best = i;
         }
     if (best < m) {
-        const float *row = nbr_row(nbr, sel ? sel[best] : best);
+        const float *row = ps_nbr_row(nbr, sel ? sel[best] : best);
         out[0] = row[a];
         out[1] = row[b];
     } else {

@@ -5,7 +5,7 @@
 
 #include "ps_internal.h"
 
-#define PS_HEADER_FIELDS 12u
+#define PS_HEADER_FIELDS 13u
 #define PS_VARINT_BYTES 3u
 
 /* Upper bounds of the header sizes (one-byte operands, u16 function entries). */
@@ -49,7 +49,8 @@ ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, 
     flags = bytes[3];
     if (flags & ~PS_FLAG_DEBUG) return refuse(prog, err, PS_ERR_HEADER, 3, "unknown flag bits");
 
-    /* code_len nconst nstate nexport ndomain out_width max_stack max_fstack nfunc max_depth nprobe nmirror */
+    /* code_len nconst nstate nexport ndomain out_width max_stack max_fstack nfunc max_depth nprobe nmirror
+     * nproc */
     for (i = 0; i < PS_HEADER_FIELDS; i++) {
         uint32_t n = 0, k;
         at[i] = pos;
@@ -65,7 +66,7 @@ ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, 
         v[i] = n;
     }
     /* each is < 2^21, so this cannot overflow */
-    end = pos + v[0] + 4u * v[1] + 8u * v[8] + 2u * v[11];
+    end = pos + v[0] + 4u * v[1] + 8u * v[8] + 2u * v[11] + 6u * v[12];
     if (end > len) return refuse(prog, err, PS_ERR_TRUNCATED, len, "the bytes end before the body does");
     if (!(flags & PS_FLAG_DEBUG) && end != len)
         return refuse(prog, err, PS_ERR_HEADER, end, "bytes after the body and no debug flag");
@@ -83,6 +84,7 @@ ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, 
     if (v[9] > PS_MAX_DEPTHS) return refuse(prog, err, PS_ERR_HEADER, at[9], "max_depth above 65535");
     if (v[10] > PS_MAX_SLOTS) return refuse(prog, err, PS_ERR_HEADER, at[10], "more than 256 probes");
     if (v[11] > v[3]) return refuse(prog, err, PS_ERR_HEADER, at[11], "more mirrors than export slots");
+    if (v[12] > PS_MAX_SLOTS) return refuse(prog, err, PS_ERR_HEADER, at[12], "more than 256 processes");
 
     prog->code = bytes + pos;
     prog->code_len = v[0];
@@ -92,6 +94,8 @@ ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, 
     prog->nfunc = v[8];
     prog->mirrors = prog->funcs + 8u * v[8];
     prog->nmirror = v[11];
+    prog->procs = prog->mirrors + 2u * v[11];
+    prog->nproc = v[12];
     prog->debug = (flags & PS_FLAG_DEBUG) ? bytes + end : NULL;
     prog->debug_len = (flags & PS_FLAG_DEBUG) ? len - end : 0;
     prog->hash = ps_rd32(bytes + 4);
@@ -121,6 +125,16 @@ ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, 
         uint32_t entry = (uint32_t)(prog->mirrors - bytes) + 2u * i;
         if (e < prog->ndomain || e >= prog->nexport || s >= prog->nstate)
             return refuse(prog, err, PS_ERR_OPERAND, entry, "a mirror names an export or state slot out of range");
+    }
+
+    /* processes: each instance's export block (key, status, flags, ...) and state slots inside
+     * the program's, after the domain flags */
+    for (i = 0; i < prog->nproc; i++) {
+        uint32_t cap = PS_PROC_CAP(prog, i), es = PS_PROC_ESTRIDE(prog, i), ss = PS_PROC_SSTRIDE(prog, i);
+        uint32_t entry = (uint32_t)(prog->procs - bytes) + 6u * i;
+        if (cap == 0 || es < 2u + PS_PROC_NFLAG(prog, i) || PS_PROC_EXPORT(prog, i) < prog->ndomain ||
+            PS_PROC_EXPORT(prog, i) + cap * es > prog->nexport || PS_PROC_STATE(prog, i) + cap * ss > prog->nstate)
+            return refuse(prog, err, PS_ERR_OPERAND, entry, "a process table entry out of range");
     }
 
     st = ps_verify(prog, err);

@@ -4,6 +4,8 @@
 #ifndef PS_INTERNAL_H
 #define PS_INTERNAL_H
 
+#include <stddef.h>
+
 #include "ps_vm.h"
 
 /* Read little-endian values byte by byte: no unaligned or endian-dependent loads. */
@@ -23,6 +25,16 @@ static inline uint32_t ps_rd32(const uint8_t *p)
 #define PS_FN_NRET(prog, i) ps_rd16((prog)->funcs + 8u * (i) + 4u)
 #define PS_FN_MAXSTACK(prog, i) ps_rd16((prog)->funcs + 8u * (i) + 6u)
 
+/* Process table entry i: capacity (instances), the first instance's export block and the
+ * blocks' stride (key, status, flags, the body's exports), its flag count, the first instance's
+ * state slots and their stride. */
+#define PS_PROC_CAP(prog, i) ((prog)->procs[6u * (i)])
+#define PS_PROC_EXPORT(prog, i) ((prog)->procs[6u * (i) + 1u])
+#define PS_PROC_ESTRIDE(prog, i) ((prog)->procs[6u * (i) + 2u])
+#define PS_PROC_NFLAG(prog, i) ((prog)->procs[6u * (i) + 3u])
+#define PS_PROC_STATE(prog, i) ((prog)->procs[6u * (i) + 4u])
+#define PS_PROC_SSTRIDE(prog, i) ((prog)->procs[6u * (i) + 5u])
+
 /* One robot: this struct, then (each aligned to PS_ALIGN) state[nstate] floats,
  * stamp[nstate] u32 (the round each slot was last SETREP'd), output[out_width], export[nexport].
  * Offsets rather than pointers, so a host may copy a robot's bytes elsewhere. */
@@ -36,6 +48,7 @@ struct ps_vm {
     uint32_t status;          /* ps_status of the latest round */
     uint32_t pc;              /* where the latest round stopped */
     uint32_t used;            /* instructions the latest round executed */
+    uint32_t drops;           /* process keys SPAWN could not admit for want of a free instance */
     uint32_t off_state, off_stamp, off_output, off_export;
 };
 
@@ -53,7 +66,7 @@ typedef struct ps_frame {
 
 /* One thread's working memory: this struct, then S, the frames, F (max_fstack fields of
  * capacity floats each), the field stack (max_fstack pointers), the section's neighbour index
- * list and the round's export copy.
+ * list and export offsets, and the round's export copy.
  *
  * The field stack holds pointers, not floats: slot j of a field section points either at an
  * array of the HAL's table (FRANGE, FVEC, FLAG over every neighbour alias it, read-only) or
@@ -72,9 +85,19 @@ struct ps_scratch {
     float *F;                 /* the own buffer of field slot j is F + j * capacity */
     const float **fl;         /* the field stack: prog->max_fstack pointers */
     uint32_t *idx;            /* neighbours in the current section, when not all of them */
+    int32_t *poff;            /* in a process section: each one's export offset to its instance */
     float *exports;           /* this round's export, committed to the robot at its end */
     ps_nbr_table nbr;         /* this round's neighbours, count clamped to capacity */
 };
+
+/* Neighbour k's export values, in either form of the table (hal.h). */
+static inline const float *ps_nbr_row(const ps_nbr_table *nbr, uint32_t k)
+{
+#if PS_NBR_INDEX
+    if (nbr->export_index) return nbr->export_base + (size_t)nbr->export_index[k] * nbr->export_stride;
+#endif
+    return nbr->exports[k];
+}
 
 /* verify.c: check every instruction of a loaded program (docs/bytecode.md "Verification"). */
 ps_status ps_verify(const ps_program *prog, ps_error *err);
@@ -86,7 +109,8 @@ void ps_apply2(uint32_t fn, float *out, const float *x, const float *y, uint32_t
 
 /* field.c: the field-section loops and folds over the m neighbours of a section. */
 uint32_t ps_field_select(const ps_nbr_table *nbr, uint32_t slot, uint32_t *idx);
-void ps_field_nbr(float *d, const ps_nbr_table *nbr, const uint32_t *sel, uint32_t m, uint32_t slot);
+void ps_field_nbr(float *d, const ps_nbr_table *nbr, const uint32_t *sel, const int32_t *off, uint32_t m,
+                  uint32_t slot);
 const float *ps_field_hal(float *d, const float *src, const uint32_t *sel, uint32_t m);
 void ps_field_fill(float *d, float v, uint32_t m);
 void ps_field_slide(const float **fl, float *F, uint32_t cap, uint32_t n, uint32_t a, uint32_t b,
@@ -103,5 +127,11 @@ void ps_fold_key_nbr(const ps_nbr_table *nbr, const uint32_t *sel, uint32_t m, u
 #endif
 void ps_fold_key(uint32_t kind, const float *const *values, uint32_t nvalues,
                  const float *const *keys, uint32_t nkeys, uint32_t m, float *out);
+
+/* process.c: the instances of spawn forms (docs/bytecode.md "Processes"). */
+void ps_proc_clear(const ps_program *p, float *ex);
+void ps_proc_spawn(ps_vm *vm, ps_scratch *sc, uint32_t q, const float *keys, uint32_t n);
+uint32_t ps_proc_select(const ps_program *p, const ps_nbr_table *nbr, const float *ex, uint32_t q, uint32_t inst,
+                        uint32_t flag, uint32_t *idx, int32_t *off);
 
 #endif

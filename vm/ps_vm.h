@@ -62,6 +62,8 @@ typedef struct ps_program {
     const uint8_t *consts;    /* nconst little-endian float32s */
     const uint8_t *funcs;     /* nfunc entries of 4 u16 LE: offset, nargs, nret, max_stack */
     const uint8_t *mirrors;   /* nmirror pairs of u8: export slot, state slot (see below) */
+    const uint8_t *procs;     /* nproc entries of 6 u8: capacity, export, export stride, flags,
+                               * state, state stride (docs/bytecode.md "Processes") */
     const uint8_t *debug;     /* debug section payload, or NULL */
     uint32_t code_len, nconst, nfunc, debug_len;
     uint32_t hash;
@@ -74,6 +76,7 @@ typedef struct ps_program {
     uint32_t max_depth;       /* call depth allowed for recursive functions */
     uint32_t nprobe;
     uint32_t nmirror;         /* exports that send a rep's state as it is at the end of the round */
+    uint32_t nproc;           /* spawn forms: tables of keyed process instances */
     uint32_t flags;
 } ps_program;
 
@@ -105,6 +108,7 @@ const float *ps_vm_exports(const ps_vm *vm);    /* prog->nexport scalars */
 uint32_t ps_vm_rounds(const ps_vm *vm);         /* rounds completed */
 ps_status ps_vm_status(const ps_vm *vm, uint32_t *pc);  /* of the latest round */
 uint32_t ps_vm_used(const ps_vm *vm);           /* instructions the latest round executed */
+uint32_t ps_vm_drops(const ps_vm *vm);          /* processes refused for want of room, all rounds */
 
 /* Disassemble the instruction at pc into buf (the format of `psc disasm`, without the pc).
  * Returns the pc of the next instruction, or 0 if pc is not a valid instruction. */

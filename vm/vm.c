@@ -118,6 +118,7 @@ uint32_t ps_scratch_size(const ps_program *prog, uint32_t nbr_capacity)
     n = add_sz(n, array_sz(mul_sz(prog->max_fstack, nbr_capacity), 4));
     n = add_sz(n, array_sz(prog->max_fstack, (uint32_t)sizeof(const float *)));
     n = add_sz(n, array_sz(nbr_capacity, 4));
+    n = add_sz(n, array_sz(prog->nproc ? nbr_capacity : 0u, 4));
     n = add_sz(n, array_sz(prog->nexport, 4));
     return n == SIZE_OVERFLOW ? 0 : n;
 }
@@ -136,8 +137,10 @@ static uint32_t has_op(const ps_program *prog, const uint8_t *ops, uint32_t n)
 
 ps_scratch *ps_scratch_init(void *mem, uint32_t size, const ps_program *prog, uint32_t nbr_capacity)
 {
-    static const uint8_t sections[] = {PS_OP_FBEGIN, PS_OP_FBEGINIF};
-    static const uint8_t writers[] = {PS_OP_EXPORT, PS_OP_EXPORTN, PS_OP_DOMAIN, PS_OP_SHARE, PS_OP_SHAREN};
+    /* what reads the neighbour table, and what writes the export */
+    static const uint8_t sections[] = {PS_OP_FBEGIN, PS_OP_FBEGINIF, PS_OP_FBEGINPROC, PS_OP_SPAWN};
+    static const uint8_t writers[] = {PS_OP_EXPORT, PS_OP_EXPORTN, PS_OP_DOMAIN, PS_OP_SHARE, PS_OP_SHAREN,
+                                      PS_OP_SPAWN};
     struct ps_scratch *sc = (struct ps_scratch *)mem;
     uint8_t *at;
     uint32_t need;
@@ -162,6 +165,8 @@ ps_scratch *ps_scratch_init(void *mem, uint32_t size, const ps_program *prog, ui
     at += array_sz(prog->max_fstack, (uint32_t)sizeof(const float *));
     sc->idx = (uint32_t *)(void *)at;
     at += array_sz(nbr_capacity, 4);
+    sc->poff = (int32_t *)(void *)at;
+    at += array_sz(prog->nproc ? nbr_capacity : 0u, 4);
     sc->exports = (float *)(void *)at;
     return sc;
 }
@@ -172,6 +177,7 @@ const float *ps_vm_output(const ps_vm *vm) { return PS_VM_OUTPUT(vm); }
 const float *ps_vm_exports(const ps_vm *vm) { return PS_VM_EXPORT(vm); }
 uint32_t ps_vm_rounds(const ps_vm *vm) { return vm->rounds; }
 uint32_t ps_vm_used(const ps_vm *vm) { return vm->used; }
+uint32_t ps_vm_drops(const ps_vm *vm) { return vm->drops; }
 
 ps_status ps_vm_status(const ps_vm *vm, uint32_t *pc)
 {
@@ -221,6 +227,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
     const float **const fl = sc->fl;
     const uint32_t cap = sc->capacity, round = vm->round;
     const uint32_t *sel = NULL;   /* the section's neighbours, NULL: all of them */
+    const int32_t *poff = NULL;   /* in a process section: offsets to each one's instance */
     uint32_t m = 0;               /* how many */
     uint32_t fdepth = 0, depth = 0, nret = p->out_width, left = budget;
     run_result res;
@@ -412,6 +419,32 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             break;
         case PS_OP_DOMAIN: IN_RANGE(ip[0], 1, p->ndomain); ex[*ip++] = 1.0f; break;
 
+        /* aggregate processes */
+        case PS_OP_SPAWN:
+            A = ip[0]; B = ip[1]; ip += 2;
+            IN_RANGE(A, 1, p->nproc);
+            sp -= B;
+            ps_proc_spawn(vm, sc, A, sp, B);
+            break;
+        case PS_OP_PROCKEY:
+        case PS_OP_PROCEND: {
+            uint32_t b;
+            IN_RANGE(ip[0], 1, p->nproc);
+            b = PS_PROC_EXPORT(p, ip[0]) + ip[1] * PS_PROC_ESTRIDE(p, ip[0]);
+            IN_RANGE(b, 2, p->nexport);
+            if (ip[-1] == PS_OP_PROCKEY) {
+                *sp++ = ex[b];
+            } else if (sp[-1] == 0.0f) {   /* external: the instance leaves, and is free */
+                ex[b] = INFINITY;
+                ex[b + 1u] = 0.0f;
+            } else {
+                ex[b + 1u] = sp[-1] == 2.0f ? 2.0f : 1.0f;
+                sp[-1] = 1.0f;
+            }
+            ip += 2;
+            break;
+        }
+
         /* the robot */
         case PS_OP_ID: *sp++ = (float)vm->id; break;
         case PS_OP_DT: *sp++ = round == 1u ? 0.0f : (float)elapsed_us * 1e-6f; break;
@@ -451,6 +484,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         case PS_OP_FBEGIN:
             m = sc->nbr.count;
             sel = NULL;
+            poff = NULL;
 #if PS_UNROLL && !defined(PS_TRACE)
             /* a section opening with FNBR (every gradient's): on to it without a dispatch */
             if (*ip == PS_OP_FNBR && left > 0) {
@@ -460,7 +494,19 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             }
 #endif
             break;
-        case PS_OP_FBEGINIF: IN_RANGE(ip[0], 1, p->ndomain); sel = sc->idx; m = ps_field_select(&sc->nbr, *ip++, sc->idx); break;
+        case PS_OP_FBEGINIF:
+            IN_RANGE(ip[0], 1, p->ndomain);
+            sel = sc->idx;
+            poff = NULL;
+            m = ps_field_select(&sc->nbr, *ip++, sc->idx);
+            break;
+        case PS_OP_FBEGINPROC:
+            IN_RANGE(ip[0], 1, p->nproc);
+            sel = sc->idx;
+            poff = sc->poff;
+            m = ps_proc_select(p, &sc->nbr, ex, ip[0], ip[1], ip[2], sc->idx, sc->poff);
+            ip += 3;
+            break;
         case PS_OP_FNBR:
 #if PS_UNROLL && !defined(PS_TRACE)
         fnbr:
@@ -484,7 +530,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
 #if PS_UNROLL
             /* FNBR a; FNBR b; FLOCAL 0|1; FOLDKEY min/max 1 2 opening the section, gradcast's
              * step: the key fold reads the exports in place, nothing gathered */
-            if (fdepth == 0 && ip[1] == PS_OP_FNBR && ip[3] == PS_OP_FLOCAL && ip[4] <= 1u &&
+            if (fdepth == 0 && !poff && ip[1] == PS_OP_FNBR && ip[3] == PS_OP_FLOCAL && ip[4] <= 1u &&
                 ip[5] == PS_OP_FOLDKEY && (ip[6] == PS_HOOD_MIN || ip[6] == PS_HOOD_MAX) && ip[7] == 1u &&
                 ip[8] == 2u && left >= 3) {
                 ps_fold_key_nbr(&sc->nbr, sel, m, ip[4] == 0u ? ip[0] : ip[2], ip[0], ip[2],
@@ -497,7 +543,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
 #endif
 #endif
             IN_RANGE(ip[0], 1, p->nexport);
-            ps_field_nbr(d, &sc->nbr, sel, m, *ip++);
+            ps_field_nbr(d, &sc->nbr, sel, poff, m, *ip++);
             fl[fdepth++] = d;
             break;
         }
@@ -631,6 +677,7 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         const float *prev = PS_VM_EXPORT(vm);
         for (i = 0; i < p->ndomain; i++) sc->exports[i] = 0.0f;
         for (; i < p->nexport; i++) sc->exports[i] = prev[i];
+        ps_proc_clear(p, sc->exports);
     }
 
     now = hal->clock_us ? hal->clock_us(ctx) : 0u;
