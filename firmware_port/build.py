@@ -34,7 +34,8 @@ def _find(name: str) -> Path:
     return cand
 
 
-VM_SOURCES = ["program.c", "opcodes.c", "verify.c", "vm.c", "field.c", "pointwise.c", "packet.c", "ps_libm.c"]
+VM_SOURCES = ["program.c", "opcodes.c", "verify.c", "vm.c", "field.c", "process.c", "pointwise.c", "packet.c",
+              "ps_libm.c"]
 FW_SOURCES = ["main.c", "hal.c", "radio.c", "uart.c"]
 ASM_SOURCES = ["wait.S", "program.S"]
 

@@ -96,6 +96,7 @@ int main(void)
         ps_fw_stats.round_budget = budget = budget ? budget : round_budget();
         st = ps_vm_round(vm, scratch, &fw_hal, &nbrs, budget);
         ps_fw_stats.round_status = (uint32_t)ps_vm_status(vm, &ps_fw_stats.round_pc);
+        ps_fw_stats.proc_drops = ps_vm_drops(vm);
         ps_fw_stats.rounds++;
         (void)st;
     }

@@ -35,6 +35,7 @@ typedef struct fw_stats {
     uint32_t tx_dropped;      /* not queued: the transmit ring was full */
     uint32_t round_budget;    /* VM instructions the latest round could run (SYS_BUDGET, or main.c's
                                * round_budget when that is 0) */
+    uint32_t proc_drops;      /* processes the VM refused for want of room since it started (ps_vm_drops) */
 } fw_stats;
 
 #endif

@@ -288,6 +288,7 @@ class Swarm:
         a["probes"] = np.full((n, max(self._probe_stride, 1)), np.nan, np.float32)
         a["status"] = np.zeros(n, np.int32)
         a["pc"] = np.zeros(n, np.uint32)
+        a["drops"] = np.zeros(n, np.uint32)
         msg_stride = int(lib.ps_world_msg_stride(history, prog.nexport))
         a["msg"] = _aligned(n * msg_stride)
         a["pub"] = np.zeros((n, max(prog.nexport, 1)), np.float32)
@@ -359,7 +360,7 @@ class Swarm:
         for name in ("pos", "grid_pos", "heading", "light", "button", "bump", "outputs", "rgb", "velocity",
                      "probes", "period", "jitter", "drift", "circles", "rects", "lights"):
             setattr(w, name, ptr("float *", a[name]))
-        for name in ("probe_offset", "probe_width", "pc", "csr_start"):
+        for name in ("probe_offset", "probe_width", "pc", "drops", "csr_start"):
             setattr(w, name, ptr("uint32_t *", a[name]))
         w.next_us = ptr("uint64_t *", a["next_us"])
         w.pub = ptr("float *", a["pub"])
@@ -708,6 +709,11 @@ class Swarm:
     @property
     def failed(self) -> int:
         return int(np.count_nonzero(self._a["status"]))
+
+    @property
+    def process_drops(self) -> int:
+        """Processes (spawn) the robots refused for want of room in their tables, during the run."""
+        return int(self._w.process_drops)
 
     @property
     def failed_rounds(self) -> int:

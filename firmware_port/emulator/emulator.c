@@ -320,6 +320,7 @@ static ps_status emu_round(void *host, ps_round_io *io) {
     if (fs->output >= r->image->ram_base && fs->output - r->image->ram_base + 4u * (uint64_t)ow <= r->image->ram_size)
         memcpy(io->outputs, r->ram + (fs->output - r->image->ram_base), 4u * ow);
     *io->pc = fs->round_pc;
+    *io->drops = fs->proc_drops;
     return (ps_status)fs->round_status;
 }
 

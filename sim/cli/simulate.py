@@ -507,6 +507,8 @@ def _summary(swarm: Any, mode: str, metrics: Metrics, out: Any) -> None:
         print(f"robots whose last round failed: {swarm.failed} ({errs})", file=out)
     if swarm.failed_rounds:
         print(f"robot-rounds that failed during the run: {swarm.failed_rounds}", file=out)
+    if swarm.process_drops:
+        print(f"processes refused for want of room (spawn's capacity), robot-rounds: {swarm.process_drops}", file=out)
     finite = o[np.isfinite(o).all(axis=1)]
     if len(finite):
         print(_finite_line(swarm), file=out)
@@ -751,10 +753,12 @@ class RoundsFailed(PscError):
 def failures(swarm: Any) -> dict[str, Any]:
     """What the JSON says at its top of the rounds that failed: `failed`, the robots whose latest
     round failed (each robot's `status` says how), `failed_rounds`, the robot-rounds that failed
-    during the whole run, and `errors`, the latest rounds' failures by status."""
+    during the whole run, `errors`, the latest rounds' failures by status, and `process_drops`, the
+    processes robots refused for want of room in a spawn's table (once a round for each)."""
     codes, counts = np.unique(np.asarray(swarm.status)[np.asarray(swarm.status) != 0], return_counts=True)
     return {"failed": int(swarm.failed), "failed_rounds": int(swarm.failed_rounds),
-            "errors": {status_word(int(c)): int(k) for c, k in zip(codes, counts)}}
+            "errors": {status_word(int(c)): int(k) for c, k in zip(codes, counts)},
+            "process_drops": int(swarm.process_drops)}
 
 
 def strict(args: argparse.Namespace, swarm: Any) -> int:

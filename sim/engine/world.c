@@ -16,6 +16,7 @@ static void phase_init(void *arg, uint32_t part, uint32_t parts) {
         (void)ps_vm_init(w->vm_mem + (size_t)i * w->vm_stride, w->vm_stride, w->prog, i, w->seed);  /* fits: as 0 */
         w->status[i] = PS_OK;
         w->pc[i] = 0;
+        w->drops[i] = 0;
         ps_radio_init(w, i);
         if (w->nlights) ps_motion_light(w, i);
     }
@@ -46,6 +47,7 @@ ps_status ps_world_init(ps_world *w) {
     w->list_builds = 0;  /* counts_valid stays: the count of ps_world_max_degree before init */
     w->failed = 0;
     w->failed_rounds = 0;
+    w->process_drops = 0;
     w->fast = w->all_fresh = 0;
     return PS_OK;
 }
@@ -57,6 +59,7 @@ void ps_world_reset_robot(ps_world *w, uint32_t i) {
     if (w->status[i] != PS_OK) w->failed--;
     w->status[i] = PS_OK;
     w->pc[i] = 0;
+    w->drops[i] = 0;
     w->next_us[i] = ps_clock_phase(w, i, w->now_us, PS_SALT_REBOOT);
     w->velocity[2 * (size_t)i] = w->velocity[2 * (size_t)i + 1] = 0.0f;
     if (w->avoid) w->avoid[2 * (size_t)i] = 0.0f;
@@ -196,6 +199,7 @@ static ps_status machine_round(ps_world *w, ps_worker *wk, ps_sim_ctx *ctx) {
     io.velocity = w->velocity + 2 * (size_t)i;
     io.rgb = w->rgb + 3 * (size_t)i;
     io.pc = &w->pc[i];
+    io.drops = &w->drops[i];
     io.radio = ctx;
     return w->machine->round(w->machine_host, &io);
 }
@@ -214,6 +218,7 @@ static inline ps_status native_round(ps_world *w, ps_scratch *scratch, ps_sim_ct
 #endif
     st = ps_vm_round(vm, scratch, &ps_sim_hal, ctx, budget);
     (void)ps_vm_status(vm, &w->pc[i]);
+    w->drops[i] = ps_vm_drops(vm);
     out = ps_vm_output(vm);
     row = w->outputs + (size_t)i * ow;
     if (ow == 1)
@@ -231,7 +236,7 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     const uint8_t *alive = w->alive;
     uint64_t *next_us = w->next_us;
     ps_scratch *scratch = wk->scratch;
-    uint32_t lo, hi, i, rounds = 0, failed_rounds = 0;
+    uint32_t lo, hi, i, rounds = 0, failed_rounds = 0, drops = 0;
     int32_t failed_delta = 0;
     uint64_t latest = 0;
     ps_sim_ctx ctx;
@@ -241,6 +246,7 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     wk->refused = 0;
     for (i = lo; i < hi; i++) {
         uint64_t t = next_us[i];
+        uint32_t dropped;
         ps_status st;
         if (!alive[i] || t >= tick_end) {
             if (t > latest) latest = t;
@@ -249,7 +255,9 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
         if (t < now) t = now;  /* a robot that fell behind runs at the tick's start */
         ctx.id = i;
         ctx.t_us = t;
+        dropped = w->drops[i];
         st = w->machine ? machine_round(w, wk, &ctx) : native_round(w, scratch, &ctx, budget);
+        drops += w->drops[i] - dropped;
         if ((w->status[i] != PS_OK) != (st != PS_OK)) failed_delta += st != PS_OK ? 1 : -1;
         failed_rounds += st != PS_OK;
         w->status[i] = (int32_t)st;
@@ -263,6 +271,7 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
     wk->rounds = rounds;
     wk->failed_delta = failed_delta;
     wk->failed_rounds = failed_rounds;
+    wk->drops = drops;
 }
 
 /* Whether anything can move: robots with a speed, or scripted ones. */
@@ -359,6 +368,7 @@ uint32_t ps_world_run(ps_world *w, uint32_t ticks) {
         for (k = 0; k < w->nworkers; k++) {
             w->failed = (uint32_t)((int64_t)w->failed + w->workers[k].failed_delta);
             w->failed_rounds += w->workers[k].failed_rounds;
+            w->process_drops += w->workers[k].drops;
             w->refused += w->workers[k].refused;
             if (w->workers[k].latest_next > w->latest_next) w->latest_next = w->workers[k].latest_next;
         }

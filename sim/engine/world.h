@@ -78,6 +78,7 @@ typedef struct ps_round_io {
     float *velocity;
     float *rgb;
     uint32_t *pc;               /* where its round stopped, on an error */
+    uint32_t *drops;            /* the processes its VM refused for want of room since it started */
     void *radio;                /* for ps_world_transmit */
 } ps_round_io;
 
@@ -110,6 +111,7 @@ typedef struct ps_worker {
     uint32_t trace_dropped;     /* records that did not fit */
     int32_t failed_delta;       /* the change in failed robots of this chunk in the latest tick */
     uint32_t failed_rounds;     /* rounds of this chunk that failed in the latest tick */
+    uint32_t drops;             /* processes this chunk's rounds refused in the latest tick */
     uint32_t rounds;            /* rounds this worker ran in the latest tick */
     int64_t oldest_sent;        /* the least pub_sent of this chunk after the latest commit */
     float max_step;             /* the longest move this chunk proposed in the latest tick */
@@ -165,6 +167,8 @@ typedef struct ps_world {
     const uint32_t *probe_width;   /* prog->nprobe: how many values probe p keeps */
     int32_t *status;            /* n: the ps_status of each robot's latest round */
     uint32_t *pc;               /* n: the pc where that round stopped, on an error */
+    uint32_t *drops;            /* n: the processes each robot's VM refused for want of room since it
+                                 * (re)started (ps_vm_drops) */
 
     /* the world */
     float radius;               /* metres */
@@ -225,6 +229,7 @@ typedef struct ps_world {
     ps_pool *pool;              /* nworkers threads, or NULL: the caller runs every chunk */
     uint32_t failed;            /* robots whose latest round failed */
     uint64_t failed_rounds;     /* robot-rounds that failed since ps_world_init */
+    uint64_t process_drops;     /* processes refused for want of room since ps_world_init, all robots */
 
     /* machines: NULL, every robot a native VM; else every robot is one of the host's machines */
     const ps_machine_ops *machine;
