@@ -10,6 +10,7 @@ from typing import NamedTuple
 MAGIC = b"PS"
 FORMAT_VERSION = 3
 FLAG_DEBUG = 0x01
+FLAG_PROCS = 0x02  # the header has nproc and the body a process table (programs with a spawn)
 HEADER_FIELDS = ("code_len", "nconst", "nstate", "nexport", "ndomain", "out_width", "max_stack",
                  "max_fstack", "nfunc", "max_depth", "nprobe", "nmirror", "nproc")
 VARINT_MAX = 1 << 21  # at most 3 LEB128 bytes
@@ -156,7 +157,7 @@ class Bytecode:
 
     def body(self) -> bytes:
         out = bytearray()
-        for name in HEADER_FIELDS:
+        for name in HEADER_FIELDS if self.procs else HEADER_FIELDS[:-1]:  # nproc only with a process table
             out += varint(self.header_values()[name])
         out += self.code
         for c in self.consts:
@@ -171,7 +172,7 @@ class Bytecode:
 
     def to_bytes(self) -> bytes:
         body = self.body()
-        flags = FLAG_DEBUG if self.debug is not None else 0
+        flags = (FLAG_DEBUG if self.debug is not None else 0) | (FLAG_PROCS if self.procs else 0)
         out = MAGIC + bytes([FORMAT_VERSION, flags]) + struct.pack("<I", fnv1a(body)) + body
         if self.debug is not None:
             out += self.debug.to_bytes()
@@ -194,8 +195,8 @@ class Bytecode:
         flags = data[3]
         (hash_,) = struct.unpack_from("<I", data, 4)
         pos = 8
-        vals: dict[str, int] = {}
-        for name in HEADER_FIELDS:
+        vals: dict[str, int] = {"nproc": 0}
+        for name in HEADER_FIELDS if flags & FLAG_PROCS else HEADER_FIELDS[:-1]:
             n, shift = 0, 0
             while True:
                 if pos >= len(data):

@@ -62,7 +62,7 @@ def lower_hood(gen: FnGen, n: A.Hood) -> None:
     gen.out.extend(hoisted_code)
     if w:  # the fold of empty tuples is the empty tuple: no section (the VM refuses folds of width 0)
         if gen.proc is not None:  # the neighbours running this instance's key (with its branch's flag)
-            gen.out.append(Ins("FBEGINPROC", (gen.proc[0], gen.proc[1], gen.pflag), gen.pos))
+            gen.out.append(Ins("FBEGINKEY", (gen.proc[0], gen.proc[1], gen.pflag), gen.pos))
         else:
             gen.out.append(Ins("FBEGIN", (), gen.pos) if gen.domain is None else
                            Ins("FBEGINIF", (gen.domain,), gen.pos))

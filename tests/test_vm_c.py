@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from protoswarm.compiler.asm import AsmError, Ins, Label, assemble, stack_depths
-from protoswarm.compiler.bytecode import Bytecode, FunctionEntry
+from protoswarm.compiler.bytecode import Bytecode, FunctionEntry, ProcEntry
 from protoswarm.compiler.opcodes import table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -68,7 +68,7 @@ def hood(name: str) -> int:
 
 
 def program(main, *, consts=(), nstate=0, nexport=0, ndomain=0, out_width=1, functions=(),
-            max_depth=0, nprobe=0, max_stack=None, max_fstack=None) -> bytes:
+            max_depth=0, nprobe=0, max_stack=None, max_fstack=None, procs=()) -> bytes:
     """A .psb: main's items, then functions given as (nargs, nret, items)."""
     calls = {i: (f[0], f[1]) for i, f in enumerate(functions)}
     code, _ = assemble(main)
@@ -88,7 +88,7 @@ def program(main, *, consts=(), nstate=0, nexport=0, ndomain=0, out_width=1, fun
         mf = max(mf, ff)
     return Bytecode(code, tuple(consts), nstate, nexport, ndomain, out_width,
                     ms if max_stack is None else max_stack, mf if max_fstack is None else max_fstack,
-                    tuple(entries), max_depth, nprobe).to_bytes()
+                    tuple(entries), max_depth, nprobe, procs=tuple(ProcEntry(*p) for p in procs)).to_bytes()
 
 
 def raw_program(code: bytes, **kw) -> bytes:

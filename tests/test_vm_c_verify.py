@@ -120,7 +120,14 @@ OPERAND_CASES = {
                       dict(nstate=2, nexport=1)),
     "export": ([I("ZERO"), I("ZERO"), I("EXPORT", 1), I("RET")], dict(nexport=1)),
     "export width": ([I("ZERO"), I("ZERO"), I("ZERO"), I("EXPORTN", 0, 2), I("RET")], dict(nexport=1)),
-    "domain": ([I("DOMAIN", 0), I("ZERO"), I("RET")], dict(nexport=1)),
+    "domain": ([I("DOMAIN", 1), I("ZERO"), I("RET")], dict(nexport=1)),
+    "spawn process": ([I("SPAWN", 1, 0), I("ZERO"), I("RET")], dict(nexport=2, nstate=0, procs=[(1, 0, 2, 0, 0, 0)])),
+    "prockey instance": ([I("PROCKEY", 0, 2), I("RET")], dict(nexport=4, procs=[(2, 0, 2, 0, 0, 0)])),
+    "procend process": ([I("ZERO"), I("PROCEND", 1, 0), I("RET")], dict(nexport=2, procs=[(1, 0, 2, 0, 0, 0)])),
+    "fbeginkey flag": ([I("FBEGINKEY", 0, 0, 1), I("FRANGE"), I("FOLD", 0), I("RET")],
+                       dict(nexport=2, procs=[(1, 0, 2, 0, 0, 0)])),
+    "fbeginkey instance": ([I("FBEGINKEY", 0, 1, 0), I("FRANGE"), I("FOLD", 0), I("RET")],
+                           dict(nexport=3, procs=[(1, 0, 3, 1, 0, 0)])),
     "local": ([I("ZERO"), I("LOCAL", 1), I("POP", 1), I("RET")], {}),
     "localn": ([I("ZERO"), I("LOCALN", 0, 2), I("POP", 2), I("RET")], {}),
     "splat 0": ([I("ZERO"), I("ZERO"), I("SPLAT", 0), I("RET")], {}),
@@ -151,6 +158,23 @@ def _with_labels(items):
 def test_operand_out_of_range(vm, case):
     items, kw = OPERAND_CASES[case]
     assert vm.status(program(_with_labels(items), max_stack=8, max_fstack=4, **kw)) == "PS_ERR_OPERAND"
+
+
+@pytest.mark.parametrize("entry,nexport,nstate", [
+    ((0, 0, 2, 0, 0, 0), 2, 0),      # no instances
+    ((2, 0, 2, 0, 0, 0), 3, 0),      # two blocks of two do not fit three slots
+    ((1, 0, 2, 1, 0, 0), 2, 0),      # a flag but no room for it after the key and status
+    ((1, 0, 2, 0, 0, 2), 2, 1),      # state slots beyond the program's
+])
+def test_process_table_out_of_range(vm, entry, nexport, nstate):
+    d = program([I("ZERO"), I("RET")], nexport=nexport, nstate=nstate, procs=[entry])
+    assert vm.status(d) == "PS_ERR_OPERAND"
+
+
+def test_process_table_after_domains(vm):
+    d = program([I("ZERO"), I("RET")], nexport=3, ndomain=1, procs=[(1, 0, 2, 0, 0, 0)])
+    assert vm.status(d) == "PS_ERR_OPERAND"
+    assert vm.status(program([I("ZERO"), I("RET")], nexport=3, ndomain=1, procs=[(1, 1, 2, 0, 0, 0)])) == "ok"
 
 
 def test_jumps(vm):

@@ -52,7 +52,7 @@ uint32_t ps_disasm(const ps_program *prog, uint32_t pc, char *buf, uint32_t size
     put_str(&o, ps_op_name(op));
     kinds = ps_op_operands(op);
     if (*kinds)
-        while (o.n < 9) put_char(&o, ' ');
+        do put_char(&o, ' '); while (o.n < 9);   /* a name of 9 or more letters: one space */
     for (at = pc + 1; *kinds; kinds++) {
         const uint8_t *p = prog->code + at;
         if (at != pc + 1) put_char(&o, ' ');

@@ -90,7 +90,7 @@ void ps_proc_spawn(ps_vm *vm, ps_scratch *sc, uint32_t q, const float *keys, uin
     }
 }
 
-/* FBEGINPROC: the neighbours with an instance of the key of this robot's instance `inst`, not
+/* FBEGINKEY: the neighbours with an instance of the key of this robot's instance `inst`, not
  * left (and, flag > 0, with flag `flag - 1` of it set), packed into idx, with the offset from
  * this robot's instance's export slots to that neighbour's instance's in off. */
 uint32_t ps_proc_select(const ps_program *p, const ps_nbr_table *nbr, const float *ex, uint32_t q, uint32_t inst,

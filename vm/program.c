@@ -5,7 +5,7 @@
 
 #include "ps_internal.h"
 
-#define PS_HEADER_FIELDS 13u
+#define PS_HEADER_FIELDS 13u      /* the 13th, nproc, only with PS_FLAG_PROCS */
 #define PS_VARINT_BYTES 3u
 
 /* Upper bounds of the header sizes (one-byte operands, u16 function entries). */
@@ -34,8 +34,8 @@ static uint32_t fnv1a(const uint8_t *p, uint32_t n)
 
 ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, ps_error *err)
 {
-    uint32_t v[PS_HEADER_FIELDS], at[PS_HEADER_FIELDS];
-    uint32_t pos = 8, i, end, flags;
+    uint32_t v[PS_HEADER_FIELDS] = {0}, at[PS_HEADER_FIELDS] = {0};
+    uint32_t pos = 8, i, end, flags, nfields;
     ps_error scratch_err;
     ps_status st;
 
@@ -47,11 +47,12 @@ ps_status ps_program_load(ps_program *prog, const uint8_t *bytes, uint32_t len, 
     if (bytes[2] != PS_FORMAT_VERSION)
         return refuse(prog, err, PS_ERR_VERSION, 2, "a format version this VM does not run");
     flags = bytes[3];
-    if (flags & ~PS_FLAG_DEBUG) return refuse(prog, err, PS_ERR_HEADER, 3, "unknown flag bits");
+    if (flags & ~(PS_FLAG_DEBUG | PS_FLAG_PROCS)) return refuse(prog, err, PS_ERR_HEADER, 3, "unknown flag bits");
+    nfields = flags & PS_FLAG_PROCS ? PS_HEADER_FIELDS : PS_HEADER_FIELDS - 1u;
 
     /* code_len nconst nstate nexport ndomain out_width max_stack max_fstack nfunc max_depth nprobe nmirror
      * nproc */
-    for (i = 0; i < PS_HEADER_FIELDS; i++) {
+    for (i = 0; i < nfields; i++) {
         uint32_t n = 0, k;
         at[i] = pos;
         for (k = 0;; k++) {

@@ -100,7 +100,7 @@ static ps_status check_operands(const ps_program *p, uint32_t op, uint32_t A, ui
         break;
     case PS_OP_DOMAIN: NEED(A < p->nexport, "export slot out of range"); break;
     case PS_OP_FBEGINIF: NEED(A < p->ndomain, "domain slot out of range"); break;
-    case PS_OP_FBEGINPROC: NEED(A < p->nproc && C <= PS_PROC_NFLAG(p, A), "process or flag out of range");
+    case PS_OP_FBEGINKEY: NEED(A < p->nproc && C <= PS_PROC_NFLAG(p, A), "process or flag out of range");
         /* fall through */
     case PS_OP_PROCKEY:
     case PS_OP_PROCEND: NEED(A < p->nproc && B < PS_PROC_CAP(p, A), "process or instance out of range"); break;
@@ -198,7 +198,7 @@ static ps_status verify_region(const ps_program *p, const region *r, ps_error *e
         /* field sections */
         if (op == PS_OP_JMP || op == PS_OP_JZ || op == PS_OP_REPFRESH || op == PS_OP_CALL || op == PS_OP_RET) {
             if (in_section) return refuse(err, PS_ERR_FIELD, pc, "a jump, call or return inside a field section");
-        } else if (op == PS_OP_FBEGIN || op == PS_OP_FBEGINIF || op == PS_OP_FBEGINPROC) {
+        } else if (op == PS_OP_FBEGIN || op == PS_OP_FBEGINIF || op == PS_OP_FBEGINKEY) {
             if (in_section) return refuse(err, PS_ERR_FIELD, pc, "a field section inside a field section");
             in_section = 1;
         } else if (op == PS_OP_FOLD || op == PS_OP_FOLDN || op == PS_OP_FOLDKEY) {

@@ -138,7 +138,7 @@ static uint32_t has_op(const ps_program *prog, const uint8_t *ops, uint32_t n)
 ps_scratch *ps_scratch_init(void *mem, uint32_t size, const ps_program *prog, uint32_t nbr_capacity)
 {
     /* what reads the neighbour table, and what writes the export */
-    static const uint8_t sections[] = {PS_OP_FBEGIN, PS_OP_FBEGINIF, PS_OP_FBEGINPROC, PS_OP_SPAWN};
+    static const uint8_t sections[] = {PS_OP_FBEGIN, PS_OP_FBEGINIF, PS_OP_FBEGINKEY, PS_OP_SPAWN};
     static const uint8_t writers[] = {PS_OP_EXPORT, PS_OP_EXPORTN, PS_OP_DOMAIN, PS_OP_SHARE, PS_OP_SHAREN,
                                       PS_OP_SPAWN};
     struct ps_scratch *sc = (struct ps_scratch *)mem;
@@ -500,7 +500,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             poff = NULL;
             m = ps_field_select(&sc->nbr, *ip++, sc->idx);
             break;
-        case PS_OP_FBEGINPROC:
+        case PS_OP_FBEGINKEY:
             IN_RANGE(ip[0], 1, p->nproc);
             sel = sc->idx;
             poff = sc->poff;
