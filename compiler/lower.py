@@ -590,8 +590,8 @@ class FnGen:
                 self.emit("ZERO")
                 self.emit("SPLAT", w) if w > 1 else None
             self.place(end)
-            self.proc, self.pflag, pflags, self.domain = saved
-            assert pflags == nflag, (pflags, nflag)
+            assert self.pflags == nflag, (self.pflags, nflag)
+            self.proc, self.pflag, self.pflags, self.domain = saved
             blocks.append((export, self.slots.nexport - export, state, self.slots.nstate - state))
         export, es, state, ss = blocks[0]
         if any(b != (export + j * es, es, state + j * ss, ss) for j, b in enumerate(blocks)):

@@ -76,6 +76,19 @@ def test_share_equal_native():
     assert np.isfinite(nat.outputs[:, 0]).sum() > 1     # the gradient spread
 
 
+def test_spawn_equal_native():
+    """Processes (SPAWN, PROCKEY, PROCEND, FBEGINKEY) run on the robot as natively, the ones refused
+    for want of room counted alike: alarms from every fifth robot, two instances at each robot."""
+    src = """(spawn 2 (fun (k) (let ((d (distance-to (= (id) k))))
+                                  (tup (tup d (sum-hood (nbr (* k (id)))))
+                                       (mux (< d 2.5) (if (< d 1) (internal) (border)) (external)))))
+                     (mux (= (mod (id) 5) 0) (id) (inf)))"""
+    pos = protoswarm.layouts.random(30, seed=5)
+    emu, nat = assert_lockstep_equal(psb(src), pos, rounds=10)
+    assert emu.process_drops == nat.process_drops > 0
+    assert np.isfinite(nat.outputs[:, 0]).sum() > 10     # the processes spread
+
+
 def test_maths_equal_native():
     """Transcendental functions give the same bits on the robot as in the simulator."""
     src = """(let ((x (+ 0.37 (* 0.731 (id)))))
