@@ -134,6 +134,13 @@ class Rep(Node):
 
 
 @dataclass(eq=False)
+class Share(Rep):
+    """(share x init body): a rep whose value is also this robot's export. In `update`, `x` inside a
+    neighbourhood operation is the field of the neighbours' latest share values; elsewhere it is
+    this robot's own (docs/language.md, section 4)."""
+
+
+@dataclass(eq=False)
 class If(Node):
     cond: Node
     then: Node
@@ -168,6 +175,22 @@ class Loop(Node):
     """(loop s1 s2 ...): run each finite stream until it ends, then the next, forever."""
 
     stages: list[Node]
+
+
+@dataclass(eq=False)
+class Spawn(Node):
+    """(spawn capacity process keys): up to `capacity` keyed instances of `process` at once
+    (docs/language.md, aggregate processes). Inlining makes `step`, the process's body called with
+    the variable `key`; the shape pass copies it once per instance (`copies`, each called with its
+    own variable of `copy_keys`)."""
+
+    capacity: int
+    keys: Node
+    fn: Node | None = None
+    step: Node | None = None
+    key: Binding | None = None
+    copies: list[Node] = field(default_factory=list)
+    copy_keys: list[Binding] = field(default_factory=list)
 
 
 # ---- neighbourhoods ---------------------------------------------------------------------------

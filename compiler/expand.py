@@ -13,6 +13,8 @@ from . import prims
 from .errors import LIBRARY, Diagnostics, Span
 from .parse import Atom, Quoted, SExpr, SList, parse
 
+MAX_PROCESSES = 127  # instances of one spawn: each exports at least its key and status, 256 slots in all
+
 
 @dataclass(eq=False)
 class Def:
@@ -130,16 +132,16 @@ class _Expander:
         ps = self.params(params_sx, inner, f"'{name}'")
         return A.Lambda(ps, self.body(body, inner, span), name, span=span)
 
-    def pattern(self, sx: SExpr, scope: _Scope) -> A.Binding | list | None:
-        """A rep target: a name, or (tup pattern ...)."""
+    def pattern(self, sx: SExpr, scope: _Scope, form: str = "rep") -> A.Binding | list | None:
+        """A rep or share target: a name, or (tup pattern ...)."""
         if isinstance(sx, Atom) and sx.is_name:
             b = A.Binding(sx.value, sx.span)  # type: ignore[arg-type]
             scope.vars[b.name] = b
             return b
         if isinstance(sx, SList) and sx.head_name() == "tup":
-            parts = [self.pattern(p, scope) for p in sx.items[1:]]
+            parts = [self.pattern(p, scope, form) for p in sx.items[1:]]
             return None if any(p is None for p in parts) else parts
-        self.diag.error(sx.span, "a rep variable must be a name or (tup name ...)")
+        self.diag.error(sx.span, f"a {form} variable must be a name or (tup name ...)")
         return None
 
     # ---- expressions ---------------------------------------------------------------------
@@ -251,6 +253,17 @@ class _Expander:
             return A.Const(0.0, span=sx.span)
         return A.Rep(target, init, self.expr(sx.items[3], inner), span=sx.span)
 
+    def form_share(self, sx: SList, scope: _Scope) -> A.Node:
+        if len(sx.items) != 4:
+            return self.fail(sx.span, "'share' takes a variable, an initial value and a body: "
+                             "(share d (inf) (min-hood (+ d (nbr-range))))")
+        init = self.expr(sx.items[2], scope)
+        inner = _Scope(scope)
+        target = self.pattern(sx.items[1], inner, "share")
+        if target is None:
+            return A.Const(0.0, span=sx.span)
+        return A.Share(target, init, self.expr(sx.items[3], inner), span=sx.span)
+
     def form_once(self, sx: SList, scope: _Scope) -> A.Node:
         if not self.check_arity(sx, "once", 1, 1):
             return A.Const(0.0, span=sx.span)
@@ -322,6 +335,18 @@ class _Expander:
         if not self.check_arity(sx, "loop", 1, None):
             return A.Const(0.0, span=sx.span)
         return A.Loop([self.expr(x, scope) for x in sx.items[1:]], span=sx.span)
+
+    def form_spawn(self, sx: SList, scope: _Scope) -> A.Node:
+        if len(sx.items) != 4:
+            return self.fail(sx.span, "'spawn' takes a capacity, a process and the keys to start: "
+                             "(spawn 8 (fun (k) (tup value status)) keys)")
+        cap = sx.items[1]
+        v = cap.value if isinstance(cap, Atom) and not cap.is_name else None
+        if not (isinstance(v, (int, float)) and v in range(1, MAX_PROCESSES + 1)):
+            return self.fail(cap.span, f"a spawn's capacity must be a whole number from 1 to {MAX_PROCESSES} "
+                             "(the most instances a robot runs at once)")
+        fn, keys = self.expr(sx.items[2], scope), self.expr(sx.items[3], scope)
+        return A.Spawn(int(v), keys, fn=fn, span=sx.span)
 
     def form_probe(self, sx: SList, scope: _Scope) -> A.Node:
         if not self.check_arity(sx, "probe", 2, 2):

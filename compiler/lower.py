@@ -16,12 +16,13 @@ from dataclasses import dataclass
 from . import ast as A
 from . import prims
 from .asm import Ins, Label
+from .bytecode import ProcEntry
 from .errors import CompileError, Diagnostics, Span
 from .fields import lower_hood
 from .infer import Instance, Typed
 from .opcodes import table
 from .shapes import NUM, StreamShape, TupShape, pair_components
-from .slots import MAX_SLOT, Loc, Slots, TooMany, f32
+from .slots import MAX_SLOT, Loc, Slots, TooMany, domain_branches, f32
 from .walk import contains_hood, pure
 
 
@@ -38,6 +39,7 @@ class Lowered:
     symbols: list[str]
     out_shape: object
     mirrors: list[tuple[int, int]]
+    procs: list[ProcEntry]
 
 
 class FnGen:
@@ -50,7 +52,11 @@ class FnGen:
         self.out: list = []  # instructions and labels
         self.sp = sp  # S depth, from the frame base
         self.env: dict[A.Binding, Loc] = {}
+        self.shares: set[A.Binding] = set()  # the variables of shares (their bodies hold neighbourhood operations)
         self.domain: int | None = None  # the domain flag of the branch being lowered
+        self.proc: tuple[int, int, int] | None = None  # in a process instance: process, instance, export block
+        self.pflag = 0  # in a process instance: 1 + the instance flag of the branch being lowered, 0 none
+        self.pflags = 0  # instance flags handed out in this instance
         self.pos: tuple[str, int, int] | None = None  # of the node being lowered, for the debug section
         self.span: Span | None = None  # of the node being lowered, for errors
         self.labels = 0
@@ -102,7 +108,7 @@ class FnGen:
             if p >= MAX_SLOT:
                 raise TooMany(span or self.span, "too many local values in one function for the VM (over 256)")
             self.emit("LOCAL", p) if width == 1 else self.emit("LOCALN", p, width) if width else None
-        elif loc.kind == "REP":
+        elif loc.kind in ("REP", "SHARE"):  # a share's variable, outside a neighbourhood operation: its own value
             s = loc.pos + offset
             self.emit("GETREP", s) if width == 1 else self.emit("GETREPN", s, width) if width else None
         elif loc.kind == "K":
@@ -155,6 +161,8 @@ class FnGen:
     def g_Let(self, n: A.Let) -> None:
         outer = self.env.get(n.binding)  # a closure's captured value may be bound again inside
         loc = self.simple_loc(n.value)
+        if loc is not None and loc.kind == "SHARE":  # another name for a share's variable is its own value
+            loc = Loc("REP", loc.pos, loc.width)
         if loc is not None:
             self.env[n.binding] = loc
             self.gen(n.body)
@@ -396,13 +404,18 @@ class FnGen:
         self.release(before, n.shape.width)  # type: ignore[union-attr]
 
     # ---- state, choice, streams -----------------------------------------------------------
-    def bind_target(self, target: A.Binding | list, shape, slot: int) -> None:
+    def bind_target(self, target: A.Binding | list, shape, slot: int, export: int = -1) -> None:
+        """Bind a rep's (or, with its export slot, a share's) variables to its state slots."""
         if isinstance(target, A.Binding):
-            self.env[target] = Loc("REP", slot, shape.width)
+            self.env[target] = Loc("REP", slot, shape.width) if export < 0 else \
+                Loc("SHARE", slot, shape.width, export=export)
+            if export >= 0:
+                self.shares.add(target)
             return
         for t, s in zip(target, shape.items):
-            self.bind_target(t, s, slot)
+            self.bind_target(t, s, slot, export)
             slot += s.width
+            export += s.width if export >= 0 else 0
 
     def g_Rep(self, n: A.Rep) -> None:
         w = n.shape.width  # type: ignore[union-attr]
@@ -421,13 +434,37 @@ class FnGen:
         self.gen(n.update)
         self.emit("SETREP", slot) if w == 1 else self.emit("SETREPN", slot, w)
 
+    def g_Share(self, n: A.Share) -> None:
+        """A rep whose value is also exported: SHARE stores and exports it in one step, so a
+        neighbour's next round reads what this round's share gave. Without a neighbourhood
+        operation in its body nothing reads the export, and a share is a rep."""
+        w = n.shape.width  # type: ignore[union-attr]
+        if w == 0 or not contains_hood(n.update, self.slots.hood_memo):
+            self.g_Rep(n)
+            return
+        slot = self.slots.alloc("state", w, n.span)
+        export = self.slots.alloc("export", w, n.span)
+        skip = self.label("share")
+        self.emit("REPFRESH", slot, skip)
+        self.gen(n.init)
+        self.emit("PUTREP", slot) if w == 1 else self.emit("PUTREPN", slot, w)
+        self.place(skip)
+        self.bind_target(n.target, n.shape, slot, export)
+        self.gen(n.update)
+        self.emit("SHARE", slot, export) if w == 1 else self.emit("SHAREN", slot, export, w)
+
     def branch(self, body: A.Node) -> None:
-        saved = self.domain
+        saved = self.domain, self.pflag
         if contains_hood(body, self.slots.hood_memo):
-            self.domain = self.slots.domain()
-            self.emit("DOMAIN", self.domain)
+            if self.proc is not None:  # a flag of the instance, in its export block after key and status
+                self.pflags += 1
+                self.pflag = self.pflags
+                self.emit("DOMAIN", self.proc[2] + 1 + self.pflag)
+            else:
+                self.domain = self.slots.domain()
+                self.emit("DOMAIN", self.domain)
         self.gen(body)
-        self.domain = saved
+        self.domain, self.pflag = saved
 
     def g_If(self, n: A.If) -> None:
         self.gen(n.cond)
@@ -505,6 +542,62 @@ class FnGen:
         self.emit("POP", 1)
         self.slide(w, 1)
 
+    def g_Spawn(self, n: A.Spawn) -> None:
+        """SPAWN admits this round's instances; then each instance's copy of the process runs if
+        it holds a key, in its own state slots and export block (key, status, its branches' flags,
+        its exports), every block laid out alike, and gives (tup key value): (inf 0...) when the
+        instance is free or the process left it this round."""
+        q = len(self.slots.procs)
+        if q >= MAX_SLOT:
+            raise TooMany(n.span, f"the program has more than {MAX_SLOT} spawns")
+        self.slots.procs.append(None)  # type: ignore[arg-type]
+        self.gen(n.keys)
+        self.emit("SPAWN", q, n.keys.shape.width)  # type: ignore[union-attr]
+        nflag = len(domain_branches(n.copies[0], self.slots.hood_memo, []))
+        w = n.copies[0].shape.items[0].width  # type: ignore[union-attr]
+        blocks = []
+        for j, (body, kb) in enumerate(zip(n.copies, n.copy_keys)):
+            export, state = self.slots.alloc("export", 2 + nflag, n.span), self.slots.nstate
+            saved = self.proc, self.pflag, self.pflags, self.domain
+            self.proc, self.pflag, self.pflags, self.domain = (q, j, export), 0, 0, None
+            k = self.sp
+            self.emit("PROCKEY", q, j)
+            free, end = self.label("free"), self.label("end")
+            self.read(Loc("S", k, 1), 0, 1, n.span)
+            self.emit("INF")
+            self.emit("LT")
+            self.emit("JZ", free)
+            self.sp -= 1
+            self.env[kb] = Loc("S", k, 1)
+            self.gen(body)  # k, value, status
+            self.emit("PROCEND", q, j)  # k, value, stays
+            stays = Loc("S", self.sp - 1, 1)
+            self.read(stays, 0, 1, n.span)
+            self.read(Loc("S", k, 1), 0, 1, n.span)
+            self.emit("INF")
+            self.emit("MUX")  # the key, or inf where the process left
+            if w:
+                self.read(stays, 0, 1, n.span)
+                self.read(Loc("S", k + 1, w), 0, w, n.span)
+                self.emit("ZERO")
+                self.emit("SPLAT", w) if w > 1 else None
+                self.emit("MUX") if w == 1 else self.emit("MUXN", w)
+            self.slide(1 + w, 2 + w)
+            self.emit("JMP", end)
+            self.place(free)
+            self.sp = k + 1  # the key, inf
+            if w:
+                self.emit("ZERO")
+                self.emit("SPLAT", w) if w > 1 else None
+            self.place(end)
+            assert self.pflags == nflag, (self.pflags, nflag)
+            self.proc, self.pflag, self.pflags, self.domain = saved
+            blocks.append((export, self.slots.nexport - export, state, self.slots.nstate - state))
+        export, es, state, ss = blocks[0]
+        if any(b != (export + j * es, es, state + j * ss, ss) for j, b in enumerate(blocks)):
+            raise CompileError(n.span, "internal: the instances of this spawn are not laid out alike")
+        self.slots.procs[q] = ProcEntry(n.capacity, export, es, nflag, state, ss)
+
     def g_CallRec(self, n: A.CallRec) -> None:
         for a in n.args:
             self.gen(a)
@@ -557,4 +650,4 @@ def lower_program(typed: Typed, diag: Diagnostics) -> Lowered | None:
         out_shape = out_shape.value
     return Lowered(main.out, functions, slots.consts, slots.nstate, slots.nexport, slots.ndomain,
                    typed.main.shape.width, [name for name, _ in typed.probes], typed.symbols,  # type: ignore[union-attr]
-                   out_shape, slots.mirrors)
+                   out_shape, slots.mirrors, slots.procs)

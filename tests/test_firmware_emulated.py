@@ -67,6 +67,28 @@ def test_cortex_m0_equal_native():
     assert_lockstep_equal(psb(DILATE_LEADER), pos, rounds=12, target="cortex-m0")
 
 
+def test_share_equal_native():
+    """SHARE and SHAREN (a share's state and export in one step) run on the robot as natively."""
+    src = """(tup (share d (inf) (mux (= (id) 0) 0 (min-hood (+ d (nbr-range)))))
+                  (share (tup a b) (tup 0 (id)) (tup (+ a 1) (min b (min-hood b)))))"""
+    pos = protoswarm.layouts.random(20, seed=4)
+    emu, nat = assert_lockstep_equal(psb(src), pos, rounds=8)
+    assert np.isfinite(nat.outputs[:, 0]).sum() > 1     # the gradient spread
+
+
+def test_spawn_equal_native():
+    """Processes (SPAWN, PROCKEY, PROCEND, FBEGINKEY) run on the robot as natively, the ones refused
+    for want of room counted alike: alarms from every fifth robot, two instances at each robot."""
+    src = """(spawn 2 (fun (k) (let ((d (distance-to (= (id) k))))
+                                  (tup (tup d (sum-hood (nbr (* k (id)))))
+                                       (mux (< d 2.5) (if (< d 1) (internal) (border)) (external)))))
+                     (mux (= (mod (id) 5) 0) (id) (inf)))"""
+    pos = protoswarm.layouts.random(30, seed=5)
+    emu, nat = assert_lockstep_equal(psb(src), pos, rounds=10)
+    assert emu.process_drops == nat.process_drops > 0
+    assert np.isfinite(nat.outputs[:, 0]).sum() > 10     # the processes spread
+
+
 def test_maths_equal_native():
     """Transcendental functions give the same bits on the robot as in the simulator."""
     src = """(let ((x (+ 0.37 (* 0.731 (id)))))

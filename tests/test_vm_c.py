@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from protoswarm.compiler.asm import AsmError, Ins, Label, assemble, stack_depths
-from protoswarm.compiler.bytecode import Bytecode, FunctionEntry
+from protoswarm.compiler.bytecode import Bytecode, FunctionEntry, ProcEntry
 from protoswarm.compiler.opcodes import table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -68,7 +68,7 @@ def hood(name: str) -> int:
 
 
 def program(main, *, consts=(), nstate=0, nexport=0, ndomain=0, out_width=1, functions=(),
-            max_depth=0, nprobe=0, max_stack=None, max_fstack=None) -> bytes:
+            max_depth=0, nprobe=0, max_stack=None, max_fstack=None, procs=()) -> bytes:
     """A .psb: main's items, then functions given as (nargs, nret, items)."""
     calls = {i: (f[0], f[1]) for i, f in enumerate(functions)}
     code, _ = assemble(main)
@@ -88,7 +88,7 @@ def program(main, *, consts=(), nstate=0, nexport=0, ndomain=0, out_width=1, fun
         mf = max(mf, ff)
     return Bytecode(code, tuple(consts), nstate, nexport, ndomain, out_width,
                     ms if max_stack is None else max_stack, mf if max_fstack is None else max_fstack,
-                    tuple(entries), max_depth, nprobe).to_bytes()
+                    tuple(entries), max_depth, nprobe, procs=tuple(ProcEntry(*p) for p in procs)).to_bytes()
 
 
 def raw_program(code: bytes, **kw) -> bytes:
@@ -376,6 +376,20 @@ def test_tuple_reps(vm):
     data = program(items, nstate=2, out_width=2)
     assert same(vm.out(data, rounds=1), [2, 3])
     assert same(vm.out(data, rounds=4), [8, 13])
+
+
+def test_share_keeps_and_exports(vm):
+    a = label()
+    # (share (tup x y) (tup 1 2) (tup y (+ x y))), fibonacci pairs kept in state 0-1 and exported in
+    # slots 1-2, then (share z 0 1) in state 2 and slot 0; the other robot reads the three exports
+    mn = hood("MIN")
+    items = [I("REPFRESH", 0, a), I("ONE"), I("INT", 2), I("PUTREPN", 0, 2), a, I("GETREPN", 0, 2),
+             I("LOCAL", 1), I("LOCAL", 0), I("LOCAL", 1), I("ADD"), I("SLIDE", 2, 2), I("SHAREN", 0, 1, 2),
+             I("FBEGIN"), I("FNBR", 1), I("FOLD", mn), I("FBEGIN"), I("FNBR", 2), I("FOLD", mn),
+             I("ONE"), I("SHARE", 2, 0), I("POP", 1), I("FBEGIN"), I("FNBR", 0), I("FOLD", mn), I("RET")]
+    data = program(items, nstate=3, nexport=3, out_width=5)
+    outs, _ = vm.run(data, [(0.0, 0.0), (1.0, 0.0)], rounds=4)
+    assert same(outs[0], [8, 13, 5, 8, 1])   # round 4 reads the neighbour's round 3
 
 
 # ---- the robot ----

@@ -118,17 +118,18 @@ uint32_t ps_scratch_size(const ps_program *prog, uint32_t nbr_capacity)
     n = add_sz(n, array_sz(mul_sz(prog->max_fstack, nbr_capacity), 4));
     n = add_sz(n, array_sz(prog->max_fstack, (uint32_t)sizeof(const float *)));
     n = add_sz(n, array_sz(nbr_capacity, 4));
+    n = add_sz(n, array_sz(prog->nproc ? nbr_capacity : 0u, 4));
     n = add_sz(n, array_sz(prog->nexport, 4));
     return n == SIZE_OVERFLOW ? 0 : n;
 }
 
-/* does the (verified) code contain opcode a, b or c? */
-static uint32_t has_op(const ps_program *prog, uint32_t a, uint32_t b, uint32_t c)
+/* does the (verified) code contain one of the n opcodes ops[]? */
+static uint32_t has_op(const ps_program *prog, const uint8_t *ops, uint32_t n)
 {
-    uint32_t pc = 0;
+    uint32_t pc = 0, i;
     while (pc < prog->code_len) {
         uint32_t op = prog->code[pc];
-        if (op == a || op == b || op == c) return 1;
+        for (i = 0; i < n; i++) if (op == ops[i]) return 1;
         pc += ps_op_size(op);
     }
     return 0;
@@ -136,6 +137,10 @@ static uint32_t has_op(const ps_program *prog, uint32_t a, uint32_t b, uint32_t 
 
 ps_scratch *ps_scratch_init(void *mem, uint32_t size, const ps_program *prog, uint32_t nbr_capacity)
 {
+    /* what reads the neighbour table, and what writes the export */
+    static const uint8_t sections[] = {PS_OP_FBEGIN, PS_OP_FBEGINIF, PS_OP_FBEGINKEY, PS_OP_SPAWN};
+    static const uint8_t writers[] = {PS_OP_EXPORT, PS_OP_EXPORTN, PS_OP_DOMAIN, PS_OP_SHARE, PS_OP_SHAREN,
+                                      PS_OP_SPAWN};
     struct ps_scratch *sc = (struct ps_scratch *)mem;
     uint8_t *at;
     uint32_t need;
@@ -146,8 +151,8 @@ ps_scratch *ps_scratch_init(void *mem, uint32_t size, const ps_program *prog, ui
     memset(sc, 0, sizeof *sc);
     sc->prog = prog;
     sc->capacity = nbr_capacity;
-    sc->has_fields = has_op(prog, PS_OP_FBEGIN, PS_OP_FBEGINIF, PS_OP_FBEGIN);
-    sc->writes_exports = has_op(prog, PS_OP_EXPORT, PS_OP_EXPORTN, PS_OP_DOMAIN);
+    sc->has_fields = has_op(prog, sections, sizeof sections);
+    sc->writes_exports = has_op(prog, writers, sizeof writers);
     sc->s_size = s_floats(prog);
     at = (uint8_t *)mem + align_up((uint32_t)sizeof(struct ps_scratch));
     sc->S = (float *)(void *)at;
@@ -160,6 +165,8 @@ ps_scratch *ps_scratch_init(void *mem, uint32_t size, const ps_program *prog, ui
     at += array_sz(prog->max_fstack, (uint32_t)sizeof(const float *));
     sc->idx = (uint32_t *)(void *)at;
     at += array_sz(nbr_capacity, 4);
+    sc->poff = (int32_t *)(void *)at;
+    at += array_sz(prog->nproc ? nbr_capacity : 0u, 4);
     sc->exports = (float *)(void *)at;
     return sc;
 }
@@ -170,6 +177,7 @@ const float *ps_vm_output(const ps_vm *vm) { return PS_VM_OUTPUT(vm); }
 const float *ps_vm_exports(const ps_vm *vm) { return PS_VM_EXPORT(vm); }
 uint32_t ps_vm_rounds(const ps_vm *vm) { return vm->rounds; }
 uint32_t ps_vm_used(const ps_vm *vm) { return vm->used; }
+uint32_t ps_vm_drops(const ps_vm *vm) { return vm->drops; }
 
 ps_status ps_vm_status(const ps_vm *vm, uint32_t *pc)
 {
@@ -219,6 +227,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
     const float **const fl = sc->fl;
     const uint32_t cap = sc->capacity, round = vm->round;
     const uint32_t *sel = NULL;   /* the section's neighbours, NULL: all of them */
+    const int32_t *poff = NULL;   /* in a process section: offsets to each one's instance */
     uint32_t m = 0;               /* how many */
     uint32_t fdepth = 0, depth = 0, nret = p->out_width, left = budget;
     run_result res;
@@ -306,12 +315,20 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             sp[-3] = sp[-3] != 0.0f ? sp[-2] : sp[-1];
             sp -= 2;
 #if PS_UNROLL && !defined(PS_TRACE)
-            /* MUX; SETREP a, the end of every rep whose update is an if: one dispatch */
+            /* MUX; SETREP a (or SHARE a b), the end of every rep (share) whose update is an if:
+             * one dispatch */
             if (*ip == PS_OP_SETREP && left > 0) {
                 A = ip[1];
                 ip += 2;
                 left--;
                 state[A] = sp[-1];
+                stamp[A] = round;
+            } else if (*ip == PS_OP_SHARE && left > 0) {
+                A = ip[1];
+                B = ip[2];
+                ip += 3;
+                left--;
+                state[A] = ex[B] = sp[-1];
                 stamp[A] = round;
             }
 #endif
@@ -381,6 +398,17 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             stamp[A] = round;
             break;
 
+        case PS_OP_SHARE:
+        case PS_OP_SHAREN: {
+            const uint32_t one = ip[-1] == PS_OP_SHARE, C = one ? 1u : ip[2];
+            A = ip[0]; B = ip[1]; ip += one ? 2 : 3;
+            IN_RANGE(A, C, p->nstate);
+            IN_RANGE(B, C, p->nexport);
+            for (i = 0; i < C; i++) state[A + i] = ex[B + i] = sp[(int32_t)i - (int32_t)C];
+            stamp[A] = round;
+            break;
+        }
+
         /* exports */
         case PS_OP_EXPORT: IN_RANGE(ip[0], 1, p->nexport); ex[*ip++] = *--sp; break;
         case PS_OP_EXPORTN:
@@ -390,6 +418,32 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             for (i = 0; i < B; i++) ex[A + i] = sp[i];
             break;
         case PS_OP_DOMAIN: IN_RANGE(ip[0], 1, p->ndomain); ex[*ip++] = 1.0f; break;
+
+        /* aggregate processes */
+        case PS_OP_SPAWN:
+            A = ip[0]; B = ip[1]; ip += 2;
+            IN_RANGE(A, 1, p->nproc);
+            sp -= B;
+            ps_proc_spawn(vm, sc, A, sp, B);
+            break;
+        case PS_OP_PROCKEY:
+        case PS_OP_PROCEND: {
+            uint32_t b;
+            IN_RANGE(ip[0], 1, p->nproc);
+            b = PS_PROC_EXPORT(p, ip[0]) + ip[1] * PS_PROC_ESTRIDE(p, ip[0]);
+            IN_RANGE(b, 2, p->nexport);
+            if (ip[-1] == PS_OP_PROCKEY) {
+                *sp++ = ex[b];
+            } else if (sp[-1] == 0.0f) {   /* external: the instance leaves, and is free */
+                ex[b] = INFINITY;
+                ex[b + 1u] = 0.0f;
+            } else {
+                ex[b + 1u] = sp[-1] == 2.0f ? 2.0f : 1.0f;
+                sp[-1] = 1.0f;
+            }
+            ip += 2;
+            break;
+        }
 
         /* the robot */
         case PS_OP_ID: *sp++ = (float)vm->id; break;
@@ -430,6 +484,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         case PS_OP_FBEGIN:
             m = sc->nbr.count;
             sel = NULL;
+            poff = NULL;
 #if PS_UNROLL && !defined(PS_TRACE)
             /* a section opening with FNBR (every gradient's): on to it without a dispatch */
             if (*ip == PS_OP_FNBR && left > 0) {
@@ -439,7 +494,19 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             }
 #endif
             break;
-        case PS_OP_FBEGINIF: IN_RANGE(ip[0], 1, p->ndomain); sel = sc->idx; m = ps_field_select(&sc->nbr, *ip++, sc->idx); break;
+        case PS_OP_FBEGINIF:
+            IN_RANGE(ip[0], 1, p->ndomain);
+            sel = sc->idx;
+            poff = NULL;
+            m = ps_field_select(&sc->nbr, *ip++, sc->idx);
+            break;
+        case PS_OP_FBEGINKEY:
+            IN_RANGE(ip[0], 1, p->nproc);
+            sel = sc->idx;
+            poff = sc->poff;
+            m = ps_proc_select(p, &sc->nbr, ex, ip[0], ip[1], ip[2], sc->idx, sc->poff);
+            ip += 3;
+            break;
         case PS_OP_FNBR:
 #if PS_UNROLL && !defined(PS_TRACE)
         fnbr:
@@ -463,7 +530,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
 #if PS_UNROLL
             /* FNBR a; FNBR b; FLOCAL 0|1; FOLDKEY min/max 1 2 opening the section, gradcast's
              * step: the key fold reads the exports in place, nothing gathered */
-            if (fdepth == 0 && ip[1] == PS_OP_FNBR && ip[3] == PS_OP_FLOCAL && ip[4] <= 1u &&
+            if (fdepth == 0 && !poff && ip[1] == PS_OP_FNBR && ip[3] == PS_OP_FLOCAL && ip[4] <= 1u &&
                 ip[5] == PS_OP_FOLDKEY && (ip[6] == PS_HOOD_MIN || ip[6] == PS_HOOD_MAX) && ip[7] == 1u &&
                 ip[8] == 2u && left >= 3) {
                 ps_fold_key_nbr(&sc->nbr, sel, m, ip[4] == 0u ? ip[0] : ip[2], ip[0], ip[2],
@@ -476,7 +543,7 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
 #endif
 #endif
             IN_RANGE(ip[0], 1, p->nexport);
-            ps_field_nbr(d, &sc->nbr, sel, m, *ip++);
+            ps_field_nbr(d, &sc->nbr, sel, poff, m, *ip++);
             fl[fdepth++] = d;
             break;
         }
@@ -610,6 +677,7 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         const float *prev = PS_VM_EXPORT(vm);
         for (i = 0; i < p->ndomain; i++) sc->exports[i] = 0.0f;
         for (; i < p->nexport; i++) sc->exports[i] = prev[i];
+        ps_proc_clear(p, sc->exports);
     }
 
     now = hal->clock_us ? hal->clock_us(ctx) : 0u;
