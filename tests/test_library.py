@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import re
 
 import numpy as np
 import pytest
@@ -350,6 +351,14 @@ LIBRARY_CALLS = [
     "(disperse-from (= (id) 0))", "(cluster-to (= (id) 0))", "(contour-field (id) 1)", "(is-light)",
     "(cover-light)", "(vdot (tup 1 2) (tup 3 4))", "(vlen (tup 1 2))", "(normalize (tup 1 2))",
     "(rotate 1 (tup 1 0))", "(polar-to-rect (tup 1 0))", "(rect-to-polar (tup 1 0))",
+    # the building blocks (tests/test_blocks.py)
+    "(tree-parent (distance-to (= (id) 0)))", "(tree-parent (distance-to (= (id) 0)) 0)",
+    "(sum-hood (from-child (tree-parent (id)) (id) 0 (id) 0))", "(tree-sum (id) 1)", "(tree-min (id) (id))",
+    "(tree-max (id) (id))", "(multi-sum (id) 1)", "(collect-sum (= (id) 0) (id))", "(collect-count (= (id) 0))",
+    "(collect-min (= (id) 0) (id))", "(collect-max (= (id) 0) (id))", "(collect-multi-sum (= (id) 0) (id))",
+    "(collect-multi-count (= (id) 0))", "(average (= (id) 0) (id))", "(swarm-average (id))",
+    "(swarm-average (id) 2)", "(sparse-choice 1)", "(decay 1 0 (fun (v) (* v 0.5)))", "(timer 1)",
+    "(gossip-min (id))", "(gossip-min (id) 2)", "(gossip-max (id))", "(gossip-max (id) 2)",
 ]
 
 
@@ -357,7 +366,7 @@ def test_every_library_function_is_tested_for_compiling() -> None:
     from protoswarm.compiler.expand import library
 
     defs, _ = library()
-    called = {c.split()[0].strip("()") for c in LIBRARY_CALLS}
+    called = {name for c in LIBRARY_CALLS for name in re.findall(r"\(([^\s()]+)", c)}  # from-child: in a hood
     assert set(defs) <= called, f"library functions missing here: {set(defs) - called}"
 
 
