@@ -264,3 +264,33 @@ def test_an_emulated_robot_counts_its_boards_memory():
     nat = protoswarm.Swarm(psb("(id)"), pos, comm_range=1.5, seed=1, nbr_capacity=emu.nbr_capacity)
     ram = emu.machines.image.board["ram_size"]
     assert emu.nbytes - nat.nbytes >= 4 * ram  # each robot's RAM at least, beside the world's arrays
+
+
+
+BLOCKS = {  # each within the SwarmBot radio's 22 exports (104-byte packets)
+    "collect": "(tup (collect-count (= (id) 0)) (sparse-choice 1.5) (gossip-min (id)) (gossip-max (id)) (timer 1))",
+    "multi": "(tup (collect-multi-count (= (id) 0)) (average (= (id) 0) (id)))",
+}
+
+
+@pytest.mark.parametrize("name", BLOCKS)
+def test_building_blocks_on_swarmbots_equal_native(name):
+    """The library's building blocks (tests/test_blocks.py) on 30 emulated SwarmBots in the
+    setting of the paper's experiments (own clocks, 5% loss, 2 cm noise): every robot equals
+    native every 0.5 s, no round fails, and the longest round fits the 0.1 s round many times
+    at 40 MHz (instructions at the ARM7TDMI model's 1.6 cycles each)."""
+    from protoswarm.sim.experiments.setting import SWARMBOT, scattered
+
+    world = protoswarm.World(layout=scattered(30, 2, arena=(0, 0, 3.5, 3.5)), **SWARMBOT)
+    data = psb(BLOCKS[name])
+    emu = emulated.EmulatedSwarm(data, world, seed=3, count=True)
+    nat = protoswarm.Swarm(data, world, seed=3, nbr_capacity=emu.nbr_capacity)
+    for k in range(8):
+        nat.run(seconds=0.5)
+        emu.run(seconds=0.5)
+        assert np.array_equal(bits(emu.outputs), bits(nat.outputs)), f"{(k + 1) * 0.5} s: outputs differ"
+    assert not np.any(emu.status) and emu.errors() == {}
+    assert nat.outputs[0, 0] > 20     # the source counts most of the 30
+    if name == "collect":
+        assert np.all(nat.outputs[:, 2] == 0) and np.all(nat.outputs[:, 3] == 29)
+    assert emu.instructions()["most"].max() * 1.6 / 40e6 < 0.1 / 10
