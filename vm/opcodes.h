@@ -50,6 +50,22 @@ enum ps_hood {
     PS_HOOD_COUNT
 };
 
+/* The FN1/FN2 opcodes come after every OP, in function id order, so the scalar opcode of
+ * function f is PS_OP_FN_BASE + f (the interpreter's PS_FN_INLINE 0 form relies on it). An OP
+ * entry placed after them in opcodes.def fails to compile here. */
+#define PS_OP_FN_BASE ((uint32_t)PS_OP_COUNT - (uint32_t)PS_FN_COUNT)
+typedef char ps_fn_opcodes_are_last[1 - 2 * !(1
+#define OP(name, operands, pop, push, fpop, fpush, meaning)
+#define FN1(name, spelling, expr) && (uint32_t)PS_OP_##name == PS_OP_FN_BASE + (uint32_t)PS_FN_##name
+#define FN2(name, spelling, expr) && (uint32_t)PS_OP_##name == PS_OP_FN_BASE + (uint32_t)PS_FN_##name
+#define HOOD(name, spelling)
+#include "opcodes.def"
+#undef OP
+#undef FN1
+#undef FN2
+#undef HOOD
+    )];
+
 /* The opcode's name, as the disassembler prints it ("REPFRESH"). */
 static inline const char *ps_op_name(uint32_t op)
 {

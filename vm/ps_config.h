@@ -50,6 +50,20 @@
 #endif
 #endif
 
+/* PS_FN_INLINE: 1 expands each pointwise function of opcodes.def (FN1, FN2) wherever it is
+ * applied: in its scalar opcode's case of the interpreter and in a loop of its own for VUN, VBIN,
+ * FUN and FBIN. 0 keeps one copy of each, ps_fn1/ps_fn2 in pointwise.c, which the scalar opcodes
+ * and those loops call for every value: about 1.6 KB less Thumb code on the SwarmBot for a call
+ * more per value. The expressions are the same, so the results are the same bit for bit. The
+ * default is 1, except under -Os, as PS_UNROLL. */
+#ifndef PS_FN_INLINE
+#ifdef __OPTIMIZE_SIZE__
+#define PS_FN_INLINE 0
+#else
+#define PS_FN_INLINE 1
+#endif
+#endif
+
 /* PS_TRACE: off by default. Define it to the name of a function with this signature and the VM
  * calls it before each instruction (e.g. -DPS_TRACE=my_trace, printing with ps_disasm):
  *     void my_trace(void *ctx, const ps_program *prog, uint32_t pc,

@@ -83,6 +83,11 @@ ps_status ps_verify(const ps_program *prog, ps_error *err);
  * out may be x or y (each element is read before it is written). */
 void ps_apply1(uint32_t fn, float *out, const float *x, uint32_t n);
 void ps_apply2(uint32_t fn, float *out, const float *x, const float *y, uint32_t n);
+#if !PS_FN_INLINE
+/* fn(a) and a fn b: the one copy of each function (ps_config.h) */
+float ps_fn1(uint32_t fn, float a);
+float ps_fn2(uint32_t fn, float a, float b);
+#endif
 
 /* field.c: the field-section loops and folds over the m neighbours of a section. */
 uint32_t ps_field_select(const ps_nbr_table *nbr, uint32_t slot, uint32_t *idx);
