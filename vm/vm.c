@@ -567,14 +567,31 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             break;
         }
 
-        /* the pointwise functions as scalar opcodes */
+        /* the pointwise functions as scalar opcodes: each inline, or all through ps_fn1/ps_fn2
+         * (PS_FN_INLINE, ps_config.h) */
 #define OP(name, operands, pop, push, fpop, fpush, meaning)
+#define HOOD(name, spelling)
+#if PS_FN_INLINE
 #define FN1(name, spelling, expr) \
         case PS_OP_##name: { float a = sp[-1]; sp[-1] = (expr); break; }
 #define FN2(name, spelling, expr) \
         case PS_OP_##name: { float a = sp[-2], b = sp[-1]; (void)a; (void)b; sp[-2] = (expr); sp--; break; }
-#define HOOD(name, spelling)
 #include "opcodes.def"
+#else
+#define FN1(name, spelling, expr) case PS_OP_##name:
+#define FN2(name, spelling, expr)
+#include "opcodes.def"
+            sp[-1] = ps_fn1((uint32_t)ip[-1] - PS_OP_FN_BASE, sp[-1]);
+            break;
+#undef FN1
+#undef FN2
+#define FN1(name, spelling, expr)
+#define FN2(name, spelling, expr) case PS_OP_##name:
+#include "opcodes.def"
+            sp[-2] = ps_fn2((uint32_t)ip[-1] - PS_OP_FN_BASE, sp[-2], sp[-1]);
+            sp--;
+            break;
+#endif
 #undef OP
 #undef FN1
 #undef FN2
