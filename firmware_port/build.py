@@ -38,8 +38,12 @@ VM_SOURCES = ["program.c", "opcodes.c", "verify.c", "vm.c", "field.c", "pointwis
 FW_SOURCES = ["main.c", "hal.c", "radio.c", "uart.c"]
 ASM_SOURCES = ["wait.S", "program.S"]
 
+# -fno-inline-functions-called-once: at -Os GCC inlines a static function called from one place
+# even where that makes the caller larger: the verifier's stack effects and operand checks, each
+# a switch over the opcodes, took 434 bytes more inlined into its loop than called. VM plus HAL
+# is about 450 bytes smaller on both targets without it (docs/firmware.md, Sizes and budgets).
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Os", "-ffunction-sections",
-          "-fdata-sections", "-ffp-contract=off", "-fno-common", "-g"]
+          "-fdata-sections", "-fno-inline-functions-called-once", "-ffp-contract=off", "-fno-common", "-g"]
 
 
 
@@ -50,8 +54,14 @@ def board_constant(target: str, name: str) -> int:
     return int(re.search(rf"#define {name} (\d+)u?\b", text).group(1))
 
 
+# -mno-thumb-interwork (ARMv4T only): a Thumb function returns with pop {pc}, which stays in
+# Thumb state, instead of popping into a register for bx (4 bytes a function, 192 in all). No
+# ARM code returns into C: startup.S enters main, which never returns, with bx, and libgcc's
+# ARM-state soft-float calls nothing back; C's calls into that ARM code go through the linker's
+# interworking veneers whatever this flag says.
 TARGETS = {
-    "swarmbot": {"cpu": ["-mthumb", "-mcpu=arm7tdmi"], "desc": "ARM7TDMI (ARMv4T) Thumb, 40 MHz, no FPU"},
+    "swarmbot": {"cpu": ["-mthumb", "-mcpu=arm7tdmi", "-mno-thumb-interwork"],
+                 "desc": "ARM7TDMI (ARMv4T) Thumb, 40 MHz, no FPU"},
     "cortex-m0": {"cpu": ["-mthumb", "-mcpu=cortex-m0"], "desc": "Cortex-M0 (ARMv6-M), no FPU"},
 }
 for _target, _t in TARGETS.items():  # the clock and a VM instruction's worst cost, from board.h
