@@ -89,6 +89,16 @@ def test_spawn_equal_native():
     assert np.isfinite(nat.outputs[:, 0]).sum() > 10     # the processes spread
 
 
+def test_hood_let_fields_equal_native():
+    """A let's field inside a neighbourhood kept past the let (FSLIDE over an alias of a dropped
+    field, whose buffer another kept field is copied into): the robot's build, which never skips
+    the slide, agrees with native."""
+    src = "(min-hood (* 1 (let ((x (nbr (+ (id) 0.5)))) (tup (+ x 1) x (* x x)))))"
+    emu, nat = assert_lockstep_equal(psb(src), protoswarm.layouts.random(12, seed=7), rounds=3)
+    finite = np.isfinite(nat.outputs[:, 0])
+    assert finite.any() and np.all(nat.outputs[finite, 0] == nat.outputs[finite, 1] + 1)
+
+
 def test_maths_equal_native():
     """Transcendental functions give the same bits on the robot as in the simulator."""
     src = """(let ((x (+ 0.37 (* 0.731 (id)))))

@@ -71,21 +71,31 @@ void ps_field_fill(float *d, float v, uint32_t m)
 }
 
 /* FSLIDE a b over the field stack fl of depth n (slot k's own buffer F + k * cap): slot t of
- * the a kept takes the pointer of slot s above it, or a copy in its own buffer if that pointer
- * is the buffer of a slot above t (a slot only ever points at a HAL array or at the buffer of
- * a slot at or below it; see struct ps_scratch). */
+ * the a kept takes the pointer of slot s above it, or, if that pointer is the buffer of a slot
+ * above t (a slot only ever points at a HAL array or at the buffer of a slot at or below it; see
+ * struct ps_scratch), that buffer's field swapped into t's own buffer. A swap, not a copy: t's
+ * buffer may hold the field another kept slot still points at (a let's value in a neighbourhood,
+ * dropped while its name is kept), which moves to the other buffer, the pointers of the kept
+ * slots still to come following their fields. */
 void ps_field_slide(const float **fl, float *F, uint32_t cap, uint32_t n, uint32_t a, uint32_t b,
                     uint32_t m)
 {
     uint32_t i, j, k;
     for (i = 0; i < a; i++) {
-        uint32_t t = n - a - b + i, s = n - a + i;
-        const float *src = fl[s];
-        for (k = t + 1u; k <= s && src != F + k * cap; k++) continue;
-        if (k <= s) {
-            float *d = F + t * cap;
-            for (j = 0; j < m; j++) d[j] = src[j];
-            src = d;
+        uint32_t t = n - a - b + i;
+        const float *src = fl[n - a + i];
+        float *own = F + t * cap;
+        for (k = t + 1u; k < n && src != F + k * cap; k++) continue;
+        if (k < n) {
+            float *other = F + k * cap;
+            for (j = 0; j < m; j++) {
+                const float x = own[j];
+                own[j] = other[j];
+                other[j] = x;
+            }
+            for (j = n - a + i + 1u; j < n; j++)
+                fl[j] = fl[j] == own ? other : fl[j] == other ? own : fl[j];
+            src = own;
         }
         fl[t] = src;
     }
