@@ -16,7 +16,9 @@ import numpy as np
 import pytest
 
 import protoswarm
-from protoswarm.compiler import compile_source
+from protoswarm.compiler import compile_source, opcodes
+from protoswarm.compiler.bytecode import Bytecode
+from protoswarm.compiler.disasm import instructions
 
 pytestmark = pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no ARM cross compiler")
 emulated = pytest.importorskip("protoswarm.firmware.emulated")
@@ -76,6 +78,41 @@ def test_maths_equal_native():
            (min-hood (nbr (sin (* x x))))))"""
     pos = protoswarm.layouts.random(20, seed=2)
     assert_lockstep_equal(psb(src), pos, rounds=3)
+
+
+def every_function(arity: int) -> str:
+    """Each FN1 (arity 1) or FN2 function of opcodes.def as its scalar opcode, over a tuple (VUN,
+    VBIN) and over a field (FUN, FBIN), on values of both signs, zero and beyond the domains."""
+    terms = []
+    for f in opcodes.table().functions:
+        if f.arity != arity:
+            continue
+        s = f.spelling
+        if arity == 1:
+            terms += [f"({s} x)", f"({s} (tup x y))", f"(sum-hood ({s} (nbr x)))"]
+        else:
+            terms += [f"({s} x y)", f"(sum-hood ({s} (nbr x) (nbr-range)))"]
+            if s not in ("and", "or"):   # the language has no tuple form of these
+                terms.append(f"({s} (tup x y) (tup y x))")
+    return f"(let ((x (- (* 0.731 (id)) 2.2)) (y (- 1.9 (* 0.41 (id))))) (tup {' '.join(terms)}))"
+
+
+@pytest.mark.parametrize("target", ["swarmbot", "cortex-m0"])
+@pytest.mark.parametrize("arity", [1, 2])
+def test_every_pointwise_function_equal_native(arity, target):
+    """The firmware's VM (-Os: PS_FN_INLINE 0, every function once in ps_fn1/ps_fn2, the scalar
+    opcodes dispatched by function id) gives the bits of the simulator's (each function inline),
+    for every function in each of its forms."""
+    data = psb(every_function(arity))
+    ops = {d.op.name: d for d in instructions(Bytecode.from_bytes(data).code)}
+    fns = [f for f in opcodes.table().functions if f.arity == arity]
+    assert {f.name for f in fns} <= set(ops)                             # every scalar opcode
+    field_fids = {d.args[0] for d in instructions(Bytecode.from_bytes(data).code) if d.op.name in ("FUN", "FBIN")}
+    assert field_fids == {f.fid for f in fns}                            # every field form
+    assert ("VUN" if arity == 1 else "VBIN") in ops
+    pos = protoswarm.layouts.random(12, seed=5)
+    emu, nat = assert_lockstep_equal(data, pos, rounds=2, target=target)
+    assert len(np.unique(bits(nat.outputs), axis=0)) == 12                # the robots' values differ
 
 
 def test_nans_are_the_same_bits():
