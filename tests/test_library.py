@@ -345,7 +345,8 @@ def test_dilate_of_the_lit_region_paper_figure_2() -> None:
 
 
 LIBRARY_CALLS = [
-    "(distance-to (= (id) 0))", "(dilate (= (id) 0) 1)", "(gradcast (= (id) 0) (id))", "(elect-leader (id))",
+    "(distance-to (= (id) 0))", "(paper-distance-to (= (id) 0))", "(heal-gradient (= (id) 0) (tup) (id))",
+    "(dilate (= (id) 0) 1)", "(gradcast (= (id) 0) (id))", "(elect-leader (id))",
     "(time)", "(brownian)", "(brownian 0.5)", "(cluster)", "(disperse)", "(disperse 1)", "(grad (id))",
     "(disperse-from (= (id) 0))", "(cluster-to (= (id) 0))", "(contour-field (id) 1)", "(is-light)",
     "(cover-light)", "(vdot (tup 1 2) (tup 3 4))", "(vlen (tup 1 2))", "(normalize (tup 1 2))",
