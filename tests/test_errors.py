@@ -33,7 +33,8 @@ def assert_clean_failure(r: subprocess.CompletedProcess, status: int = 1) -> Non
 
 # (source, line, col, text in the message, the caret's width)
 CASES = [
-    ("(distance-too (= (id) 0))", 1, 2, "unknown function 'distance-too' (did you mean 'distance-to' or 'paper-distance-to'?)", 12),
+    ("(distance-too (= (id) 0))", 1, 2,
+     "unknown function 'distance-too' (did you mean 'distance-to' or 'paper-distance-to'?)", 12),
     ("(let ((x 1))\n  (+ x yy))", 2, 8, "unknown name 'yy'", 2),
     ("(distance-to 1 2)", 1, 1, "'distance-to' takes 1 argument, got 2", 17),
     ("(def f (a (b 1)) (+ a b))\n(f 1 2 3)", 2, 1, "'f' takes 1 to 2 arguments, got 3", 9),
