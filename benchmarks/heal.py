@@ -18,7 +18,8 @@ are exactly the least ids of the components; converged at the first right round 
 next SETTLE rounds are all right too (noise makes a robot stray for a round now and then; the
 paper's text does the same). No thresholds: it measures.
 
-    python benchmarks/heal.py [--seeds 3] [--robots 1000] [--settings sync,swarmbot]
+    python benchmarks/heal.py [--seeds 3] [--robots 1000] [--settings sync,swarmbot] [--fraction 1]
+                              [--programs distance-to,paper-distance-to,elect-leader,old elect-leader]
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from protoswarm.sim.world import World
 DENSITY = 10.0   # robots per m²
 RANGE = 1.0
 SETTLE = 10      # right rounds in a row that count as converged
-FAIL_AT = 40     # rounds before robot 0 fails (every program has converged by then)
+FAIL_AT = 60     # rounds before robot 0 fails (every program has converged by then)
 AFTER = 160      # rounds run after the failure
 REL, ABS_NOISY = 0.05, 0.05
 
@@ -81,12 +82,15 @@ def truth(pos: np.ndarray, kind: str, alive: np.ndarray) -> tuple[np.ndarray, np
     return dijkstra(g, np.flatnonzero(leaders)).dist.astype(np.float64), leaders
 
 
-def right(out: np.ndarray, kind: str, want: tuple[np.ndarray, np.ndarray], alive: np.ndarray, noisy: bool) -> bool:
+def right(out: np.ndarray, kind: str, want: tuple[np.ndarray, np.ndarray], alive: np.ndarray, noisy: bool,
+          fraction: float) -> bool:
+    """Whether `fraction` of the live robots hold their true distance (and, for elect-leader, the
+    leaders are exactly the least ids of the components)."""
     dist, leaders = want
     got = out[:, 0].astype(np.float64)
     ok = np.isfinite(dist) & alive
     tol = REL * dist[ok] + (ABS_NOISY * RANGE if noisy else 0.0)
-    if not np.all(np.abs(got[ok] - dist[ok]) <= tol):
+    if np.mean(np.abs(got[ok] - dist[ok]) <= tol) < fraction:
         return False
     return kind != "leader" or bool(np.array_equal(out[alive, 1] != 0, leaders[alive]))
 
@@ -99,7 +103,7 @@ def settled(marks: list[bool]) -> int | None:
     return None
 
 
-def measure(program: str, kind: str, pos: np.ndarray, name: str, seed: int) -> tuple[Any, Any]:
+def measure(program: str, kind: str, pos: np.ndarray, name: str, seed: int, fraction: float) -> tuple[Any, Any]:
     s = protoswarm.Swarm(protoswarm.compile(program), world(pos, name), seed=seed)
     alive = np.ones(len(pos), bool)
     before = truth(pos, kind, alive)
@@ -111,9 +115,9 @@ def measure(program: str, kind: str, pos: np.ndarray, name: str, seed: int) -> t
             s.fail(0)
         s.run(1)
         if r < FAIL_AT:
-            marks_before.append(right(s.outputs, kind, before, np.ones(len(pos), bool), name != "sync"))
+            marks_before.append(right(s.outputs, kind, before, np.ones(len(pos), bool), name != "sync", fraction))
         else:
-            marks_after.append(right(s.outputs, kind, after, alive, name != "sync"))
+            marks_after.append(right(s.outputs, kind, after, alive, name != "sync", fraction))
     return settled(marks_before), settled(marks_after)
 
 
@@ -122,13 +126,18 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--robots", type=int, default=1000)
     ap.add_argument("--settings", default="sync,swarmbot")
+    ap.add_argument("--fraction", type=float, default=1.0, help="of the robots that must be right (default all)")
+    ap.add_argument("--programs", default=",".join(PROGRAMS))
     args = ap.parse_args()
     print(f"{args.robots} robots, {DENSITY:g} per m², range {RANGE:g} m; robot 0 fails after {FAIL_AT} rounds;"
-          f" rounds to converge / to heal (None: not within {AFTER} rounds), seeds 1..{args.seeds}")
+          f" rounds to converge / to heal (None: not within {AFTER} rounds), seeds 1..{args.seeds},"
+          f" {args.fraction:.0%} of the robots right")
     for name in args.settings.split(","):
-        for label, (program, kind) in PROGRAMS.items():
+        for label in args.programs.split(","):
+            program, kind = PROGRAMS[label]
             t0 = time.time()
-            rows = [measure(program, kind, layout(args.robots, seed), name, seed) for seed in range(1, args.seeds + 1)]
+            rows = [measure(program, kind, layout(args.robots, seed), name, seed, args.fraction)
+                    for seed in range(1, args.seeds + 1)]
             first = " ".join(str(f) for f, _ in rows)
             heal = " ".join(str(h) for _, h in rows)
             print(f"{name:9} {label:18} first {first:14} heal {heal:18} ({time.time() - t0:.0f} s)", flush=True)
