@@ -486,6 +486,7 @@ static void build(host *h, const config *c, const char *path)
     for (i = 0; i < n * (stride ? stride : 1); i++) w->probes[i] = NAN;  /* never set: nan */
     w->status = (int32_t *)take(h, n, sizeof(int32_t));
     w->pc = (uint32_t *)take(h, n, sizeof(uint32_t));
+    w->drops = (uint32_t *)take(h, n, sizeof(uint32_t));
     msg_stride = ps_world_msg_stride(w->history, h->prog.nexport);
     w->msg_stride = msg_stride;
     w->msg = (uint8_t *)take(h, n, msg_stride);
