@@ -21,7 +21,7 @@ import subprocess
 import sys
 import time
 
-PROGRAM = "(distance-to (= (id) 0))"
+PROGRAM = "(paper-distance-to (= (id) 0))"  # the plain gradient, as in every earlier measurement
 COMM_RANGE = 3.1
 PSC_ROUNDS = 10     # psc sim's rounds after the first: a build varies by seconds, so a round needs several
 

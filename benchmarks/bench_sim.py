@@ -1,6 +1,8 @@
 """Robot-rounds per second of the simulator against a hand-written C loop, and memory per robot.
 
-For distance-to, gradcast and disperse at 1,000 .. 1,000,000 robots, one robot per m² (uniform
+For the paper's distance-to (the gradient the hand-written loop and MIT Proto compute:
+paper-distance-to), the library's self-healing distance-to (heal), gradcast and disperse at
+1,000 .. 1,000,000 robots, one robot per m² (uniform
 in a sqrt(N) square, layouts.random) with a comm range of sqrt(30/pi) m, so about 30
 neighbours each, in a sync world (lockstep rounds, a perfect radio), on one thread and on all:
 robot-rounds per second, nanoseconds per robot-round and bytes per robot. In the same run, and
@@ -12,7 +14,7 @@ disperse runs with max_speed 0: the program computes its velocity goal and actua
 round, but robots stay put, so the neighbour lists stay cached as for the other two (a moving
 world rebuilds its grid every tick: that cost is movement's, not the round's).
 
-Then robots that move and compute, (2nd (tup (mov (brownian 0.5)) (distance-to (= (id) 0)))),
+Then robots that move and compute, (2nd (tup (mov (brownian 0.5)) (paper-distance-to (= (id) 0)))),
 as points and as disks of 5 cm that slide and never overlap (motion.c's contact, read from the
 neighbour grid): the rates of each and what contact costs.
 
@@ -47,7 +49,8 @@ import baseline_build  # noqa: E402  (beside this file)
 BASELINE = baseline_build.load()
 
 PROGRAMS = {
-    "dist": "(distance-to (= (id) 0))",
+    "dist": "(paper-distance-to (= (id) 0))",   # the loop's (and MIT Proto's) gradient, instruction for instruction
+    "heal": "(distance-to (= (id) 0))",         # the library's: the same fixed point, healing after a loss
     "grad": "(gradcast (= (id) 0) (id))",
     "disp": "(mov (disperse))",
 }
@@ -169,7 +172,7 @@ def measure(program: str, source: str, n: int, threads: int, pos: np.ndarray, ar
             "world_b": mem["world"], "build": build, "failed": swarm.failed}
 
 
-MOVING = "(2nd (tup (mov (brownian 0.5)) (distance-to (= (id) 0))))"  # moving robots: a grid every tick
+MOVING = "(2nd (tup (mov (brownian 0.5)) (paper-distance-to (= (id) 0))))"  # moving robots: a grid every tick
 MOVERS = {"brownian+dist": MOVING, "disperse": "(mov (disperse))"}
 MOVING_ROBOTS = 10_000    # the moving table's robots, when the sizes include it (else the smallest)
 
@@ -266,7 +269,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--quick", action="store_true", help="1k and 10k robots, shorter timings")
     ap.add_argument("--sizes", help="robot counts, comma separated (default 1000,10000,100000,1000000)")
     ap.add_argument("--no-million", action="store_true", help="leave out 1,000,000 robots")
-    ap.add_argument("--programs", default="dist,grad,disp", help="of dist, grad, disp")
+    ap.add_argument("--programs", default="dist,heal,grad,disp", help="of dist, heal, grad, disp")
     ap.add_argument("--threads", help="thread counts, comma separated (default 1 and all cores)")
     ap.add_argument("--seconds", type=float, help="seconds per timed run (default 0.3; quick 0.1)")
     ap.add_argument("--reps", type=int, help="interleaved timed runs per row (default 5; quick 3)")

@@ -1,6 +1,8 @@
 """The VM's hot path against hand-written C: builds benchmarks/vm_micro.c and prints a table.
 
-Compiles distance-to, gradcast and disperse with psc (stripped) into a temporary directory,
+Compiles the paper's distance-to (paper-distance-to: the gradient vm_micro.c also writes by hand;
+the library's distance-to heals, at a cost bench_sim.py's heal row measures), gradcast and
+disperse with psc (stripped) into a temporary directory,
 builds vm_micro.c with the VM's sources (gcc -O2 -std=c99 -ffp-contract=off), and runs it for
 N = 1,000 and 100,000 robots with about K = 8, 16, 30, 60 neighbours each. No thresholds: it
 measures. See docs/performance.md.
@@ -19,7 +21,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PROGRAMS = {
-    "dist": "(distance-to (= (id) 0))",
+    "dist": "(paper-distance-to (= (id) 0))",
     "grad": "(gradcast (= (id) 0) (id))",
     "disp": "(mov (disperse))",
 }
@@ -83,7 +85,7 @@ def main(argv: list[str]) -> int:
         pairs = [str(x) for n in sizes for k in ks for x in (n, k)]
         cmd = [str(exe), "--seconds", str(args.seconds), "--reps", str(args.reps), *map(str, psbs), *pairs]
         print(f"machine: {machine()}; one thread; best of {args.reps} runs of >= {args.seconds} s")
-        print("robot-rounds/s; dist = (distance-to (= (id) 0)), C = the same by hand over the same CSR lists")
+        print("robot-rounds/s; dist = (paper-distance-to (= (id) 0)), C = the same by hand over the same CSR lists")
         head = (f"{'N':>7} {'K':>3} {'deg':>5} {'dist VM':>11} {'dist C':>11} {'VM/C':>5} "
                 f"{'ns/rr VM':>8} {'ns/nbr VM':>9} {'ns/nbr C':>8} {'grad VM':>10} {'disp VM':>10}")
         print(head)
