@@ -72,7 +72,7 @@ typedef struct graph {
     float *x, *y;
     uint32_t *off;            /* n + 1 */
     uint32_t *nbr;            /* e */
-    float *range, *vx, *vy, *lag;   /* e each */
+    float *range, *vx, *vy, *lag, *heading;   /* e each */
 } graph;
 
 static float wrap(float d, float side)
@@ -147,6 +147,7 @@ static void graph_build(graph *g, uint32_t n, double k)
                             g->vx[e] = ddx;
                             g->vy[e] = ddy;
                             g->lag[e] = 0.1f * (float)(j % 3u);
+                            g->heading[e] = 0.0f;   /* every robot faces along x */
                         }
                         e++;
                     }
@@ -161,6 +162,7 @@ static void graph_build(graph *g, uint32_t n, double k)
             g->vx = xmalloc(e * sizeof(float));
             g->vy = xmalloc(e * sizeof(float));
             g->lag = xmalloc(e * sizeof(float));
+            g->heading = xmalloc(e * sizeof(float));
         }
     }
     g->maxdeg = 0;
@@ -174,7 +176,7 @@ static void graph_build(graph *g, uint32_t n, double k)
 static void graph_free(graph *g)
 {
     free(g->x); free(g->y); free(g->off); free(g->nbr);
-    free(g->range); free(g->vx); free(g->vy); free(g->lag);
+    free(g->range); free(g->vx); free(g->vy); free(g->lag); free(g->heading);
 }
 
 /* ---- a swarm of VMs over the graph ---- */
@@ -229,6 +231,7 @@ static void hal_neighbours(void *ctx, ps_nbr_table *t)
     t->vec_x = g->vx + a;
     t->vec_y = g->vy + a;
     t->lag = g->lag + a;
+    t->heading = g->heading + a;
     t->exports = s->ptrs[s->parity] + a;
 }
 

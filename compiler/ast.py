@@ -179,7 +179,7 @@ class Nbr(Node):
 
 @dataclass(eq=False)
 class NbrSense(Node):
-    """nbr-range, nbr-vec or nbr-lag."""
+    """nbr-range, nbr-vec, nbr-lag or nbr-heading."""
 
     what: str
 

@@ -155,6 +155,8 @@ class _Expander:
         head = sx.head_name()
         if head is not None and scope.lookup(head) is None:
             head = prims.ALIASES.get(head, head)
+            if head in prims.NBR_SENSE:
+                return self._nbr_sense(sx, scope)
             special = getattr(self, "form_" + head.replace("-", "_").replace("*", "_star"), None)
             if special is not None and (head in prims.SPECIAL_FORMS or head == "probe"):
                 return special(sx, scope)
@@ -278,8 +280,6 @@ class _Expander:
         if not self.check_arity(sx, str(sx.head_name()), 0, 0):
             return A.Const(0.0, span=sx.span)
         return A.NbrSense(sx.head_name(), span=sx.span)  # type: ignore[arg-type]
-
-    form_nbr_range = form_nbr_vec = form_nbr_lag = _nbr_sense
 
     def _hood(self, sx: SList, scope: _Scope) -> A.Node:
         head = str(sx.head_name())

@@ -52,7 +52,7 @@ _OTHERS = [
 ]
 NTH = {"1st": 0, "2nd": 1, "3rd": 2}
 # the neighbour sensors are special forms (no arguments, only inside a neighbourhood operation)
-NBR_SENSE = {"nbr-range": "FRANGE", "nbr-vec": "FVEC", "nbr-lag": "FLAG"}
+NBR_SENSE = {"nbr-range": "FRANGE", "nbr-vec": "FVEC", "nbr-lag": "FLAG", "nbr-heading": "FHEADING"}
 
 
 def _opcode_of(name: str) -> str:

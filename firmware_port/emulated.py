@@ -98,12 +98,13 @@ class EmulatedSwarm(Swarm):
 
     # what only an emulated robot has
 
-    def inject(self, i: int, payload: bytes, range_: float = 0.5, x: float = 0.5, y: float = 0.0) -> bool:
-        """Put `payload` in robot i's receive ring, reported at its next round; False if the
-        ring is full (counted in RX_OVERRUN)."""
+    def inject(self, i: int, payload: bytes, range_: float = 0.5, x: float = 0.5, y: float = 0.0,
+               heading: float = 0.0) -> bool:
+        """Put `payload` in robot i's receive ring, reported at its next round (heading: the sender's
+        less robot i's); False if the ring is full (counted in RX_OVERRUN)."""
         i = self._robot(i)
         return bool(lib.ps_emu_deliver(self.machines.c + i, ffi.from_buffer("uint8_t[]", payload), len(payload),
-                                       range_, float(np.arctan2(y, x)), x, y, 0.0))
+                                       range_, float(np.arctan2(y, x)), x, y, 0.0, heading))
 
     def counters(self) -> dict[str, int]:
         """The firmware's radio counters summed over the robots (ps_fw_stats)."""

@@ -23,7 +23,7 @@ typedef struct fw_nbrs {
     const ps_program *prog;
     uint32_t cap, count, self, now;
     uint32_t *id, *tick;      /* entries 0 .. count-1, in increasing id */
-    float *range, *vx, *vy, *lag;
+    float *range, *vx, *vy, *lag, *heading;
     const float **exp_of;     /* exp_of[k] = exports + k * nexport */
     float *exports;
     float *decoded;           /* one packet's exports while it is checked */

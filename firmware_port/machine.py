@@ -202,11 +202,12 @@ class Machine:
     def booted(self) -> bool:
         return bool(self._r.booted)
 
-    def deliver(self, payload: bytes, range_: float, bearing: float, x: float, y: float, age: float = 0.0) -> bool:
-        """A packet the radio reports at the next tick; False if the ring was full (counted in
-        RX_OVERRUN)."""
+    def deliver(self, payload: bytes, range_: float, bearing: float, x: float, y: float, age: float = 0.0,
+                heading: float = 0.0) -> bool:
+        """A packet the radio reports at the next tick (heading: the sender's less this robot's);
+        False if the ring was full (counted in RX_OVERRUN)."""
         return bool(lib.ps_emu_deliver(self._r, ffi.from_buffer("uint8_t[]", payload), len(payload), range_, bearing,
-                                       x, y, age))
+                                       x, y, age, heading))
 
     def set_sensors(self, light: float = 0.0, button: float = 0.0, bump: float = 0.0,
                     track: tuple[float, float] = (0.0, 0.0)) -> None:

@@ -1,7 +1,7 @@
 /* radio.c: the neighbour table, kept from the infra-red receive ring.
  *
- * Each received entry is one packet (vm/packet.c) with the sender's range, position and the
- * packet's age as the radio co-processor reports them at a tick (regs.h): a round's table is
+ * Each received entry is one packet (vm/packet.c) with the sender's range, position, relative
+ * heading and the packet's age as the radio co-processor reports them at a tick (regs.h): a round's table is
  * the entries reported for its own tick. A packet that ps_packet_decode refuses (corrupt,
  * malformed, another program's) is counted and dropped. The table is kept in increasing id, so
  * the VM reads its arrays as they are: entries of earlier ticks leave at the start of a round;
@@ -36,7 +36,7 @@ static float rdf(const uint8_t *p)
 
 uint32_t fw_nbrs_size(const ps_program *prog, uint32_t cap)
 {
-    uint32_t n = ALIGN8(4u * cap) * 6u;                /* id, tick, range, vx, vy, lag */
+    uint32_t n = ALIGN8(4u * cap) * 7u;                /* id, tick, range, vx, vy, lag, heading */
     n += ALIGN8((uint32_t)sizeof(const float *) * cap);   /* the VM's export pointers */
     n += ALIGN8(4u * cap * prog->nexport);            /* exports */
     n += ALIGN8(4u * prog->nexport);                  /* a decoded packet */
@@ -67,6 +67,7 @@ void fw_nbrs_init(fw_nbrs *t, void *mem, const ps_program *prog, uint32_t cap, u
     t->vx = carve(&at, 4u * cap);
     t->vy = carve(&at, 4u * cap);
     t->lag = carve(&at, 4u * cap);
+    t->heading = carve(&at, 4u * cap);
     t->exp_of = carve(&at, (uint32_t)sizeof(const float *) * cap);
     t->exports = carve(&at, 4u * cap * prog->nexport);
     t->decoded = carve(&at, 4u * prog->nexport);
@@ -82,6 +83,7 @@ static void move_entry(fw_nbrs *t, uint32_t k, uint32_t j)
     t->vx[k] = t->vx[j];
     t->vy[k] = t->vy[j];
     t->lag[k] = t->lag[j];
+    t->heading[k] = t->heading[j];
     memcpy(t->exports + k * t->prog->nexport, t->exports + j * t->prog->nexport, 4u * t->prog->nexport);
 }
 
@@ -144,6 +146,7 @@ void fw_radio_receive(fw_nbrs *t, uint32_t now)
         t->vx[k] = rdf(e + PS_RX_X);
         t->vy[k] = rdf(e + PS_RX_Y);
         t->lag[k] = rdf(e + PS_RX_AGE);
+        t->heading[k] = rdf(e + PS_RX_HEADING);
         memcpy(t->exports + k * prog->nexport, t->decoded, 4u * prog->nexport);
         ps_fw_stats.rx_accepted++;
     }
@@ -158,6 +161,7 @@ void fw_nbrs_table(fw_nbrs *t, ps_nbr_table *table)
     table->vec_x = t->vx;
     table->vec_y = t->vy;
     table->lag = t->lag;
+    table->heading = t->heading;
     table->exports = t->exp_of;
 }
 

@@ -42,12 +42,14 @@
  * A radio entry: u32 length (payload bytes), then for RX: u32 rx_tick (TICK_COUNT of the tick
  * it is reported for), f32 range (m), f32 bearing (rad, counter-clockwise from the robot's
  * heading), f32 x, f32 y (the same position in the robot's frame), f32 age (seconds since the
- * packet arrived, on the robot's clock), then the payload from PS_RADIO_PAYLOAD. TX entries use
+ * packet arrived, on the robot's clock), f32 heading (the sender's heading less the robot's,
+ * rad in [-pi, pi)), then the payload from PS_RADIO_PAYLOAD. TX entries use
  * length and payload only.
  *
  * The radio and localisation co-processor keeps the newest packet it heard from each neighbour
  * and, at every tick, reports each neighbour it still hears (within its timeout) with the
- * neighbour's position measured then: so a round's table is the entries of its own tick.
+ * neighbour's position and heading measured then: so a round's table is the entries of its own
+ * tick.
  */
 #ifndef PS_FW_REGS_H
 #define PS_FW_REGS_H
@@ -93,8 +95,8 @@
 
 #define PS_SYS_MAGIC_VALUE 0x31425753
 #define PS_PERIPH_SIZE 0x10000  /* bytes of the register block, rings included */
-#define PS_RADIO_ENTRY 132      /* bytes per ring entry */
-#define PS_RADIO_PAYLOAD 28     /* payload offset inside an entry */
+#define PS_RADIO_ENTRY 136      /* bytes per ring entry */
+#define PS_RADIO_PAYLOAD 32     /* payload offset inside an entry */
 #define PS_RADIO_MAX (PS_RADIO_ENTRY - PS_RADIO_PAYLOAD)   /* 104 bytes: 22 exports */
 #define PS_TX_SLOTS 4
 #define PS_RX_SLOTS 256         /* entries the receiver reports in one tick, at most */
@@ -107,6 +109,7 @@
 #define PS_RX_X 16
 #define PS_RX_Y 20
 #define PS_RX_AGE 24
+#define PS_RX_HEADING 28
 
 /* halt codes */
 #define PS_HALT_LOAD 1          /* the linked-in program failed to load or verify */

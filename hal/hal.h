@@ -41,6 +41,8 @@ typedef struct ps_nbr_table {
     const float *vec_x;           /* metres, this robot's frame */
     const float *vec_y;
     const float *lag;             /* seconds since that neighbour's data arrived */
+    const float *heading;         /* radians in [-pi, pi): that neighbour's heading less this
+                                   * robot's, as the localisation measured it (noise included) */
     const float *const *exports;  /* exports[k] points at neighbour k's export values */
     /* Or, for a HAL that keeps every neighbour's export in one array (the simulator): when
      * export_index is not NULL (the VM sets it NULL before asking), neighbour k's export values

@@ -159,7 +159,8 @@ def _uses(prog: Program) -> int:
     """Which neighbour columns (PS_USES_*) the program's code reads."""
     ops = table().opcodes
     code, pc, uses = prog.code, 0, 0
-    flags = {"FRANGE": lib.PS_USES_RANGE, "FVEC": lib.PS_USES_VEC, "FLAG": lib.PS_USES_LAG}
+    flags = {"FRANGE": lib.PS_USES_RANGE, "FVEC": lib.PS_USES_VEC, "FLAG": lib.PS_USES_LAG,
+             "FHEADING": lib.PS_USES_HEADING}
     while pc < len(code):  # verified code is a run of whole instructions
         op = ops[code[pc]]
         uses |= flags.get(op.name, 0)
@@ -339,7 +340,7 @@ class Swarm:
         w.loss, w.loss_growth, w.noise = loss, growth, noise
         w.delay_us, w.timeout_us = delay_us, timeout_us
         w.history, w.msg_stride = history, msg_stride
-        w.radius, w.max_speed = radius, max_speed
+        w.radius, w.max_speed, w.turn_rate = radius, max_speed, world.turn_rate
         if arena is not None:
             w.has_arena = 1
             for k in range(4):
@@ -436,7 +437,7 @@ class Swarm:
         arrays = {"scratch": mem, "nbr_index": np.zeros(k, np.uint32), "nbr_exports": np.zeros(k, np.uintp)}
         wk.nbr_index = ptr("uint32_t *", arrays["nbr_index"])
         wk.nbr_exports = ptr("const float **", arrays["nbr_exports"])
-        for name in ("nbr_range", "nbr_vec_x", "nbr_vec_y", "nbr_lag", "nbr_d2"):
+        for name in ("nbr_range", "nbr_vec_x", "nbr_vec_y", "nbr_lag", "nbr_heading", "nbr_d2"):
             arrays[name] = np.zeros(k, np.float32)
             setattr(wk, name, ptr("float *", arrays[name]))
         return arrays
@@ -656,7 +657,8 @@ class Swarm:
 
     @property
     def heading(self) -> np.ndarray:
-        """(N,) radians, writable: each robot's frame (nbr-vec, mov) is the world's turned by it."""
+        """(N,) radians, writable: each robot's frame (nbr-vec, nbr-heading, mov) is the world's turned
+        by it; with the world's turn_rate the robots turn it themselves, kept in [-pi, pi)."""
         return self._a["heading"]
 
     @property

@@ -591,6 +591,7 @@ RULES: dict[str, Rule] = {
     "events": listof(event),
     "radius": number(),
     "max_speed": number(),
+    "turn_rate": number(),
     "skin": optional(number()),
     "heading": per_robot(named_or(STARTS, finite32(), "random, zero or a number of radians up to "
                                   f"{F32_MAX:.6g} in size (float32)"), finite32("a finite number of radians")),
@@ -641,6 +642,8 @@ class World:
     events: Any = ()                # (time, one of ACTIONS, robots)
     radius: float = 0.05            # metres
     max_speed: float = 0.5          # metres per second; 0: robots never move
+    turn_rate: float = 0.0          # radians per second a robot turns towards its velocity goal, times the
+                                    # sine of the angle to it; 0: headings change only when the host writes them
     skin: float | None = None       # metres a moving world's neighbour lists reach beyond comm_range (they
                                     # are rebuilt once a robot has moved half of it); None: comm_range / 5;
                                     # 0: no lists while robots move (every round queries the grid)

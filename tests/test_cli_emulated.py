@@ -8,6 +8,7 @@ native VM bit for bit: every robot's position, value and LED.
 from __future__ import annotations
 
 import json
+import math
 import re
 import shutil
 from pathlib import Path
@@ -123,6 +124,24 @@ def test_paper_scenarios_equal_native(capsys, scenario):
     emulated = run_json([*argv, "--backend", "emulated", "--quiet"], capsys)
     assert native["mode"] == "async" and native["snapshots"]
     assert native == emulated
+
+
+def test_flock_by_nbr_heading_equal_native(capsys):
+    """examples/flock.proto on robots facing every way that turn towards their velocity goals, on
+    their own clocks with loss and noise: both backends measure the same relative headings, so
+    they steer and turn alike and every snapshot is the same; and the robots did move."""
+    argv = [str(ROOT / "examples" / "flock.proto"), "--robots", "30", "--layout", "random", "--arena=0,0,2,2",
+            "--comm-range", "1", "--radius", "0.065", "--max-speed", "0.3", "--turn-rate", "4.6",
+            "--heading", "random", "--loss", "0.05", "--noise", "0.02", "--jitter", "0.1", "--drift", "0.01",
+            "--seed", "2", "--seconds", "3", "--every", "10"]
+    native = run_json(argv, capsys)
+    emulated = run_json([*argv, "--backend", "emulated", "--quiet"], capsys)
+    assert native["mode"] == "async" and len(native["snapshots"]) >= 2
+    assert native == emulated
+    start = run_json([*argv[:-4], "--rounds", "0"], capsys)
+    moved = [(r["position"][0] - s["position"][0], r["position"][1] - s["position"][1])
+             for r, s in zip(native["results"], start["results"], strict=True)]
+    assert sum(math.hypot(*d) > 0.2 for d in moved) >= 20
 
 
 def test_every_world_option_applies(capsys):

@@ -18,7 +18,7 @@ N, R, SEED = 40, 2.0, 1
 # output width of each example
 WIDTH = {"dilate-light": 1, "distance-to-leader": 1, "dilate-leader": 1, "cluster-to-anti-leader": 2,
          "gradcast": 1, "time": 1, "brownian": 2, "cluster": 2, "disperse": 2, "cluster-to-light": 2,
-         "contour-field": 2, "cover-light": 2, "sequencing": 2}
+         "contour-field": 2, "cover-light": 2, "sequencing": 2, "flock": 2}
 
 
 def positions() -> np.ndarray:

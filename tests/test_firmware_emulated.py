@@ -110,6 +110,55 @@ def test_more_neighbours_than_the_table():
     assert m.output()[0] == sum(range(11, 27))   # the 16 lowest: 11 .. 26
 
 
+def test_the_radio_reports_each_neighbours_heading():
+    """The receive entry's heading reaches the VM as nbr-heading, with its own sender: entries
+    reported out of id order are kept in order (their headings move with them), and a sender not
+    reported at the next tick leaves the table with its heading."""
+    from protoswarm.firmware.build import cache_build
+    from protoswarm.firmware.machine import Machine
+
+    data = psb("(tup (sum-hood (nbr-heading)) (min-hood (tup (nbr (id)) (nbr-heading))) "
+               "(max-hood (tup (nbr (id)) (nbr-heading))))")
+    prog = protoswarm.Program(data)
+    m = Machine(cache_build(data, "swarmbot", 16).elf, robot_id=0)
+    assert m.boot()["halt"] == 0
+    heard = {3: 0.5, 1: -2.0, 2: 3.0}
+    for j, h in heard.items():
+        assert m.deliver(emulated.encode_packet(prog.hash, j, 0, [float(j)] * prog.nexport), 0.5, 0.0, 0.5, 0.0,
+                         heading=h)
+    m.round(0)
+    out = m.output()
+    assert out.tolist() == [np.float32(1.5), 1.0, -2.0, 3.0, 0.5]
+    for j in (1, 3):
+        m.deliver(emulated.encode_packet(prog.hash, j, 1, [float(j)] * prog.nexport), 0.5, 0.0, 0.5, 0.0,
+                  heading=-heard[j])
+    m.round(100_000)
+    assert m.output().tolist() == [1.5, 1.0, 2.0, 3.0, -0.5]
+
+
+def test_headings_and_turning_equal_native():
+    """Robots facing every way, each turning towards its velocity goal (turn_rate), flocking by
+    nbr-heading over a noisy, lossy radio on their own clocks: every robot's output, velocity goal,
+    position and heading equal native at every check, and the flock did turn."""
+    world = protoswarm.World(layout=protoswarm.layouts.random(30, seed=2, arena=(0, 0, 2, 2), clearance=0.13),
+                             sync=False, comm_range=1.0, period=0.1, jitter=0.1, drift=0.01, loss=0.05, noise=0.02,
+                             radius=0.065, max_speed=0.3, turn_rate=4.6, heading="random")
+    src = (ROOT / "examples" / "flock.proto").read_text()
+    data = psb(src.replace("(mov (flock))", "(tup (mov (flock)) (max-hood (nbr-heading)))"))
+    emu = emulated.EmulatedSwarm(data, world, seed=3)
+    nat = protoswarm.Swarm(data, world, seed=3, nbr_capacity=emu.nbr_capacity)
+    start = nat.heading.copy()
+    for k in range(12):
+        nat.run(seconds=0.25)
+        emu.run(seconds=0.25)
+        for what in ("outputs", "velocity", "positions", "heading"):
+            assert np.array_equal(bits(getattr(emu, what)), bits(getattr(nat, what))), \
+                f"{(k + 1) * 0.25} s: {what} differ"
+    turned = np.abs(np.angle(np.exp(1j * (nat.heading.astype(np.float64) - start))))
+    assert np.median(turned) > 0.3 and np.all(np.abs(nat.heading) <= np.float32(np.pi))
+    assert np.count_nonzero(nat.outputs[:, 2]) > 20 and emu.counters()["rx_accepted"] > 0
+
+
 def test_sensors_and_actuators_equal_native():
     src = "(let ((l (light))) (mov (tup l (button))) (rgb (tup (bump) l 0.25)) (+ l (sum-hood (nbr l))))"
 
@@ -200,7 +249,7 @@ def test_register_map_documented_as_regs_h():
     fields = dict((k, int(v)) for v, k in re.findall(r"^\| `(\d+)` \| (\w+) \| (?:u32|f32|bytes) \|", readme, re.M))
     assert fields == {"length": R["RX_LEN"], "rx_tick": R["RX_TICK"], "range": R["RX_RANGE"],
                       "bearing": R["RX_BEARING"], "x": R["RX_X"], "y": R["RX_Y"], "age": R["RX_AGE"],
-                      "payload": R["RADIO_PAYLOAD"]}
+                      "heading": R["RX_HEADING"], "payload": R["RADIO_PAYLOAD"]}
     assert f"`PS_RADIO_MAX` = {R['RADIO_ENTRY'] - R['RADIO_PAYLOAD']}" in readme
     assert f"`0x{R['SYS_MAGIC_VALUE']:08X}`" in readme
     for code, name in ((R["HALT_LOAD"], "LOAD"), (R["HALT_MEMORY"], "MEMORY"), (R["HALT_BOARD"], "BOARD")):

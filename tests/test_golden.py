@@ -8,6 +8,7 @@ Header comments (anywhere in the file, one per line):
                                     by row) or `line 5 1.0` (x = 0, 1, ..., y = 0)
     ; comm-range: 1.5  ; rounds: 10  ; seed: 3  ; period: 0.1  ; max-depth: 16
     ; light: 1 0 0                  sensor values per robot (or one value for all): light button bump
+    ; heading: 0 1.5                radians each robot faces (or one for all; default 0)
     ; tolerance: 1e-6               absolute; without it every comparison is exact (float32)
     ; expect: 3                     robot 0's output (a one-robot program)
     ; expect-robot 2: 1.5           robot 2's output
@@ -38,7 +39,7 @@ FILES = sorted(GOLDEN.glob("*.proto"))
 
 _HEADER = re.compile(r"^\s*;+\s*([a-z-]+)(?:\s+(\d+:\d+|[^:\s]+))?\s*:\s*(.*?)\s*$")
 _KNOWN = {"robots", "layout", "comm-range", "rounds", "seed", "period", "max-depth", "light", "button",
-          "bump", "tolerance", "expect", "expect-robot", "expect-all", "expect-rounds", "expect-rgb-all",
+          "bump", "heading", "tolerance", "expect", "expect-robot", "expect-all", "expect-rounds", "expect-rgb-all",
           "expect-velocity-all", "expect-probe", "expect-status-all", "expect-error"}
 
 
@@ -178,7 +179,7 @@ def run_golden(path: Path) -> None:
     n = len(pos)
     swarm = protoswarm.Swarm(prog, pos, comm_range=float(g.get("comm-range", "1.5")),
                              seed=int(g.get("seed", "0")), period=float(g.get("period", "0.1")))
-    for sensor in ("light", "button", "bump"):
+    for sensor in ("light", "button", "bump", "heading"):
         if g.get(sensor) is not None:
             getattr(swarm, sensor)[:] = _per_robot(g.get(sensor), n)
     tol = float(g.get("tolerance", "0"))

@@ -349,7 +349,7 @@ LIBRARY_CALLS = [
     "(time)", "(brownian)", "(brownian 0.5)", "(cluster)", "(disperse)", "(disperse 1)", "(grad (id))",
     "(disperse-from (= (id) 0))", "(cluster-to (= (id) 0))", "(contour-field (id) 1)", "(is-light)",
     "(cover-light)", "(vdot (tup 1 2) (tup 3 4))", "(vlen (tup 1 2))", "(normalize (tup 1 2))",
-    "(rotate 1 (tup 1 0))", "(polar-to-rect (tup 1 0))", "(rect-to-polar (tup 1 0))",
+    "(rotate 1 (tup 1 0))", "(polar-to-rect (tup 1 0))", "(rect-to-polar (tup 1 0))", "(flock)",
 ]
 
 

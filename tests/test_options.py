@@ -51,6 +51,7 @@ FLOAT32 = {"--spacing": "a positive finite number up to 3.40282e+38 (float32)",
            "--noise": "a non-negative finite number up to 3.40282e+38 (float32)",
            "--radius": "a non-negative finite number up to 3.40282e+38 (float32)",
            "--max-speed": "a non-negative finite number up to 3.40282e+38 (float32)",
+           "--turn-rate": "a non-negative finite number up to 3.40282e+38 (float32)",
            "--skin": "a non-negative finite number up to 3.40282e+38 (float32)",
            "--heading": "random, zero or a number of radians up to 3.40282e+38 in size (float32)"}
 BOUNDED = {"--loss": "a non-negative finite number at most 1", "--jitter": "a non-negative finite number below 1",

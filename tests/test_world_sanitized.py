@@ -36,7 +36,8 @@ PROGRAMS = {
     "disperse": "(mov (disperse))",
     # probes, every neighbour column, the sensors and the LED
     "busy": "(let ((d (distance-to (= (id) 0)))) (mov (tup (rnd -0.3 0.3) (- (light) 0.2))) "
-            "(rgb (tup (bump) (button) 0)) (probe 'd d) (tup d (sum-hood (nbr-vec)) (min-hood (nbr-lag)) (bump)))",
+            "(rgb (tup (bump) (button) 0)) (probe 'd d) (tup d (sum-hood (nbr-vec)) (min-hood (nbr-lag)) (bump) "
+            "(max-hood (nbr-heading))))",
 }
 # Worlds below PS_POOL_MIN_ROBOTS (sim/engine/pool.h) run their threads' parts on the calling thread.
 POOL_ROBOTS = 4096
@@ -100,8 +101,9 @@ def run(exe: Path, prog: Path, n: int, seed: int, ticks: int, radius: float, thr
 
 @pytest.mark.parametrize("name", sorted(PROGRAMS))
 def test_moving_world_keeps_its_physics(world_check, programs, name):
-    # async, lossy, noisy, delayed, jittered and drifting clocks, a script, failures and reboots
-    _, stats = run(world_check, programs[name], 600, 3, 240, 0.05, 1)
+    # async, lossy, noisy, delayed, jittered and drifting clocks, a script, failures and reboots,
+    # robots that turn towards their velocity goals
+    _, stats = run(world_check, programs[name], 600, 3, 240, 0.05, 1, "turn=3")
     assert stats["paused"] > 0 and stats["bumped"] > 0
 
 

@@ -47,7 +47,7 @@ void ps_field_nbr(float *d, const ps_nbr_table *nbr, const uint32_t *sel, uint32
     else for (j = 0; j < m; j++) d[j] = nx[j][slot];
 }
 
-/* FRANGE, FVEC, FLAG: an array of the HAL's table, itself when the section is every
+/* FRANGE, FVEC, FLAG, FHEADING: an array of the HAL's table, itself when the section is every
  * neighbour (sel NULL), else its section's neighbours gathered into d. */
 const float *ps_field_hal(float *d, const float *src, const uint32_t *sel, uint32_t m)
 {

@@ -56,8 +56,8 @@ typedef struct ps_frame {
  * list and the round's export copy.
  *
  * The field stack holds pointers, not floats: slot j of a field section points either at an
- * array of the HAL's table (FRANGE, FVEC, FLAG over every neighbour alias it, read-only) or
- * at a buffer of F, and an instruction that computes a field writes it into its destination
+ * array of the HAL's table (FRANGE, FVEC, FLAG, FHEADING over every neighbour alias it,
+ * read-only) or at a buffer of F, and an instruction that computes a field writes it into its destination
  * slot's own buffer F + j * capacity. FLOCAL copies a pointer. So that no write can reach a
  * field still in use, slot j only ever points at a HAL array or at the buffer of a slot
  * k <= j (FSLIDE copies a field down when it would break this). */

@@ -482,9 +482,11 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         }
         case PS_OP_FRANGE:
         case PS_OP_FVEC:
-        case PS_OP_FLAG: {
+        case PS_OP_FLAG:
+        case PS_OP_FHEADING: {
             const uint32_t op = ip[-1];
-            const float *src = op == PS_OP_FRANGE ? sc->nbr.range : op == PS_OP_FLAG ? sc->nbr.lag : sc->nbr.vec_x;
+            const float *src = op == PS_OP_FRANGE ? sc->nbr.range : op == PS_OP_FLAG ? sc->nbr.lag
+                             : op == PS_OP_FHEADING ? sc->nbr.heading : sc->nbr.vec_x;
             fl[fdepth] = ps_field_hal(OWN(fdepth), src, sel, m);
             fdepth++;
             if (op == PS_OP_FVEC) {

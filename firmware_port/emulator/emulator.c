@@ -223,7 +223,7 @@ int32_t ps_emu_boot(ps_emu_robot *r, uint32_t id, uint32_t seed, uint32_t period
 }
 
 int32_t ps_emu_deliver(ps_emu_robot *r, const uint8_t *payload, uint32_t len, float range, float bearing,
-                       float x, float y, float age) {
+                       float x, float y, float age, float heading) {
     uint8_t *p = r->periph, *e;
     const uint32_t tail = rd32(p + PS_R_RX_TAIL);
     if (r->rx_written - tail >= PS_RX_SLOTS) {
@@ -238,6 +238,7 @@ int32_t ps_emu_deliver(ps_emu_robot *r, const uint8_t *payload, uint32_t len, fl
     wrf(e + PS_RX_X, x);
     wrf(e + PS_RX_Y, y);
     wrf(e + PS_RX_AGE, age);
+    wrf(e + PS_RX_HEADING, heading);
     memcpy(e + PS_RADIO_PAYLOAD, payload, len < PS_RADIO_MAX ? len : PS_RADIO_MAX);  /* longer: cut, len says so */
     wr32(p + PS_R_RX_HEAD, ++r->rx_written);
     return 1;
@@ -308,7 +309,8 @@ static ps_status emu_round(void *host, ps_round_io *io) {
     int32_t st;
     for (k = 0; k < io->heard; k++)
         (void)ps_emu_deliver(r, io->packets + (size_t)k * io->packet_len, io->packet_len, io->range[k],
-                             atan2f(io->vec_y[k], io->vec_x[k]), io->vec_x[k], io->vec_y[k], io->lag[k]);
+                             atan2f(io->vec_y[k], io->vec_x[k]), io->vec_x[k], io->vec_y[k], io->lag[k],
+                             io->heading[k]);
     ps_emu_sense(r, io->light, io->button, io->bump, io->x, io->y);
     wr32(r->periph + PS_R_SYS_BUDGET, io->budget);
     if ((st = ps_emu_round(r, io->clock_us))) return halt_status(s, r, st);

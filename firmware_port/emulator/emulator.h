@@ -80,7 +80,7 @@ int32_t ps_emu_boot(ps_emu_robot *r, uint32_t id, uint32_t seed, uint32_t period
  * RX_OVERRUN). A payload longer than PS_RADIO_MAX keeps its length and its first PS_RADIO_MAX
  * bytes, as a receiver that heard an overlong frame (the firmware counts it corrupt). */
 int32_t ps_emu_deliver(ps_emu_robot *r, const uint8_t *payload, uint32_t len, float range, float bearing,
-                       float x, float y, float age);
+                       float x, float y, float age, float heading);
 
 /* Its sensors for the next tick. */
 void ps_emu_sense(ps_emu_robot *r, float light, float button, float bump, float x, float y);

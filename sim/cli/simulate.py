@@ -112,6 +112,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
          "for DURATION seconds (repeatable)", append=True)
     _add(world, "--radius", "M", "robot radius in metres")
     _add(world, "--max-speed", "V", "top speed in m/s")
+    _add(world, "--turn-rate", "W", "radians per second a robot turns towards its velocity goal at right "
+         "angles (times the sine of the angle to it; default 0: robots never turn)")
     _add(world, "--skin", "M", "metres a moving world's neighbour lists reach beyond the comm range, so they "
          "are rebuilt only once a robot has moved half of it (default comm range / 5; 0: no lists)")
     _add(world, "--heading", "random|zero|RADIANS", "which way robots face at the start")
@@ -252,7 +254,8 @@ OPTIONS: dict[str, tuple[str, Any]] = {
     "delay": ("delay", _plain), "noise": ("noise", _plain), "timeout": ("timeout", _plain),
     "history": ("history", _plain), "arena": ("arena", lambda t, f: _nums(t)),
     "obstacle": ("obstacles", _obstacle), "light": ("lights", _light), "button": ("buttons", _button),
-    "radius": ("radius", _plain), "max_speed": ("max_speed", _plain), "skin": ("skin", _plain),
+    "radius": ("radius", _plain), "max_speed": ("max_speed", _plain),
+    "turn_rate": ("turn_rate", _plain), "skin": ("skin", _plain),
     "heading": ("heading", _plain),
     "fail": ("events", _event("fail")), "revive": ("events", _event("revive")),
     "arrive": ("events", _event("arrive")), "drive": ("drive", _drive),

@@ -3,7 +3,8 @@
  *
  * A tick's motion is two passes over the robots, so that it is the same whatever the threads:
  *   1. propose: each alive robot's goal is where its velocity goal (robot frame, turned by its
- *      heading, clamped to max_speed) carries it in one tick, or where its script puts it at the
+ *      heading, clamped to max_speed) carries it in one tick (and, with turn_rate, the robot
+ *      turns towards that goal for the tick's next one), or where its script puts it at the
  *      tick's end (driven robots, at most max_speed * tick away when max_speed > 0). A goal whose
  *      disk would run into the arena's walls, an obstacle or another robot where it stands
  *      slides along it instead: the part of the move into it is taken away (the SwarmBot's bump
@@ -218,6 +219,12 @@ float ps_motion_propose(ps_world *w, uint32_t lo, uint32_t hi) {
         }
         step = turn_aside(w, i, wx * dt, wy * dt);
         if (step > most) most = step;
+        if (w->turn_rate > 0.0f) {
+            /* then it turns towards the goal, at turn_rate times the sine of the angle to it (a
+             * differential drive: the goal's sideways part turns it), by the goal in its frame */
+            const float m = fabsf(vx) > fabsf(vy) ? fabsf(vx) : fabsf(vy), ux = vx / m, uy = vy / m;
+            w->heading[i] = ps_wrap_pi(h + w->turn_rate * dt * (uy / sqrtf(ux * ux + uy * uy)));
+        }
     }
     return most;
 }

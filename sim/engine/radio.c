@@ -292,13 +292,16 @@ static void gather_near(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
     const float *restrict pos = w->pos;
     const float px = pos[2 * (size_t)i], py = pos[2 * (size_t)i + 1], r2 = w->comm_range * w->comm_range;
     const int every_fresh = (int)w->all_fresh, range = (uses & PS_USES_RANGE) != 0, vec = (uses & PS_USES_VEC) != 0;
-    const float h = vec ? w->heading[i] : 0.0f, cs = h == 0.0f ? 1.0f : cosf(h), sn = h == 0.0f ? 0.0f : sinf(h);
+    const int turned = (uses & PS_USES_HEADING) != 0;
+    const float *restrict heading = w->heading;
+    const float h = heading[i], cs = !vec || h == 0.0f ? 1.0f : cosf(h), sn = !vec || h == 0.0f ? 0.0f : sinf(h);
     const int64_t t = (int64_t)t_us, timeout = w->timeout_us;
     const int64_t *restrict sent = w->pub_sent;
     const uint32_t nexport = w->prog->nexport;
     const float *restrict pub = w->pub;
     uint32_t *idx = wk->nbr_index, k, m = 0;
     float *restrict rg = wk->nbr_range, *restrict vx = wk->nbr_vec_x, *restrict vy = wk->nbr_vec_y;
+    float *restrict hd = wk->nbr_heading;
     /* branch-free: each candidate is written at m, and m advances past it if it is heard (about a
      * third of a list is not in range, at random: a branch on it mispredicts) */
     for (k = 0; k < deg && m < cap; k++) {
@@ -311,6 +314,7 @@ static void gather_near(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
             vx[m] = cs * dx + sn * dy;
             vy[m] = cs * dy - sn * dx;
         }
+        if (turned) hd[m] = ps_wrap_pi(heading[j] - h);
 #if !PS_NBR_INDEX
         wk->nbr_exports[m] = pub + (size_t)j * nexport;
 #endif
@@ -321,6 +325,7 @@ static void gather_near(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
     table->vec_x = vx;
     table->vec_y = vy;
     table->lag = wk->nbr_lag;
+    table->heading = hd;
     table->exports = wk->nbr_exports;
 #if PS_NBR_INDEX
     table->export_base = pub;
@@ -346,6 +351,7 @@ static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
     table->vec_x = wk->nbr_vec_x;
     table->vec_y = wk->nbr_vec_y;
     table->lag = wk->nbr_lag;
+    table->heading = wk->nbr_heading;
     table->exports = wk->nbr_exports;
 #if PS_NBR_INDEX
     table->export_base = pub;
@@ -377,10 +383,10 @@ static void gather_fast(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t
 #endif
     }
     table->count = m;
-    if (uses & (PS_USES_VEC | PS_USES_LAG)) fill_columns(w, wk, i, t_us, l, m, uses);
+    if (uses & (PS_USES_VEC | PS_USES_LAG | PS_USES_HEADING)) fill_columns(w, wk, i, t_us, l, m, uses);
 }
 
-/* The fast path's vector and lag columns for the m heard neighbours l[0 .. m), when the
+/* The fast path's vector, lag and heading columns for the m heard neighbours l[0 .. m), when the
  * program reads them (out of line, so a program that reads only ranges pays nothing). */
 #if defined(__GNUC__)
 __attribute__((noinline))
@@ -407,6 +413,11 @@ static void fill_columns(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t 
         float *restrict lag = wk->nbr_lag;
         for (k = 0; k < m; k++) lag[k] = (float)((double)(t - sent[l[k]]) * lag_scale);
     }
+    if (uses & PS_USES_HEADING) {
+        const float *restrict heading = w->heading, h = heading[i];
+        float *restrict hd = wk->nbr_heading;
+        for (k = 0; k < m; k++) hd[k] = ps_wrap_pi(heading[l[k]] - h);
+    }
 }
 
 /* Gaussian pair from two hashes (Box-Muller). */
@@ -417,12 +428,37 @@ static void gauss2(uint32_t h1, uint32_t h2, float *gx, float *gy) {
     *gy = rad * sinf(a);
 }
 
+/* The slow path's heading column: each heard neighbour's heading less robot i's, with an angle
+ * error of std noise / max(d, noise) radians at true distance d (the angle a position error of
+ * `noise` subtends there, as the bearing's; at most a radian), drawn apart from the position's. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static void relative_headings(const ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, uint32_t m) {
+    const float *pos = w->pos, px = pos[2 * (size_t)i], py = pos[2 * (size_t)i + 1], h = w->heading[i];
+    const float noise = w->noise;
+    uint32_t k;
+    for (k = 0; k < m; k++) {
+        const uint32_t j = wk->nbr_index[k];
+        float a = w->heading[j] - h;
+        if (noise > 0.0f) {
+            const float dx = pos[2 * (size_t)j] - px, dy = pos[2 * (size_t)j + 1] - py, d = sqrtf(dx * dx + dy * dy);
+            float g, unused;
+            gauss2(ps_hash4(w->seed, i, j, (uint32_t)t_us ^ PS_SALT_NOISE_H1),
+                   ps_hash4(w->seed, j, i, (uint32_t)t_us ^ PS_SALT_NOISE_H2), &g, &unused);
+            a += g * (noise / (d > noise ? d : noise));
+        }
+        wk->nbr_heading[k] = ps_wrap_pi(a);
+    }
+}
+
 static void finish(ps_nbr_table *table, ps_worker *wk, uint32_t m) {
     table->count = m;
     table->range = wk->nbr_range;
     table->vec_x = wk->nbr_vec_x;
     table->vec_y = wk->nbr_vec_y;
     table->lag = wk->nbr_lag;
+    table->heading = wk->nbr_heading;
     table->exports = wk->nbr_exports;
 #if PS_NBR_INDEX
     table->export_index = NULL;  /* each points into its sender's ring */
@@ -460,6 +496,7 @@ static void gather_slow(ps_world *w, ps_worker *wk, uint32_t i, uint64_t t_us, p
         wk->nbr_vec_y[k] = cs * dy - sn * dx;
         wk->nbr_lag[k] = (float)((double)wk->nbr_lag[k] * lag_scale);
     }
+    if (w->uses & PS_USES_HEADING) relative_headings(w, wk, i, t_us, m);
     finish(table, wk, m);
 }
 

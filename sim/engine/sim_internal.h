@@ -7,6 +7,7 @@
 #ifndef PS_SIM_INTERNAL_H
 #define PS_SIM_INTERNAL_H
 
+#include <math.h>
 #include <stddef.h>
 #include "world.h"
 
@@ -48,8 +49,24 @@ static inline float ps_unit(uint32_t h) {
 #define PS_SALT_LOSS 0x1055u
 #define PS_SALT_NOISE_A 0x4015e0a1u
 #define PS_SALT_NOISE_B 0x4015e0b2u
+#define PS_SALT_NOISE_H1 0x4015e0c3u
+#define PS_SALT_NOISE_H2 0x4015e0d4u
 #define PS_SALT_REBOOT 0xb0070001u
 #define PS_SALT_AVOID 0xa5001de1u
+
+/* An angle in [-pi, pi), with pi the float nearest it (3.1415927, a little above): the relative
+ * headings and, with turn_rate, the headings themselves. fmod is exact, so this is the same
+ * bits on every host. NaN stays NaN. */
+static inline float ps_wrap_pi(float a) {
+    const float pi = 3.14159265358979f;
+    double x;
+    float r;
+    if (a >= -pi && a < pi) return a;
+    x = fmod((double)a + 3.14159265358979323846, 6.28318530717958647692);
+    if (x < 0.0) x += 6.28318530717958647692;
+    r = (float)(x - 3.14159265358979323846);
+    return r >= pi ? -pi : r;  /* rounded up to pi: the same direction */
+}
 
 static inline ps_vm *ps_vm_of(const ps_world *w, uint32_t i) {
     /* ps_world_init checked that each robot's ps_vm sits at the start of its stride */

@@ -191,6 +191,7 @@ static ps_status machine_round(ps_world *w, ps_worker *wk, ps_sim_ctx *ctx) {
     io.vec_x = table.vec_x;
     io.vec_y = table.vec_y;
     io.lag = table.lag;
+    io.heading = table.heading;
     io.out_width = w->prog->out_width;
     io.outputs = w->outputs + (size_t)i * w->prog->out_width;
     io.velocity = w->velocity + 2 * (size_t)i;

@@ -48,11 +48,12 @@ typedef struct ps_trace_rec {
 
 #define PS_TRACE_SEND 0xFFFFFFFFu
 #define PS_NEVER (-4611686018427387904LL)  /* a send time older than any timeout */
-/* Neighbour columns the program reads (the host scans its code for FRANGE, FVEC, FLAG); the
- * others are left stale, since the VM never looks at them. */
+/* Neighbour columns the program reads (the host scans its code for FRANGE, FVEC, FLAG,
+ * FHEADING); the others are left stale, since the VM never looks at them. */
 #define PS_USES_RANGE 1u
 #define PS_USES_VEC 2u
 #define PS_USES_LAG 4u
+#define PS_USES_HEADING 8u
 
 /* The seam for robots that are not native VMs (the emulated SwarmBots, firmware_port/emulator/):
  * for each due robot the world computes what its radio hears, exactly as for a native round
@@ -73,6 +74,8 @@ typedef struct ps_round_io {
     const float *vec_x;         /* its position in the robot's frame */
     const float *vec_y;
     const float *lag;           /* seconds since that packet arrived, on the robot's clock */
+    const float *heading;       /* its heading less the robot's, radians in [-pi, pi), as the
+                                 * localisation measured it (filled when the program reads it) */
     uint32_t out_width;
     float *outputs;             /* the robot's rows, for its round to write (out_width floats) */
     float *velocity;
@@ -97,6 +100,7 @@ typedef struct ps_worker {
     float *nbr_vec_x;
     float *nbr_vec_y;
     float *nbr_lag;
+    float *nbr_heading;
     const float **nbr_exports;
     float *nbr_d2;              /* nbr_capacity: squared distances while gathering */
     uint8_t *packets;           /* with a machine: nbr_capacity x ps_packet_size bytes, the heard
@@ -137,7 +141,8 @@ typedef struct ps_world {
     float comm_range;           /* metres */
     float loss;                 /* lost with probability loss + loss_growth * (d / comm_range)^2 */
     float loss_growth;
-    float noise;                /* metres, std of each axis of a measured relative position */
+    float noise;                /* metres, std of each axis of a measured relative position (and
+                                 * noise / max(d, noise) radians of a relative heading at d) */
     uint32_t delay_us;          /* from sending to arrival */
     uint32_t timeout_us;        /* a neighbour whose newest arrived message is older is not heard */
     uint32_t history;           /* messages each ring keeps (it has history + 1 slots) */
@@ -169,6 +174,8 @@ typedef struct ps_world {
     /* the world */
     float radius;               /* metres */
     float max_speed;            /* metres per second */
+    float turn_rate;            /* radians per second a robot turns towards its velocity goal at
+                                 * right angles (times the sine of the angle); 0: it never turns */
     uint32_t has_arena;
     float arena[4];             /* x0, y0, x1, y1 */
     const float *circles;       /* ncircles x 3: x, y, r */

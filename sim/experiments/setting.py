@@ -22,6 +22,11 @@ from ..world import World
 # lost and 2 cm of localisation noise per axis.
 SWARMBOT: dict[str, Any] = {"radius": 0.065, "max_speed": 0.3, "comm_range": 1.0, "period": 0.1,
                             "jitter": 0.1, "drift": 0.01, "loss": 0.05, "noise": 0.02}
+# How fast a SwarmBot turns towards its velocity goal (World.turn_rate): a differential drive of
+# wheel base w at top wheel speed v turns at most 2 v / w, 4.6 rad/s on a 13 cm base at 0.3 m/s.
+# Only the experiments about headings (flock) give it: the others' programs never look at their
+# own heading, and their figures were measured on robots that keep theirs.
+TURN_RATE = 4.6
 # The 40-robot experiments (Figures 5-7): a 3.5 m square, robots placed at random at least
 # 0.35 m apart (centre to centre), so that a robot fits between any two standing ones.
 ARENA_40 = 3.5

@@ -6,8 +6,8 @@ alive left out. It is found through a grid of range-sized cells, numpy throughou
 form, so nothing here builds an N x N matrix: 100,000 robots take about a second. Over it:
 Dijkstra from any set of sources (each robot's distance, owner, predecessor and the hops of its
 path along the shortest-path tree) and the next-nearest source's distance, BFS hops, connected
-components, the hop diameter; and from the positions alone, nearest-neighbour distances and the
-distance to lit disks.
+components, the hop diameter; from the positions alone, nearest-neighbour distances and the
+distance to lit disks; and from the headings, the polarisation.
 
 tests/test_experiment_truth.py checks all of it against quadratic brute force and the simulator's
 own neighbour lists.
@@ -251,3 +251,15 @@ def distance_to_disks(pos: np.ndarray, disks: Sequence[tuple[str, float, float, 
         raise ValueError("distance_to_disks takes lit disks only")
     p = np.asarray(pos, np.float64)
     return np.min([np.maximum(np.hypot(p[:, 0] - x, p[:, 1] - y) - r, 0.0) for _, x, y, r in disks], axis=0)
+
+
+def polarisation(heading: np.ndarray, alive: np.ndarray | None = None) -> float:
+    """How much the robots face one way: the length of the mean of their unit heading vectors
+    (float64), 1 when all face alike, near 0 for headings at random (about 1 / sqrt(n)); robots
+    not alive left out, nan when none is."""
+    h = np.asarray(heading, np.float64)
+    if alive is not None:
+        h = h[np.asarray(alive) != 0]
+    if not h.size:
+        return float("nan")
+    return float(np.hypot(np.cos(h).mean(), np.sin(h).mean()))

@@ -112,7 +112,7 @@ typedef struct swarm {
     float *x, *y, range;
     float *prev, *cur;                /* n * nexport: round k-1's exports, round k's */
     uint8_t *prev_sent, *cur_sent;
-    float *nrange, *nvx, *nvy, *nlag; /* the neighbour table being handed out */
+    float *nrange, *nvx, *nvy, *nlag, *nhead; /* the neighbour table being handed out */
     const float **nex;
     int log;
 } swarm;
@@ -177,6 +177,7 @@ static void hal_neighbours(void *ctx, ps_nbr_table *t)
         sw->nvx[m] = (float)dx;
         sw->nvy[m] = (float)dy;
         sw->nlag[m] = 0.1f;
+        sw->nhead[m] = 0.0f;          /* every robot faces along x */
         sw->nex[m] = sw->prev + (size_t)j * sw->nexport;
         m++;
     }
@@ -185,6 +186,7 @@ static void hal_neighbours(void *ctx, ps_nbr_table *t)
     t->vec_x = sw->nvx;
     t->vec_y = sw->nvy;
     t->lag = sw->nlag;
+    t->heading = sw->nhead;
     t->exports = sw->nex;
 }
 
@@ -233,6 +235,7 @@ static void swarm_alloc(swarm *sw, uint32_t n, uint32_t nexport_cap)
     sw->nvx = (float *)xmalloc(n * sizeof(float));
     sw->nvy = (float *)xmalloc(n * sizeof(float));
     sw->nlag = (float *)xmalloc(n * sizeof(float));
+    sw->nhead = (float *)xmalloc(n * sizeof(float));
     sw->nex = (const float **)xmalloc(n * sizeof(float *));
 }
 

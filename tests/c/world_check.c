@@ -6,10 +6,10 @@
  *       rectangle, a disk light and a point light, one scripted robot, failures, reboots and
  *       pauses mid-run; after every ps_world_run call it checks the world (see check_after) and
  *       at the end prints "checksum HEX" over the final state, the same for any THREADS.
- *       OPTION: sync | async (the default), comm=R, speed=V (max_speed), period=S, loss=P,
- *       growth=P, noise=S, jitter=J, drift=D, delay=S, spacing=S (metres per robot across the
- *       layout), cap=K (nbr_capacity; default the most any robot has, as Swarm), budget=B,
- *       history=H, batch=K (ticks per ps_world_run call), trace=K (trace every 97th robot into
+ *       OPTION: sync | async (the default), comm=R, speed=V (max_speed), turn=W (turn_rate),
+ *       period=S, loss=P, growth=P, noise=S, jitter=J, drift=D, delay=S, spacing=S (metres per
+ *       robot across the layout), cap=K (nbr_capacity; default the most any robot has, as
+ *       Swarm), budget=B, history=H, batch=K (ticks per ps_world_run call), trace=K (trace every 97th robot into
  *       per-thread rings of K records), nofail, noscript, noarena.
  *   world_check poke PROG.psb SEED THREADS
  *       hostile values, one small world each: NaN, infinite and huge velocities, headings and
@@ -107,7 +107,7 @@ static uint32_t micros(double seconds) { return (uint32_t)floor(seconds * 1e6 + 
 typedef struct config {
     uint32_t n, seed, threads, cap, budget, history, trace;
     int sync, arena, script;
-    float radius, comm, speed, period, loss, growth, noise, jitter, drift, delay;
+    float radius, comm, speed, turn, period, loss, growth, noise, jitter, drift, delay;
     double spacing;
 } config;
 
@@ -217,6 +217,7 @@ static uint32_t scan_code(const ps_program *p, uint32_t *widths)
         if (op == PS_OP_FRANGE) uses |= PS_USES_RANGE;
         if (op == PS_OP_FVEC) uses |= PS_USES_VEC;
         if (op == PS_OP_FLAG) uses |= PS_USES_LAG;
+        if (op == PS_OP_FHEADING) uses |= PS_USES_HEADING;
         if (op == PS_OP_PROBE && widths && p->code[pc + 1] < p->nprobe && widths[p->code[pc + 1]] < p->code[pc + 2])
             widths[p->code[pc + 1]] = p->code[pc + 2];
         pc += ps_op_size(op);
@@ -548,6 +549,7 @@ static void build(host *h, const config *c, const char *path)
     }
     w->radius = c->radius;
     w->max_speed = c->speed;
+    w->turn_rate = c->turn;
     if (c->speed > 0.0f || c->script) {
         w->goal = (float *)take(h, n, 2 * sizeof(float));
         w->avoid = (float *)take(h, n, 2 * sizeof(float));
@@ -595,6 +597,7 @@ static void build(host *h, const config *c, const char *path)
         wk->nbr_vec_x = (float *)take(h, room, sizeof(float));
         wk->nbr_vec_y = (float *)take(h, room, sizeof(float));
         wk->nbr_lag = (float *)take(h, room, sizeof(float));
+        wk->nbr_heading = (float *)take(h, room, sizeof(float));
         wk->nbr_d2 = (float *)take(h, room, sizeof(float));
         if (c->trace) {
             wk->trace = (ps_trace_rec *)take(h, c->trace, sizeof(ps_trace_rec));
@@ -779,6 +782,7 @@ static void parse_options(config *c, uint32_t *batch, int *fail, int argc, char 
         else if (strcmp(s, "noscript") == 0) c->script = 0;
         else if (strcmp(s, "noarena") == 0) c->arena = 0;
         else if (option_float(s, "comm", &c->comm) || option_float(s, "speed", &c->speed) ||
+                 option_float(s, "turn", &c->turn) ||
                  option_float(s, "period", &c->period) || option_float(s, "loss", &c->loss) ||
                  option_float(s, "growth", &c->growth) || option_float(s, "noise", &c->noise) ||
                  option_float(s, "jitter", &c->jitter) || option_float(s, "drift", &c->drift) ||
@@ -795,7 +799,8 @@ static void parse_options(config *c, uint32_t *batch, int *fail, int argc, char 
         }
     }
     /* what World and Swarm refuse, refused here too: this mode runs worlds a host can make */
-    if (!(c->comm >= 0.0f) || !(c->speed >= 0.0f) || !(c->radius >= 0.0f) || !(c->period > 0.0f) ||
+    if (!(c->comm >= 0.0f) || !(c->speed >= 0.0f) || !(c->turn >= 0.0f) || !(c->radius >= 0.0f) ||
+        !(c->period > 0.0f) ||
         !(c->loss >= 0.0f && c->loss <= 1.0f) || !(c->growth >= 0.0f) || !(c->noise >= 0.0f) ||
         !(c->jitter >= 0.0f && c->jitter < 1.0f) || !(c->drift >= 0.0f && c->drift < 0.5f) ||
         !(c->delay >= 0.0f) || !(c->spacing > 0.0) || *batch < 1 || c->budget < 1 ||
@@ -992,8 +997,9 @@ static int mode_poke(int argc, char **argv)
     seed = (uint32_t)strtoul(argv[3], NULL, 10);
     threads = (uint32_t)strtoul(argv[4], NULL, 10);
 
-    /* non-finite and huge velocities, headings and positions */
+    /* non-finite and huge velocities, headings and positions, robots turning */
     poke_world(&c, 96, seed, threads);
+    c.turn = 4.0f;
     build(&h, &c, path);
     (void)ps_world_run(&h.w, 4);
     set_vel(&h.w, 0, NAN, 0.1f);

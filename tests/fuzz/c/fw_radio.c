@@ -48,7 +48,7 @@ static void wrf(uint8_t *p, float f)
 /* one accepted packet, as the model keeps it */
 typedef struct heard {
     uint32_t sender;
-    float range, x, y, age;
+    float range, x, y, age, heading;
     float exports[22];
 } heard;
 
@@ -109,6 +109,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             wrf(e + PS_RX_X, 1.0f + (float)serial);
             wrf(e + PS_RX_Y, -1.0f - (float)serial);
             wrf(e + PS_RX_AGE, 0.01f * (float)serial);
+            wrf(e + PS_RX_HEADING, -0.5f * (float)serial);
             head++;
             /* the model: what radio.c's comment promises */
             if (len > PS_RADIO_MAX || ps_packet_decode(&prog, pkt, len, &sender, NULL, decoded) != PS_OK) {
@@ -123,6 +124,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             model[j].x = 1.0f + (float)serial;
             model[j].y = -1.0f - (float)serial;
             model[j].age = 0.01f * (float)serial;
+            model[j].heading = -0.5f * (float)serial;
             memcpy(model[j].exports, decoded, 4u * prog.nexport);
         }
         PS_REG(PS_R_RX_HEAD) = head;
@@ -143,6 +145,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             FUZZ_CHECK(t.id[k] == model[k].sender && t.tick[k] == tick);
             FUZZ_CHECK(table.range[k] == model[k].range && table.vec_x[k] == model[k].x);
             FUZZ_CHECK(table.vec_y[k] == model[k].y && table.lag[k] == model[k].age);
+            FUZZ_CHECK(table.heading[k] == model[k].heading);
             FUZZ_CHECK(memcmp(table.exports[k], model[k].exports, 4u * prog.nexport) == 0);
         }
         tick++;

@@ -41,7 +41,7 @@ struct swarm {
     uint32_t round;
     float *prev, *cur;                      /* ROBOTS * nexport: last round's exports, this one's */
     uint8_t prev_sent[ROBOTS], cur_sent[ROBOTS];
-    float range[ROBOTS], vx[ROBOTS], vy[ROBOTS], lag[ROBOTS];
+    float range[ROBOTS], vx[ROBOTS], vy[ROBOTS], lag[ROBOTS], heading[ROBOTS];
     const float *ex[ROBOTS];
     uint32_t index[ROBOTS];
     robot robots[ROBOTS];
@@ -100,6 +100,7 @@ static void hal_neighbours(void *ctx, ps_nbr_table *t)
         sw->vy[m] = Y[j] - Y[r->i];
         sw->range[m] = 1.0f + 0.5f * (float)j;
         sw->lag[m] = 0.1f * (float)j;
+        sw->heading[m] = 0.25f * (float)j - 1.0f;
         sw->ex[m] = sw->prev + (size_t)j * sw->prog->nexport;
         sw->index[m] = j;
         m++;
@@ -109,6 +110,7 @@ static void hal_neighbours(void *ctx, ps_nbr_table *t)
     t->vec_x = sw->vx;
     t->vec_y = sw->vy;
     t->lag = sw->lag;
+    t->heading = sw->heading;
     t->exports = sw->ex;
     if (r->i & 1u) {   /* the simulator's form */
         t->exports = NULL;
