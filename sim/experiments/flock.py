@@ -36,7 +36,9 @@ POLARISED = 0.9
 
 
 def points(quick: bool) -> list[dict[str, Any]]:
-    return [{"align": 1}, {"align": 0}]
+    # quick: alignment's runs (the emulated ones take 1.5 s a simulated second) end at 20 s, long
+    # after they polarise; those without it, cheap, still run the whole minute
+    return [{"align": 1, "seconds": 20.0} if quick else {"align": 1}, {"align": 0}]
 
 
 def applies(params: dict[str, Any], variant: str) -> bool:
