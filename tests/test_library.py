@@ -352,7 +352,7 @@ LIBRARY_CALLS = [
     "(disperse-from (= (id) 0))", "(cluster-to (= (id) 0))", "(contour-field (id) 1)", "(is-light)",
     "(cover-light)", "(tup (internal) (border) (external))",
     "(vdot (tup 1 2) (tup 3 4))", "(vlen (tup 1 2))", "(normalize (tup 1 2))",
-    "(rotate 1 (tup 1 0))", "(polar-to-rect (tup 1 0))", "(rect-to-polar (tup 1 0))",
+    "(rotate 1 (tup 1 0))", "(polar-to-rect (tup 1 0))", "(rect-to-polar (tup 1 0))", "(flock)",
     # the building blocks (tests/test_blocks.py)
     "(tree-parent (distance-to (= (id) 0)))", "(tree-parent (distance-to (= (id) 0)) 0)",
     "(sum-hood (from-child (tree-parent (id)) (id) 0 (id) 0))", "(tree-sum (id) 1)", "(tree-min (id) (id))",
