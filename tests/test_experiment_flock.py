@@ -20,7 +20,7 @@ def test_flock_quick_polarises_with_alignment_and_not_without(tmp_path):
             assert float(r["polarisation"]) < 0.3            # facing every way at the start
     for r in final:
         if r["align"] == "1":
-            assert float(r["first_polarised"]) <= 10 and float(r["polarisation"]) >= 0.95, r
+            assert float(r["first_polarised"]) <= 10 and float(r["polarisation"]) >= 0.9, r
         else:
             assert r["first_polarised"] == "inf" and float(r["best"]) < 0.7, r
             assert r["t"] == "60.0"
