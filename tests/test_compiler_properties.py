@@ -46,7 +46,8 @@ numbers = st.one_of(st.integers(-200, 200).map(str),
 sensors = st.sampled_from([f"({s})" for s in SENSORS])
 atoms = st.one_of(numbers, sensors, st.sampled_from(["x", "y"]), numbers, sensors, st.sampled_from(VARS),
                   st.sampled_from([f"'{s}" for s in ("a", "b", "red")]),
-                  st.sampled_from(["(nbr-range)", "(nbr-vec)", "(nbr-lag)"]), numbers, sensors, st.sampled_from(NOISE))
+                  st.sampled_from(["(nbr-range)", "(nbr-vec)", "(nbr-lag)", "(nbr-heading)"]), numbers, sensors,
+                  st.sampled_from(NOISE))
 
 
 def form(head: str, *parts: st.SearchStrategy[str]) -> st.SearchStrategy[str]:

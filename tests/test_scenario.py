@@ -34,7 +34,7 @@ def test_load_a_full_scenario(tmp_path):
         "noise": 0.02, "timeout": 1, "history": 4, "arena": [0, 0, 10, 5],
         "obstacles": [[5, 2, 1], [1, 1, 2, 2]], "lights": [["disk", 5, 5, 2], ["point", 0, 0, 1, 0.5]],
         "buttons": [[1, 0.5, [0, 1]]], "events": [[1, "fail", 0.2], [2, "revive", [3, 4]]],
-        "radius": 0.05, "max_speed": 0.2, "heading": "random", "nbr_capacity": 8, "budget": 5000,
+        "radius": 0.05, "max_speed": 0.2, "turn_rate": 1.5, "heading": "random", "nbr_capacity": 8, "budget": 5000,
         "threads": 2})
     sc = scn.load(f)
     assert sc.program == tmp_path / "progs" / "d.proto" and sc.description == "everything"
@@ -44,6 +44,7 @@ def test_load_a_full_scenario(tmp_path):
     assert fl["obstacles"] == ((5, 2, 1), (1, 1, 2, 2)) and fl["arena"] == (0, 0, 10, 5)
     assert fl["events"] == ((1, "fail", 0.2), (2, "revive", (3, 4)))
     assert fl["buttons"] == ((1, 0.5, (0, 1)),) and fl["sync"] is False and fl["phase"] == "zero"
+    assert fl["turn_rate"] == 1.5
     assert isinstance(sc.program_bytes(), bytes)
     np.testing.assert_array_equal(scn.layout_of(fl), [[0, 0], [1, 0]])
 

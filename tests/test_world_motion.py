@@ -299,3 +299,33 @@ def test_a_goal_too_fast_to_square_moves_at_top_speed():
     s = swarm("(mov (tup 1e20 -1e20))", [[0.0, 0.0]], max_speed=0.5)
     s.run(seconds=1.0)  # moving from the first tick (the goal is set at t = 0)
     np.testing.assert_allclose(s.positions[0], [0.5 / math.sqrt(2), -0.5 / math.sqrt(2)], atol=1e-4)
+
+
+def _turned(goal: str, seconds: float, **kw) -> float:
+    """How far robot 0 turned in `seconds` after its first round, holding the velocity goal."""
+    s = swarm(f"(mov {goal})", [[0.0, 0.0]], **kw)
+    s.run(seconds=TICK)  # the first round sets the goal; the tick turns it once
+    start = float(s.heading[0])
+    s.run(seconds=seconds)
+    return float(np.angle(np.exp(1j * (float(s.heading[0]) - start))))
+
+
+def test_a_robot_turns_towards_its_goal_at_the_rate_times_the_sine():
+    # the goal stays in the robot's frame, so its angle (and the rate) is the same every tick
+    assert math.isclose(_turned("(tup 0 0.3)", 0.5, turn_rate=2.0), 2.0 * 0.5, rel_tol=1e-4)    # left
+    assert math.isclose(_turned("(tup 0 -0.3)", 0.5, turn_rate=2.0), -2.0 * 0.5, rel_tol=1e-4)  # right
+    assert math.isclose(_turned("(tup 0.3 0.3)", 0.5, turn_rate=2.0), 2.0 * 0.5 * math.sqrt(0.5), rel_tol=1e-4)
+    assert _turned("(tup 0.3 0)", 1.0, turn_rate=2.0) == 0.0       # straight ahead
+    assert _turned("(tup -0.3 0)", 1.0, turn_rate=2.0) == 0.0      # straight behind: the unstable balance
+    assert _turned("(tup 0 0.3)", 1.0) == 0.0                      # turn_rate 0, the default
+    assert _turned("(tup 0 0.3)", 1.0, turn_rate=2.0, max_speed=0.0) == 0.0   # it cannot move
+
+
+def test_turning_keeps_headings_wrapped_and_moves_along_the_goal():
+    s = swarm("(mov (tup 0 0.2))", [[0.0, 0.0]], turn_rate=3.0, heading=3.0)
+    for _ in range(40):
+        s.run(seconds=0.1)
+        assert -np.float32(np.pi) <= s.heading[0] < np.float32(np.pi)
+    # a goal at right angles held while turning at 3 rad/s: a circle of radius 0.2 / 3 about where
+    # the robot's left pointed at the start, so the robot stays within 2 radii of where it began
+    assert float(np.hypot(*s.positions[0])) <= 2 * 0.2 / 3.0 + 1e-3
