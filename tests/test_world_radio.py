@@ -94,6 +94,34 @@ def test_noise_mean_zero_and_std_as_set():
     assert abs(np.corrcoef(err0[:, 0], err1[:, 0])[0, 1]) < 0.1
 
 
+def test_heading_noise_is_the_angle_the_position_noise_subtends():
+    """nbr-heading's error: Gaussian, std noise / max(d, noise) radians (d the true distance),
+    wrapped into [-pi, pi) around the true relative heading; drawn apart from the position's."""
+    noise, rounds = 0.02, 1500
+    pos = [[0.0, 0.0], [0.4, 0.3], [0.005, 0.0]]  # robot 1 at 0.5 m, robot 2 nearer than the noise
+    w = lockstep(layout=pos, comm_range=2.0, noise=noise, heading=[0.5, 3.0, -3.0])
+    both = ("(tup (min-hood (tup (nbr (id)) (nbr-heading))) (max-hood (tup (nbr (id)) (nbr-heading))) "
+            "(sum-hood (nbr-vec)))")
+    s = protoswarm.Swarm(protoswarm.compile(both), w, seed=3)
+    got = []
+    s.run(rounds, every=1, callback=lambda sw: got.append(sw.outputs[0].copy()))
+    v = np.array(got[1:])  # rounds x (id, heading of robot 1, id, heading of robot 2, vx, vy)
+    assert np.all(v[:, 0] == 1) and np.all(v[:, 2] == 2)
+    for h, truth, std in ((v[:, 1], 2.5, noise / 0.5), (v[:, 3], -3.5 + 2 * math.pi, 1.0)):
+        assert np.all((h >= -np.float32(math.pi)) & (h < np.float32(math.pi)))
+        err = np.angle(np.exp(1j * (h.astype(np.float64) - truth)))
+        if std < 0.5:
+            assert abs(err.mean()) < 4 * std / math.sqrt(len(err))
+            np.testing.assert_allclose(err.std(), std, rtol=0.08)
+        else:  # a radian, wrapped: the circular spread of a Gaussian of std 1 (its mean length e^-1/2)
+            np.testing.assert_allclose(np.hypot(np.cos(err).mean(), np.sin(err).mean()), math.exp(-0.5), atol=0.04)
+    # the positions' draws are the ones a program without nbr-heading gets
+    t = protoswarm.Swarm(protoswarm.compile("(sum-hood (nbr-vec))"), w, seed=3)
+    vec = []
+    t.run(rounds, every=1, callback=lambda sw: vec.append(sw.outputs[0].copy()))
+    assert np.array_equal(np.array(vec[1:]), v[:, 4:])
+
+
 def test_a_failed_robot_leaves_its_neighbours_tables_after_the_timeout():
     timeout = 0.35
     w = World(layout=[[0.0, 0.0], [1.0, 0.0]], comm_range=1.5, period=PERIOD, tick=0.01, phase="zero",
