@@ -70,7 +70,7 @@ for _target, _t in TARGETS.items():  # the clock and a VM instruction's worst co
     _t["vm_cycles"] = board_constant(_target, "PS_BOARD_VM_CYCLES")
 
 BUDGET_CODE = 16 * 1024      # VM plus HAL, Thumb code (issue #5)
-BUDGET_RAM = 2 * 1024        # distance-to with 16 neighbours
+BUDGET_RAM = 2 * 1024        # the paper's distance-to (paper-distance-to) with 16 neighbours
 
 
 class BuildError(PscError):

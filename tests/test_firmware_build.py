@@ -21,7 +21,7 @@ pytestmark = pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reaso
 fw = pytest.importorskip("protoswarm.firmware")
 machine = pytest.importorskip("protoswarm.firmware.machine")
 
-DISTANCE_TO = "(distance-to (= (id) 0))"
+DISTANCE_TO = "(paper-distance-to (= (id) 0))"  # the gradient the budgets were set for (issue 5)
 TARGETS = ["swarmbot", "cortex-m0"]
 
 
