@@ -202,14 +202,20 @@ class FieldSection:
     def f_Nbr(self, n: A.Nbr) -> None:
         gen = self.gen
         w = n.shape.width  # type: ignore[union-attr]
-        slot = gen.slots.alloc("export", w, n.span)
         loc = gen.simple_loc(n.value)
         if loc is not None and loc.kind == "REP":
-            # (nbr x) of a rep variable sends x as the round leaves it: its new state
-            gen.slots.mirrors += [(slot + i, loc.pos + i) for i in range(w)]
+            # (nbr x) of a rep variable sends x as the round leaves it: its new state, mirrored
+            # into one export slot per state slot however many neighbourhoods read it (in a
+            # process instance, one of its own block)
+            mirrored = gen.slots.mirrored
             for i in range(w):
-                self.emit("FNBR", slot + i)
+                key = (gen.proc, loc.pos + i)
+                if key not in mirrored:
+                    mirrored[key] = gen.slots.alloc("export", 1, n.span)
+                    gen.slots.mirrors.append((mirrored[key], loc.pos + i))
+                self.emit("FNBR", mirrored[key])
             return
+        slot = gen.slots.alloc("export", w, n.span)
         gen.gen(n.value)
         gen.emit("EXPORT", slot) if w == 1 else gen.emit("EXPORTN", slot, w) if w else None
         for i in range(w):

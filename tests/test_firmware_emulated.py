@@ -386,8 +386,10 @@ def test_an_emulated_robot_counts_its_boards_memory():
 
 
 BLOCKS = {  # each within the SwarmBot radio's 22 exports (104-byte packets)
-    "collect": "(tup (collect-count (= (id) 0)) (sparse-choice 1.5) (gossip-min (id)) (gossip-max (id)) (timer 1))",
-    "multi": "(tup (collect-multi-count (= (id) 0)) (average (= (id) 0) (id)))",
+    "collect": "(tup (collect-count (= (id) 0)) (timer 1))",
+    "choice": "(tup (gossip-min (id)) (gossip-max (id)) (sparse-choice 1.5))",
+    "multi": "(tup (collect-multi-count (= (id) 0)))",
+    "average": "(tup (average (= (id) 0) (id)))",
 }
 
 
@@ -408,7 +410,10 @@ def test_building_blocks_on_swarmbots_equal_native(name):
         emu.run(seconds=0.5)
         assert np.array_equal(bits(emu.outputs), bits(nat.outputs)), f"{(k + 1) * 0.5} s: outputs differ"
     assert not np.any(emu.status) and emu.errors() == {}
-    assert nat.outputs[0, 0] > 20     # the source counts most of the 30
-    if name == "collect":
-        assert np.all(nat.outputs[:, 2] == 0) and np.all(nat.outputs[:, 3] == 29)
+    if name in ("collect", "multi"):
+        assert nat.outputs[0, 0] > 20     # the source counts most of the 30
+    elif name == "choice":
+        assert np.all(nat.outputs[:, 0] == 0) and np.all(nat.outputs[:, 1] == 29)
+    else:
+        assert np.all(np.abs(nat.outputs[:, 0] - 14.5) < 3)   # about the mean id
     assert emu.instructions()["most"].max() * 1.6 / 40e6 < 0.1 / 10
