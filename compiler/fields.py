@@ -202,14 +202,19 @@ class FieldSection:
     def f_Nbr(self, n: A.Nbr) -> None:
         gen = self.gen
         w = n.shape.width  # type: ignore[union-attr]
-        slot = gen.slots.alloc("export", w, n.span)
         loc = gen.simple_loc(n.value)
         if loc is not None and loc.kind == "REP":
-            # (nbr x) of a rep variable sends x as the round leaves it: its new state
-            gen.slots.mirrors += [(slot + i, loc.pos + i) for i in range(w)]
+            # (nbr x) of a rep variable sends x as the round leaves it: its new state. Every
+            # (nbr x) of the same state (in the same process instance) reads the one mirror.
+            key = (gen.proc, loc.pos, w)
+            slot = gen.slots.mirror_of.get(key, -1)
+            if slot < 0:
+                slot = gen.slots.mirror_of[key] = gen.slots.alloc("export", w, n.span)
+                gen.slots.mirrors += [(slot + i, loc.pos + i) for i in range(w)]
             for i in range(w):
                 self.emit("FNBR", slot + i)
             return
+        slot = gen.slots.alloc("export", w, n.span)
         gen.gen(n.value)
         gen.emit("EXPORT", slot) if w == 1 else gen.emit("EXPORTN", slot, w) if w else None
         for i in range(w):

@@ -76,6 +76,7 @@ class Slots:
         self.symbol_ids = {name: i for i, name in enumerate(typed.symbols)}
         self.hood_uid = 0
         self.mirrors: list[tuple[int, int]] = []
+        self.mirror_of: dict[tuple, int] = {}  # (process instance, state slot, width): its mirror's export slot
         self.procs: list[ProcEntry] = []  # one per spawn, filled once its instances are laid out
 
     def const(self, x: float, span: Span | None) -> int:
