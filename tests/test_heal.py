@@ -10,9 +10,9 @@ truth (`heal`): converged at the first right round after which every round is ri
 every robot within 5% (the fixed point is exact) and heal within twice first, as docs/language.md
 section 11 promises; the paper's distance-to takes four times as long or more, and
 test_the_papers_text_does_not_heal shows the check catches it. The SwarmBot setting: 99% of the
-robots within 5% plus 0.05 ranges (the noise); there the library heals in two to three times its
-first convergence (docs/language.md gives the numbers), and the check is 3 x first plus the
-3 rounds a dead robot stays heard (the radio's timeout), which the paper's text misses by far.
+robots within 5% plus 0.05 ranges (the noise); there too the library heals within twice its first
+convergence (docs/language.md gives the numbers), and elect-leader replaces its failed leader
+within twice its first election; the paper's text misses the bound by far.
 """
 
 from __future__ import annotations
@@ -26,7 +26,6 @@ from protoswarm.sim.experiments.truth import components, dijkstra, neighbour_gra
 
 N, DENSITY, R = 300, 10.0, 1.0
 FAIL_AT, AFTER = 50, 70            # rounds before robot 0 fails, and after
-TIMEOUT_ROUNDS = 3                  # the SwarmBot radio hears a dead robot for three periods
 
 
 def layout(seed: int) -> np.ndarray:
@@ -120,13 +119,12 @@ def test_the_papers_text_does_not_heal_within_the_bound() -> None:
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_distance_to_heals_in_the_swarmbot_setting(seed: int) -> None:
-    bound = lambda first: 3 * first + TIMEOUT_ROUNDS  # noqa: E731
     first, heal, _ = run("(distance-to (< (id) 2))", seed, False, distances_right(0, False, False))
     assert first is not None and heal is not None
     print(f"\nseed {seed}: first convergence {first} rounds, healed in {heal}")
-    assert heal <= bound(first)
+    assert heal <= 2 * first
     pfirst, pheal, _ = run("(paper-distance-to (< (id) 2))", seed, False, distances_right(0, False, False))
-    assert pheal is None or pheal > bound(pfirst)
+    assert pheal is None or pheal > 2 * pfirst
 
 
 def test_gradcast_heals_with_distance_to() -> None:
@@ -175,6 +173,7 @@ def test_elect_leader_replaces_the_failed_leader_in_the_swarmbot_setting() -> No
                          leaders_right(False))
     assert first is not None and heal is not None
     print(f"\nfirst convergence {first} rounds, healed in {heal}")
+    assert heal <= 2 * first
     alive = s.alive.astype(bool)
     assert np.flatnonzero(s.outputs[:, 1] * alive).tolist() == [1]
 
