@@ -21,7 +21,8 @@ PSC = [sys.executable, "-m", "protoswarm.compiler.psc"]
 
 
 def test_distance_to_fits_in_48_bytes_stripped():
-    data = compile_source("(distance-to (= (id) 0))").to_bytes(strip=True)
+    """The paper's distance-to (the library's self-healing one is larger: docs/sizes.md)."""
+    data = compile_source("(paper-distance-to (= (id) 0))").to_bytes(strip=True)
     assert len(data) <= 48
     names = [d.op.name for d in instructions(Bytecode.from_bytes(data).code)]
     assert names == ["REPFRESH", "INF", "PUTREP", "ID", "ZERO", "EQ", "ZERO", "FBEGIN",
@@ -89,7 +90,7 @@ def run_psc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
 
 def test_psc_compile_writes_output_and_reports_sizes(tmp_path):
     src = tmp_path / "d.proto"
-    src.write_text("(distance-to (= (id) 0))\n")
+    src.write_text("(paper-distance-to (= (id) 0))\n")
     r = run_psc("compile", str(src), "--strip")
     assert r.returncode == 0, r.stderr
     out = tmp_path / "d.psb"
