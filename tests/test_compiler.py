@@ -21,6 +21,7 @@ PSC = [sys.executable, "-m", "protoswarm.compiler.psc"]
 
 
 def test_the_papers_distance_to_fits_in_48_bytes_stripped():
+    """The paper's distance-to (the library's self-healing one is larger: docs/sizes.md)."""
     data = compile_source("(paper-distance-to (= (id) 0))").to_bytes(strip=True)
     assert len(data) <= 48
     names = [d.op.name for d in instructions(Bytecode.from_bytes(data).code)]
