@@ -5,17 +5,22 @@ one thread, one run) and its memory per robot.
 
 Programs: distance-to from robot 0 (Dijkstra), gradcast from five sources chosen by the seed
 (Dijkstra's owner), and elect-leader (the least id of each component), with the library's
-default 5 s news timeout and with 60 s. Modes: "sync" (lockstep rounds, a perfect radio: exact
-convergence rounds, compared with the hops of the shortest paths) and "async" (the SwarmBot
-setting at a 2 m range: own clocks, 5% loss, 2 cm noise; converged once 99% of the robots are
-within a tolerance of the truth, every robot for the leader, in every later round), the latter to
-10,000 robots only (100,000 asynchronous robots run at under 1 M robot-rounds/s: minutes a
+default 5 s cap on news age and with 60 s; all three heal (the library's heal-gradient). Modes:
+"sync" (lockstep rounds, a perfect radio: exact convergence rounds, compared with the hops of the
+shortest paths) and "async" (the SwarmBot setting at a 2 m range: own clocks, 5% loss, 2 cm noise;
+converged once 99% of the robots are right in every later round: distance within a tolerance of
+the truth; the leader's output the truth, and every component's true leader holding it in every
+such round, the tolerance being for false leaders: asynchronously a follower now and then thinks
+itself the leader for a round or a few, which the run measures after convergence and reports,
+false_*), the latter to 10,000 robots only (100,000 asynchronous robots run at under 1 M robot-rounds/s: minutes a
 program). The mode is a point of the grid; the runner's variants change the world on top of it:
 10% loss and 5 cm noise (asynchronous points only: a lockstep radio is perfect), and failures
 (both modes): once every run has converged, 20% of the robots fail (an event of the World, chosen
 by the seed; distance-to's spare its source, elect-leader's include the leader: failing), and the
 run goes on until the outputs settle on the survivors' ground truth (their neighbour graph, live
-sources only), against a bound on the rounds that takes (after_failure).
+sources only), against a bound on the rounds that takes (after_failure): for the leader, the
+failure's news down the old leader's tree and the new leader's news across its group, a hop a
+round each, plus the radio's timeout and elect-leader's patience; never its news cap.
 The simulator's speed is timed in the swarmbot variant only.
 """
 
@@ -47,21 +52,22 @@ PARAMS: dict[str, Any] = {"robots": 1000, "program": "distance", "mode": "sync",
 RANGE = 2.0
 # the radio variants change nothing in lockstep (a perfect radio): asynchronous points only
 RADIO_VARIANTS = ("loss", "noise")
-# elect-leader's news timeout (seconds): after its leader fails a group elects another no sooner
-TIMEOUT = {"leader": 5.0, "leader-60s": 60.0}
-# the 5 s leader never settles in lockstep beyond 1,000 robots (news ages a period a hop: 50
-# hops): no failures there, where there is no convergence to recover
+# the 5 s leader never settles in lockstep beyond 1,000 robots: its cap on news age is 50 hops
+# there (news ages a period a hop) and the groups are wider (at 10,000, seed 0: right at round 50,
+# 7 false leaders from round 100 on): no failures there, where there is no convergence to recover
 LEADER_SYNC_MAX = 1000
-# the 60 s leader re-elects 60 s (600 rounds) after its leader fails, by construction: failures
-# to 1,000 robots only (a run at 10,000 asynchronous robots took 5.6 s, at 100,000 lockstep ones
-# 29 s, for 633 and 757 rounds after the failure: the same 600 plus the new leader's hops)
-LEADER_60S_FAIL_MAX = 1000
+# elect-leader's patience (compiler/library.proto: rounds without support before a robot is its
+# own candidate again), a term of the bound on re-election
+PATIENCE = 2
+# async leader: rounds watched after convergence (at least) to count the false leaders
+WATCH = 100
 # A run ends QUIET rounds after the outputs last changed (sync) or were last under ASYNC_RIGHT
 # right (async), but not before twice (sync) or once (async) the longest shortest path's hops plus
 # QUIET: a false leader can sit unchallenged for tens of rounds while nothing else changes
 QUIET = 20
-# async: the fraction of robots right that counts as converged; a leader is one robot, so all
-ASYNC_RIGHT = {"distance": 0.99, "gradcast": 0.99, "leader": 1.0, "leader-60s": 1.0}
+# async: the fraction of robots right that counts as converged (the leader: and every true leader
+# holding it, the one robot whose output a (re-)election changes)
+ASYNC_RIGHT = 0.99
 # async distance tolerance: a quarter of the range plus 2% (noise biases min-hood low by ~0.6%;
 # a neighbour dropping out for a round sends a robot along its second-best path for that round),
 # the 2% growing with the noise beyond the setting's 2 cm (min-hood takes the least of noisier
@@ -78,12 +84,10 @@ def points(quick: bool) -> list[dict[str, Any]]:
 
 def applies(params: dict[str, Any], variant: str) -> bool:
     """Whether a variant runs at a point: loss and noise asynchronously, failures wherever the
-    program converges without them (and the 60 s leader to LEADER_60S_FAIL_MAX robots)."""
+    program converges without them."""
     if variant in RADIO_VARIANTS:
         return params["mode"] == "async"
     if variant == "failures":
-        if params["program"] == "leader-60s":
-            return params["robots"] <= LEADER_60S_FAIL_MAX
         return not (params["program"] == "leader" and params["mode"] == "sync" and params["robots"] > LEADER_SYNC_MAX)
     return True
 
@@ -112,8 +116,11 @@ def truth(program: str, g: Graph, srcs: np.ndarray) -> dict[str, Any]:
     comp = components(g)
     leaders = np.unique(comp[comp >= 0])
     ecc = int(bfs_hops(g, leaders).max())   # the least id's news settles the election: no other path
+    # tree: the hops of the leaders' shortest-path trees, down which the news of their failure goes
+    tree = int(dijkstra(g, leaders).hops.max())
     return {"value": (comp == np.arange(g.n)).astype(np.float64), "count": g.alive.copy(),
-            "ecc": ecc, "depth": ecc, "sources": len(leaders), "comp": comp}
+            "ecc": ecc, "depth": ecc, "sources": len(leaders), "comp": comp, "tree": tree,
+            "lead": comp == np.arange(g.n)}
 
 
 def right(program: str, mode: str, out: np.ndarray, t: dict[str, Any], noise: float) -> np.ndarray:
@@ -138,13 +145,16 @@ def settle(swarm: Any, program: str, mode: str, t: dict[str, Any], noise: float,
     """Run round by round until the outputs settle, not before round `least` nor after `cap` (or,
     given `end`, to round `end` exactly): in lockstep, until no counted robot's output has changed
     for QUIET rounds (strict: and every one is right); asynchronously, until ASYNC_RIGHT of them have
-    been right for QUIET rounds. Whether it converged and in how many rounds from the start (sync:
-    the last change; async: the first round of the right run to the end)."""
+    been right (the leader: and every true leader leads) for QUIET rounds. Whether it converged and
+    in how many rounds from the start (sync: the last change; async: the first round of the right
+    run to the end); the leader asynchronously: its false leaders in the rounds from then on."""
     start, count, sync = swarm.round, t["count"], mode == "sync"
-    enough = ASYNC_RIGHT[program]
+    enough = 1.0 if sync else ASYNC_RIGHT
+    leader = program.startswith("leader")
     prev = swarm.outputs[:, 0].copy()
     last, quiet = start, 0
     fractions: list[float] = []
+    false: list[np.ndarray] = []    # the leader, async: each round's false leaders
     while swarm.round < end if end is not None else swarm.round < cap and (quiet < QUIET or swarm.round < least):
         swarm.run(rounds=1)
         out = swarm.outputs[:, 0]
@@ -155,7 +165,11 @@ def settle(swarm: Any, program: str, mode: str, t: dict[str, Any], noise: float,
             quiet = quiet + 1 if not changed and (not strict or right(program, mode, out, t, noise).all()) else 0
         else:
             ok = right(program, mode, out, t, noise)
-            fractions.append(float(ok.mean()) if ok.size else 1.0)
+            # the leader: a round short of a true leader counts as no robot right
+            led = not leader or bool((out[t["lead"]] == 1).all())
+            fractions.append((float(ok.mean()) if ok.size else 1.0) if led else 0.0)
+            if leader:
+                false.append(count & (t["value"] == 0) & (out == 1))
             quiet = quiet + 1 if fractions[-1] >= enough else 0
     ok = right(program, mode, swarm.outputs[:, 0], t, noise)
     got: dict[str, Any] = {"right_end": float(ok.mean()) if ok.size else 1.0, "wrong_end": int((~ok).sum())}
@@ -168,9 +182,30 @@ def settle(swarm: Any, program: str, mode: str, t: dict[str, Any], noise: float,
     conv = quiet >= QUIET
     first = int(bad[-1]) + 2 if len(bad) else 1   # rounds count from 1: fractions[i] is round start + i + 1
     all_bad = np.flatnonzero(f < 1.0)
-    return {**got, "converged": conv, "rounds": first if conv else math.nan,
-            "rounds_all": (int(all_bad[-1]) + 2 if len(all_bad) else 1) if conv and f[-1] == 1.0 else math.nan,
-            "right_after": float(f[first - 1:].mean()) if conv else math.nan}
+    got.update(converged=conv, rounds=first if conv else math.nan,
+               rounds_all=(int(all_bad[-1]) + 2 if len(all_bad) else 1) if conv and f[-1] == 1.0 else math.nan,
+               right_after=float(f[first - 1:].mean()) if conv else math.nan)
+    if leader:
+        watched = false[first - 1:] if conv else []
+        got.update(false_leaders_end=int(false[-1].sum()) if false else 0, **flicker(watched, int(count.sum())))
+    return got
+
+
+def flicker(false: list[np.ndarray], counted: int) -> dict[str, Any]:
+    """The false leaders of the rounds given (async, once converged): the rounds watched, the
+    fraction of them with any, the most in one round, the false leader-rounds per robot-round,
+    and the most rounds in a row one robot was a false leader (within the rounds given)."""
+    if not false:
+        return {"false_watched": 0, "false_rounds": math.nan, "false_max": 0, "false_rate": math.nan,
+                "false_spell": 0}
+    m = np.array(false)
+    run_len, spell = np.zeros(m.shape[1], np.int64), 0
+    for row in m:
+        run_len = (run_len + 1) * row
+        spell = max(spell, int(run_len.max()))
+    per = m.sum(axis=1)
+    return {"false_watched": len(m), "false_rounds": float((per > 0).mean()), "false_max": int(per.max()),
+            "false_rate": float(per.mean() / max(counted, 1)), "false_spell": spell}
 
 
 def failing(program: str, n: int, seed: int) -> np.ndarray | None:
@@ -209,12 +244,14 @@ def run(run: Run) -> list[dict[str, Any]]:
     swarm = setting.swarm(source(program, srcs), world, seed)
     noise = 0.0 if mode == "sync" else float(world.noise)
     least = (2 if mode == "sync" else 1) * t["depth"] + QUIET
+    least += WATCH if program.startswith("leader") and mode == "async" else 0
     clock = time.perf_counter()
     got = settle(swarm, program, mode, t, noise, least, max(3 * diameter + 50, least + QUIET), end=fail_round)
     row: dict[str, Any] = {"robots_counted": int(t["count"].sum()), "hop_diameter": diameter, "hop_ecc": t["ecc"],
                            "path_hops": t["depth"], "sources_truth": t["sources"], **got}
     if program.startswith("leader"):
-        row["leaders"] = int(np.count_nonzero(swarm.outputs[:, 0]))
+        lead = swarm.outputs[:, 0] == 1
+        row.update(leaders=int(lead.sum()), leaders_true=int(lead[t["lead"]].sum()))
     if failures:
         # before the failure, as the other variants; after it, against the survivors' truth
         row.update(converged_before=row["converged"], right_end_before=row.pop("right_end"),
@@ -251,19 +288,24 @@ def after_failure(swarm: Any, program: str, mode: str, t: dict[str, Any], noise:
         "hop_diameter_after": diameter, "hop_ecc_after": t2["ecc"], "path_hops_after": t2["depth"],
         "sources_truth_after": t2["sources"], "truth_after_seconds": seconds}
     if program.startswith("leader"):
-        # survivors in a group of two or more whose least id changed (all: the leader fails): the
-        # old id's news must age out first, a period a round at least, from a period old beside
-        # it, so no sooner than the timeout less a round; then the new least id's news travels a
-        # hop a round (a lone survivor is its own leader at once). Asynchronously each robot ages
-        # news on its own clock (drift: the timeout longer or shorter by up to that fraction) and
-        # takes its rounds at its own phase: a round more each way
+        # survivors in a group of two or more whose least id changed (all: the leader fails) re-elect.
+        # The healing elect-leader: the dead leader's neighbours drop it after the radio's timeout,
+        # lose their support and refuse its news; that news of the failure goes down its old
+        # shortest-path tree a hop a round (tree: its hops); a robot left without support for
+        # PATIENCE rounds is its own candidate, and the new least id's news crosses its group a hop a
+        # round (its hop eccentricity). In lockstep nothing changes before the radio drops the dead
+        # and the new leader goes PATIENCE rounds unsupported first; asynchronously news crosses
+        # several hops a round, so no lower bound, and a round more for the robots' phases. The
+        # news cap (`timeout`) plays no part: a last resort, not reached here (docs/language.md 11).
         comp = t2["comp"]
         sizes = np.bincount(comp[alive], minlength=len(alive))
         row["reelect"] = int((alive & (comp != t["comp"]) & (sizes[np.maximum(comp, 0)] > 1)).sum())
-        timeout = TIMEOUT[program] / float(world.period)
-        slack = 0 if mode == "sync" else timeout * float(world.drift) + 1
-        row.update(timeout_rounds=round(timeout), bound_low=math.floor(timeout - 1 - slack) if row["reelect"] else 0,
-                   bound_after=math.ceil(timeout + slack) + t2["ecc"] + 1)
+        sync = mode == "sync"
+        radio = round(float(world.timeout if world.timeout is not None else world.period * (1 if sync else 3))
+                      / float(world.period))
+        row.update(radio_rounds=radio, tree_hops=t["tree"],
+                   bound_low=radio + PATIENCE if sync and row["reelect"] else 0,
+                   bound_after=radio + t["tree"] + PATIENCE + t2["ecc"] + 1 + (0 if sync else 1))
     else:
         # the rising-value bound: the robots whose shortest path went through the dead (or from a
         # dead source) hold distances too short, which rise by at least the shortest edge a round
@@ -280,7 +322,9 @@ def after_failure(swarm: Any, program: str, mode: str, t: dict[str, Any], noise:
     row.update(converged_after=got["converged"], rounds_after_failure=got["rounds"],
                right_end=got["right_end"], wrong_end=got["wrong_end"])
     if program.startswith("leader"):
-        row["leaders_after"] = int(np.count_nonzero(swarm.outputs[alive, 0]))
+        lead = swarm.outputs[:, 0] == 1
+        row.update(leaders_after=int(lead[alive].sum()), leaders_true_after=int(lead[t2["lead"]].sum()),
+                   **{f"{k}_after": v for k, v in got.items() if k.startswith("false_")})
     if mode == "async":
         row.update(rounds_all_after_failure=got["rounds_all"], right_after_failure=got["right_after"])
     return row
@@ -332,6 +376,11 @@ def _summary(rs: list[dict[str, Any]], variant: str, mode: str, program: str) ->
     if program.startswith("leader"):
         s["leaders_max"] = max(r["leaders"] for r in rs)
         s["components_max"] = max(r["sources_truth"] for r in rs)
+        # every true leader leads at the end (lockstep: and no other robot)
+        s["leaders_right"] = all(r["leaders_true"] == r["sources_truth"] and
+                                 (mode == "async" or r["leaders"] == r["sources_truth"]) for r in rs)
+        if mode == "async":
+            s.update(_false(rs, ""))
     if mode == "async":
         s["right_after_mean"] = _mean(rs, "right_after")
     if variant == "failures":
@@ -346,19 +395,40 @@ def _summary(rs: list[dict[str, Any]], variant: str, mode: str, program: str) ->
                  hop_diameter_after_mean=_mean(rs, "hop_diameter_after"))
         if program.startswith("leader"):
             s.update(reelect_min=min(r["reelect"] for r in rs), leaders_after_max=max(r["leaders_after"] for r in rs),
-                     components_after_max=max(r["sources_truth_after"] for r in rs))
+                     components_after_max=max(r["sources_truth_after"] for r in rs),
+                     tree_hops_mean=_mean(rs, "tree_hops"), hop_ecc_after_mean=_mean(rs, "hop_ecc_after"))
+            s["leaders_right"] = s["leaders_right"] and all(
+                r["leaders_true_after"] == r["sources_truth_after"] and
+                (mode == "async" or r["leaders_after"] == r["sources_truth_after"]) for r in rs)
+            if mode == "async":
+                s.update({f"{k}_after": v for k, v in _false(rs, "_after").items()})
         else:
             s.update(live_sources_min=min(r["live_sources"] for r in rs),
                      rise_max=max(r["rise_max"] for r in rs), edge_min=min(r["edge_min"] for r in rs))
     return s
 
 
+def _false(rs: list[dict[str, Any]], after: str) -> dict[str, Any]:
+    """The async leader's false leaders over its runs' watched rounds (after: after the failure)."""
+    watched = sum(r[f"false_watched{after}"] for r in rs)
+    return {"false_watched": watched,
+            "false_rounds": sum(r[f"false_rounds{after}"] * r[f"false_watched{after}"] for r in rs
+                                if r[f"false_watched{after}"]) / watched if watched else math.nan,
+            "false_max": max(r[f"false_max{after}"] for r in rs),
+            "false_spell": max(r[f"false_spell{after}"] for r in rs),
+            "false_rate": _mean(rs, f"false_rate{after}")}
+
+
 def _claim(s: dict[str, Any], key: str, variant: str, program: str) -> dict[str, Any]:
     how = (f"{s['rounds_mean']:.1f} rounds (hop eccentricity {s['hop_ecc_mean']:.1f}, path hops "
            f"{s['path_hops_mean']:.1f}, diameter {s['hop_diameter_mean']:.1f})" if s["converged"] else "never")
-    extra = (f"; {s['leaders_max']} leaders for {s['components_max']} components at most"
-             if program.startswith("leader") else "")
-    holds = s["converged"] == s["runs"] and s.get("within_hops", True)
+    extra = (f"; {s['leaders_max']} leaders for {s['components_max']} components at most at the end, "
+             f"every true leader leading: {s['leaders_right']}" if program.startswith("leader") else "")
+    if "false_watched" in s:
+        extra += (f"; false leaders in {s['false_rounds']:.1%} of the {s['false_watched']} rounds watched once "
+                  f"converged, at most {s['false_max']} at once and {s['false_spell']} rounds in a row, "
+                  f"{s['false_rate']:.2e} of the robot-rounds")
+    holds = s["converged"] == s["runs"] and s.get("within_hops", True) and s.get("leaders_right", True)
     if variant == "swarmbot":
         ours = (f"{s['converged']} of {s['runs']} runs converged, {how}{extra}; "
                 f"{s['robot_rounds_per_s'] / 1e6:.2f} M robot-rounds/s, {s['bytes_per_robot']:.0f} B per robot")
@@ -370,7 +440,10 @@ def _claim(s: dict[str, Any], key: str, variant: str, program: str) -> dict[str,
                 f"{s['converged_after']} re-converged on the {s['alive_min']}+ survivors' truth "
                 f"{s['rounds_after_mean']:.1f} rounds after it ({s['rounds_after_min']}-{s['rounds_after_max']}; "
                 f"bound {s['bound_low_min']}-{s['bound_after_max']}, within it: {s['within_bound']}); at the "
-                f"end at least {s['right_end_min']:.4f} of them right")
+                f"end at least {s['right_end_min']:.4f} of them right{extra}")
+        if "false_watched_after" in s:
+            ours += (f"; after it false leaders in {s['false_rounds_after']:.1%} of the {s['false_watched_after']} "
+                     f"rounds watched once re-converged, at most {s['false_max_after']} at once")
     return {"claim": CLAIM, "variant": key, "holds": holds, "ours": ours}
 
 
