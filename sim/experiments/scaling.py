@@ -181,6 +181,12 @@ def settle(swarm: Any, program: str, mode: str, t: dict[str, Any], noise: float,
     bad = np.flatnonzero(f < enough)
     conv = quiet >= QUIET
     first = int(bad[-1]) + 2 if len(bad) else 1   # rounds count from 1: fractions[i] is round start + i + 1
+    if leader and conv:
+        # the election is over at the first round every robot is right (99% come far sooner: a
+        # robot stops leading once it hears any lesser id); from then on, the tolerance
+        whole_rounds = np.flatnonzero(f[first - 1:] == 1.0)
+        conv = len(whole_rounds) > 0
+        first += int(whole_rounds[0]) if conv else 0
     all_bad = np.flatnonzero(f < 1.0)
     got.update(converged=conv, rounds=first if conv else math.nan,
                rounds_all=(int(all_bad[-1]) + 2 if len(all_bad) else 1) if conv and f[-1] == 1.0 else math.nan,
