@@ -4,9 +4,12 @@ within the hops of the longest shortest path; the asynchronous SwarmBot setting 
 and so it does with 10% loss and with 5 cm noise. With failures (20% of the robots, once
 converged) every run settles again on the survivors' ground truth within the bound the
 experiment derives: the hops of the survivors' shortest paths plus the rise of the distances
-over the shortest edge (distance-to, gradcast), elect-leader's timeout plus the new leader's
-hops, and no sooner than the timeout (its leader fails). Speeds and memory are reported,
-never asserted."""
+over the shortest edge (distance-to, gradcast); for elect-leader, which heals, the failure's news
+down the old leader's tree plus the new leader's hops plus the radio's timeout and its patience,
+far inside its news cap (5 s, 60 s: 50, 600 rounds). Asynchronously the leader converges with
+every true leader leading and 99% of the robots right: the false leaders (followers that think
+themselves leader for a round or a few) are counted, and must stay rare. Speeds and memory are
+reported, never asserted."""
 
 from __future__ import annotations
 
@@ -36,7 +39,12 @@ def test_scaling_quick_converges_to_the_ground_truth_in_about_the_hops(tmp_path)
         if r["variant"] == "swarmbot":
             assert num(r, "robot_rounds_per_s") > 0
         if r["program"].startswith("leader"):
-            assert r["leaders"] == r["sources_truth"]   # one leader per component
+            assert r["leaders_true"] == r["sources_truth"]   # every component's least id leads
+            if r["mode"] == "sync":
+                assert r["leaders"] == r["sources_truth"]    # and no other robot
+            else:   # false leaders: a few at a time, in few of the watched rounds (measured: 24% at 5 cm)
+                assert int(num(r, "false_watched")) > 0 and int(num(r, "false_max")) <= 10, r
+                assert num(r, "false_rate") <= 1e-3, r
     for r in (r for r in rows if r["mode"] == "sync"):
         rounds, ecc, path, diameter = (int(num(r, k)) for k in ("rounds", "hop_ecc", "path_hops", "hop_diameter"))
         before = "_before" if r["variant"] == "failures" else ""
@@ -63,12 +71,15 @@ def test_scaling_quick_converges_to_the_ground_truth_in_about_the_hops(tmp_path)
         else:
             assert num(r, "right_after_failure") >= 0.99 and num(r, "right_end") >= 0.99, r
         if r["program"].startswith("leader"):
-            # the leader fails: every survivor re-elects, one leader per survivors' component,
-            # no sooner than the timeout (5 s, 60 s: 50, 600 rounds) less a round (two async)
-            assert int(r["reelect"]) > 0 and r["leaders_after"] == r["sources_truth_after"], r
-            timeout = {"leader": 50, "leader-60s": 600}[r["program"]]
-            assert after >= timeout - (1 if r["mode"] == "sync" else 2 + timeout / 100), r
-            assert after <= timeout + int(r["hop_ecc_after"]) + (1 if r["mode"] == "sync" else 3 + timeout / 100), r
+            # the leader fails: every survivor re-elects, every survivors' component's least id
+            # leads (lockstep: and no one else), long before the news cap (50 rounds at 5 s)
+            assert int(r["reelect"]) > 0 and r["leaders_true_after"] == r["sources_truth_after"], r
+            if r["mode"] == "sync":
+                assert r["leaders_after"] == r["sources_truth_after"], r
+            radio = 1 if r["mode"] == "sync" else 3
+            assert bound == radio + int(r["tree_hops"]) + scaling.PATIENCE + int(r["hop_ecc_after"]) + 1 + (
+                r["mode"] == "async"), r
+            assert after < 50, r
         else:
             assert r["live_sources"] == ("1" if r["program"] == "distance" else r["sources_truth_after"])
             assert num(r, "edge_min") >= 0.13 - 1e-6   # robots are 13 cm disks, no two overlapping
