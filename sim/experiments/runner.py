@@ -41,7 +41,7 @@ from ...outputs import Output, check_dir
 from ..world import Bad, FieldError, World, cut, from_text, show, whole
 from . import setting
 
-NAMES = ("fig2", "fig3", "fig5", "fig6", "fig7", "disperse", "gradcast", "scaling")
+NAMES = ("fig2", "fig3", "fig5", "fig6", "fig7", "disperse", "gradcast", "scaling", "heal")
 
 
 class ExperimentError(ValueError):
