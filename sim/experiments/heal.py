@@ -10,8 +10,8 @@ distance-to, paper-distance-to, gradcast of the source's id, elect-leader and di
 leader. Once every one has converged, robot 0 fails (the failures variant: a fifth of the others
 too, never robot 1), which is a source failing and, robot 0 being the least id, the leader
 failing; every survivor must settle on its distance to robot 1 (the least surviving id of its
-group: the new leader), and gradcast on robot 1's id. The size sets the hops: 100 to 3,000 robots
-are about 6 to 30 hops corner to corner.
+group: the new leader), and gradcast on robot 1's id. The size sets the hops: from 100 to 3,000
+robots the longest shortest path after the failure is 5 to 34 hops.
 
 Modes: "sync" (lockstep rounds, a perfect radio) and "async" (the SwarmBot setting,
 sim/experiments/setting.py: own clocks, 5% loss, 2 cm noise), with the variants of the setting in
@@ -20,9 +20,9 @@ robots: Dijkstra over their neighbour graph from the live sources (the least liv
 component for elect-leader), its owner for gradcast. A round is right for a program when:
 lockstep, every robot that reaches a source is within REL of its distance (gradcast: holds its
 nearest source's id; elect-leader: exactly the least ids lead, and the distance to them within
-REL); asynchronously, ASYNC_RIGHT of them are within REL plus ABS ranges, grown with the noise (gradcast:
-of the robots whose nearest source wins by a clear margin under the noise, as in the gradcast
-experiment; the leaders still exactly). A program has converged at the first right round that the
+REL); asynchronously, ASYNC_RIGHT of them are within REL plus ABS ranges, both grown with the
+noise (gradcast: of the robots whose nearest source wins by a clear margin under the noise, as in
+the gradcast experiment; the leaders still exactly). A program has converged at the first right round that the
 SETTLE rounds after it are right too (benchmarks/heal.py's rule), counted from the start, and has
 healed at the first such round counted from the failure.
 """
@@ -70,7 +70,7 @@ ASYNC_RIGHT, ABS = 0.99, 0.05
 FIRST_CAP = 300     # rounds allowed to first converge; then the failure comes regardless
 # after the failure: until every program has healed, or the paper's text's rising-value bound
 # (lockstep; the hops + 1 + the largest rise of a true distance over the shortest edge) times
-# AFTER_FACTOR, plus AFTER_EXTRA rounds (elect-leader waits out its 5 s news timeout first)
+# AFTER_FACTOR, plus AFTER_EXTRA rounds (elect-leader's successor stands in the far corner)
 AFTER_FACTOR, AFTER_EXTRA = 2, 100
 # "far slower": FAR times the library's healing rounds, in every run of FAR_FROM robots or more.
 # Smaller swarms are a few hops across (100 robots: 5-6), where the whole rise is a few metres and
