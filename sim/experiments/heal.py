@@ -294,7 +294,7 @@ def _ratio_text(rows: list[dict[str, Any]], p: str) -> str:
         rs = [r for r in rows if r["robots"] == n]
         f, h, q = (setting.stats(_vals(rs, f"{k}_{p}")) for k in ("first", "heal", "ratio"))
         parts.append(f"{n:,} robots {f['mean']:.1f} -> {h['mean']:.1f} rounds ({q['min']:.2f}-{q['max']:.2f}x)")
-    return "; ".join(parts)
+    return f"{LABEL[p]}, first convergence -> healing (healing / first, least-most): " + "; ".join(parts)
 
 
 def _slower(r: dict[str, Any]) -> float:
