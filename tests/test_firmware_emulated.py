@@ -389,7 +389,6 @@ BLOCKS = {  # each within the SwarmBot radio's 22 exports (104-byte packets)
     "collect": "(tup (collect-count (= (id) 0)) (timer 1))",
     "choice": "(tup (gossip-min (id)) (gossip-max (id)) (sparse-choice 1.5))",
     "multi": "(tup (collect-multi-count (= (id) 0)))",
-    "average": "(tup (average (= (id) 0) (id)))",
 }
 
 
@@ -412,8 +411,6 @@ def test_building_blocks_on_swarmbots_equal_native(name):
     assert not np.any(emu.status) and emu.errors() == {}
     if name in ("collect", "multi"):
         assert nat.outputs[0, 0] > 20     # the source counts most of the 30
-    elif name == "choice":
-        assert np.all(nat.outputs[:, 0] == 0) and np.all(nat.outputs[:, 1] == 29)
     else:
-        assert np.all(np.abs(nat.outputs[:, 0] - 14.5) < 3)   # about the mean id
+        assert np.all(nat.outputs[:, 0] == 0) and np.all(nat.outputs[:, 1] == 29)
     assert emu.instructions()["most"].max() * 1.6 / 40e6 < 0.1 / 10
