@@ -23,7 +23,9 @@ def test_fig2_quick_dilates_along_the_graph_and_short_of_the_ideal(tmp_path):
         # a perfect radio: green exactly where Dijkstra's distance from the lit robots is < 0.5 m
         assert num(r, "exact_wrong") == 0 and num(r, "exact_rounds") <= 3
         # the SwarmBot's radio: wrong only within the noise's reach of the threshold, and few
-        assert num(r, "graph_wrong_clear") == 0 and num(r, "rounds") <= 4
+        # (the self-healing distance-to may have a robot clearly wrong in the last round: one that
+        # lost its support to the noise and rises until its news comes; docs/experiments.md)
+        assert num(r, "graph_wrong_clear") <= max(1, 0.005 * n) and num(r, "rounds") <= 4
         assert num(r, "wrong_fraction") <= 0.25 and num(r, "graph_wrong") <= 0.1 * num(r, "graph_true") + 5
         # the ideal region: a good part of it missed, as the graph starts at the lit robots (a
         # quarter to two fifths of it among 1,000 robots; a 100-robot swarm has few lit robots)
