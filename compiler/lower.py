@@ -418,40 +418,31 @@ class FnGen:
             export += s.width if export >= 0 else 0
 
     def g_Rep(self, n: A.Rep) -> None:
+        """A rep, or a share: a rep whose value is also exported, stored and exported in one step
+        by SHARE, so a neighbour's next round reads what this round's share gave (without a
+        neighbourhood operation in its body nothing reads the export, and a share is a rep)."""
         w = n.shape.width  # type: ignore[union-attr]
         if w == 0:  # nothing to keep: the update sees the empty value
             self.gen(n.init)
             self.bind_target(n.target, n.shape, 0)
             self.gen(n.update)
             return
+        shared = isinstance(n, A.Share) and contains_hood(n.update, self.slots.hood_memo)
         slot = self.slots.alloc("state", w, n.span)
+        export = self.slots.alloc("export", w, n.span) if shared else -1
         skip = self.label("rep")
-        self.emit("REPFRESH", slot, skip)
-        self.gen(n.init)
-        self.emit("PUTREP", slot) if w == 1 else self.emit("PUTREPN", slot, w)
-        self.place(skip)
-        self.bind_target(n.target, n.shape, slot)
-        self.gen(n.update)
-        self.emit("SETREP", slot) if w == 1 else self.emit("SETREPN", slot, w)
-
-    def g_Share(self, n: A.Share) -> None:
-        """A rep whose value is also exported: SHARE stores and exports it in one step, so a
-        neighbour's next round reads what this round's share gave. Without a neighbourhood
-        operation in its body nothing reads the export, and a share is a rep."""
-        w = n.shape.width  # type: ignore[union-attr]
-        if w == 0 or not contains_hood(n.update, self.slots.hood_memo):
-            self.g_Rep(n)
-            return
-        slot = self.slots.alloc("state", w, n.span)
-        export = self.slots.alloc("export", w, n.span)
-        skip = self.label("share")
         self.emit("REPFRESH", slot, skip)
         self.gen(n.init)
         self.emit("PUTREP", slot) if w == 1 else self.emit("PUTREPN", slot, w)
         self.place(skip)
         self.bind_target(n.target, n.shape, slot, export)
         self.gen(n.update)
-        self.emit("SHARE", slot, export) if w == 1 else self.emit("SHAREN", slot, export, w)
+        if shared:
+            self.emit("SHARE", slot, export) if w == 1 else self.emit("SHAREN", slot, export, w)
+        else:
+            self.emit("SETREP", slot) if w == 1 else self.emit("SETREPN", slot, w)
+
+    g_Share = g_Rep
 
     def branch(self, body: A.Node) -> None:
         saved = self.domain, self.pflag
@@ -552,6 +543,8 @@ class FnGen:
             raise TooMany(n.span, f"the program has more than {MAX_SLOT} spawns")
         self.slots.procs.append(None)  # type: ignore[arg-type]
         self.gen(n.keys)
+        if n.keys.shape.width > 0xFF:  # type: ignore[union-attr]
+            raise TooMany(n.keys.span, "a spawn starts at most 255 keys a round")
         self.emit("SPAWN", q, n.keys.shape.width)  # type: ignore[union-attr]
         nflag = len(domain_branches(n.copies[0], self.slots.hood_memo, []))
         w = n.copies[0].shape.items[0].width  # type: ignore[union-attr]
@@ -596,6 +589,9 @@ class FnGen:
         export, es, state, ss = blocks[0]
         if any(b != (export + j * es, es, state + j * ss, ss) for j, b in enumerate(blocks)):
             raise CompileError(n.span, "internal: the instances of this spawn are not laid out alike")
+        if max(export, es, nflag, state, ss) > 0xFF:  # the table's one-byte fields
+            raise TooMany(n.span, "this spawn's instances are too large for the VM's process table "
+                          "(at most 255 export or state slots each)")
         self.slots.procs[q] = ProcEntry(n.capacity, export, es, nflag, state, ss)
 
     def g_CallRec(self, n: A.CallRec) -> None:

@@ -215,6 +215,9 @@ def test_an_instance_restarts_when_its_robot_rejoins():
     ("(spawn 2 (fun (k) (tup (spawn 2 (fun (j) (tup 1 1)) k) 1)) 3)", "a spawn inside a process is not supported"),
     ("(spawn 2 5 3)", "the process of spawn must be a function"),
     ("(min-hood (spawn 2 (fun (k) (tup 1 1)) (nbr 3)))", "a spawn cannot depend on the neighbours"),
+    ("(spawn 1 (fun (k) (tup 1 1)) (tup " + "1 " * 256 + "))", "a spawn starts at most 255 keys a round"),
+    ("(spawn 1 (fun (k) (tup (min-hood (nbr (tup " + "(id) " * 254 + "))) 1)) 1)",
+     "too large for the VM's process table"),
 ])
 def test_spawn_errors(src, message):
     with pytest.raises(CompileErrors) as e:

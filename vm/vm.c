@@ -696,7 +696,7 @@ ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
         const float *prev = PS_VM_EXPORT(vm);
         for (i = 0; i < p->ndomain; i++) sc->exports[i] = 0.0f;
         for (; i < p->nexport; i++) sc->exports[i] = prev[i];
-        ps_proc_clear(p, sc->exports);
+        if (p->nproc) ps_proc_clear(p, sc->exports);
     }
 
     now = hal->clock_us ? hal->clock_us(ctx) : 0u;

@@ -219,7 +219,7 @@ static inline ps_status native_round(ps_world *w, ps_scratch *scratch, ps_sim_ct
 #endif
     st = ps_vm_round(vm, scratch, &ps_sim_hal, ctx, budget);
     (void)ps_vm_status(vm, &w->pc[i]);
-    w->drops[i] = ps_vm_drops(vm);
+    if (w->prog->nproc) w->drops[i] = ps_vm_drops(vm);
     out = ps_vm_output(vm);
     row = w->outputs + (size_t)i * ow;
     if (ow == 1)
@@ -256,7 +256,7 @@ static void phase_rounds(void *arg, uint32_t part, uint32_t parts) {
         if (t < now) t = now;  /* a robot that fell behind runs at the tick's start */
         ctx.id = i;
         ctx.t_us = t;
-        dropped = w->drops[i];
+        dropped = w->drops[i];   /* 0 and left so without processes */
         st = w->machine ? machine_round(w, wk, &ctx) : native_round(w, scratch, &ctx, budget);
         drops += w->drops[i] - dropped;
         if ((w->status[i] != PS_OK) != (st != PS_OK)) failed_delta += st != PS_OK ? 1 : -1;
