@@ -50,7 +50,7 @@ def test_world_equal_native_robot_for_robot(tmp_path, capsys):
     assert set(native) == set(emulated)           # the same schema, key for key
     for a, b in zip(native["results"], emulated["results"], strict=True):
         assert a == b, f"robot {a['id']}: native {a} emulated {b}"
-    assert [s["round"] for s in native["snapshots"]] == list(range(1, 11))
+    assert [s["round"] for s in native["snapshots"]] == list(range(0, 11))
     assert native["snapshots"] == emulated["snapshots"]            # equal every round, not only the last
     assert native == emulated
     # the world did something: robots moved, some bumped, the light and the gradient are read
@@ -62,7 +62,7 @@ def test_world_equal_native_robot_for_robot(tmp_path, capsys):
     rounds = [[r["value"] for r in s["results"]] for s in native["snapshots"]]
     assert sum(v[2] for v in rounds[-1]) >= 3                      # bumped into walls or obstacles
     pressed = [[i for i, v in enumerate(vs) if v[3] == 1] for vs in rounds]
-    assert pressed == [[4, 7]] * 3 + [[1, 2, 3]] * 5 + [[]] * 2    # 0-0.25 s and 0.3-0.8 s
+    assert pressed == [[]] + [[4, 7]] * 3 + [[1, 2, 3]] * 5 + [[]] * 2    # round 0, 0-0.25 s, 0.3-0.8 s
 
 
 def test_paper_program_cortex_m0_seconds(capsys):

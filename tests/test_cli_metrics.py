@@ -61,9 +61,11 @@ def test_json_has_the_metrics_and_each_robots_probes(capsys, scenario):
 
 def test_snapshots_carry_the_metrics_of_their_round(capsys, scenario):
     doc = run_json(capsys, ["--scenario", str(scenario), "--every", "4"])
-    assert [s["round"] for s in doc["snapshots"]] == [4, 8]
-    assert [s["metrics"] for s in doc["snapshots"]] == [{"sources": 1, "far": 0}, {"sources": 1, "far": 1}]
-    assert [r["probes"]["d"] for r in doc["snapshots"][1]["results"]] == HOPS
+    assert [s["round"] for s in doc["snapshots"]] == [0, 4, 8]
+    # round 0 is the state before the first round: every output 0, so all nine count as sources
+    assert [s["metrics"] for s in doc["snapshots"]] == [{"sources": 9, "far": 0}, {"sources": 1, "far": 0},
+                                                        {"sources": 1, "far": 1}]
+    assert [r["probes"]["d"] for r in doc["snapshots"][2]["results"]] == HOPS
 
 
 def test_summary_ends_with_the_metrics_and_probes(capsys, scenario):
@@ -100,7 +102,7 @@ def test_csv_with_every_matches_the_snapshots(tmp_path, capsys, scenario):
     doc = run_json(capsys, ["--scenario", str(scenario), "--every", "4", "--csv", str(path)])
     _, rows = read_csv(path)
     assert [r["round"] for r in rows] == [0, 4, 8, 10]  # every 4th, and always the last
-    for snap, row in zip(doc["snapshots"], rows[1:]):
+    for snap, row in zip(doc["snapshots"], rows):
         assert {m: row[m] for m in snap["metrics"]} == snap["metrics"]
         v = np.array([r["value"] for r in snap["results"]], np.float64)
         assert row["output_mean"] == pytest.approx(v[np.isfinite(v)].mean())

@@ -40,19 +40,22 @@ def test_json_results_for_a_grid(tmp_path, distance):
     assert doc["results"][4]["position"] == [1.5, 1.5] and doc["results"][0]["rgb"] == [0, 0, 0]
 
 
-def test_json_to_stdout_writes_inf_as_a_string(capsys, distance):
+def test_json_to_stdout_writes_inf_as_a_json_number(capsys, distance):
     # two robots out of range of each other: robot 1 never hears the leader
     assert sim(["--robots", "2", "--layout", "random", "--comm-range", "0", "--rounds", "3", "--json", "-"],
                distance) == 0
-    doc = json.loads(capsys.readouterr().out)
-    assert [r["value"] for r in doc["results"]] == [0, "inf"]
+    text = capsys.readouterr().out
+    assert '"value":Infinity' in text and '"inf"' not in text
+    values = np.array([r["value"] for r in json.loads(text)["results"]])
+    assert values.dtype == np.float64 and values[0] == 0 and np.isposinf(values[1])
 
 
 def test_tuple_outputs_nest_as_the_debug_shape_says(capsys):
     prog = protoswarm.compile("(tup (id) (tup (- 0 (inf)) (/ 0 0)) 'here)").to_bytes()
     assert sim(["--robots", "2", "--rounds", "1", "--json", "-"], prog) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["results"][1]["value"] == [1, ["-inf", "nan"], "here"]
+    one, (minus_inf, nan), here = doc["results"][1]["value"]
+    assert (one, here) == (1, "here") and minus_inf == -math.inf and math.isnan(nan)
 
 
 def test_flat_list_without_debug_info(capsys):
@@ -204,8 +207,8 @@ def test_every_writes_snapshots_into_the_json(capsys):
     assert sim(["--robots", "2", "--sync", "--rounds", "9", "--every", "3", "--json", "-"], prog) == 0
     doc = json.loads(capsys.readouterr().out)
     assert {"robots", "rounds", "seed", "results"} <= set(doc) and doc["rounds"] == 9
-    assert [s["round"] for s in doc["snapshots"]] == [3, 6, 9]
-    assert [s["results"][0]["value"] for s in doc["snapshots"]] == [3, 6, 9]
+    assert [s["round"] for s in doc["snapshots"]] == [0, 3, 6, 9]  # round 0: the state before the first
+    assert [s["results"][0]["value"] for s in doc["snapshots"]] == [0, 3, 6, 9]
     assert sim(["--robots", "2", "--sync", "--rounds", "4", "--every", "2"], prog) == 0
     out = capsys.readouterr().out
     assert "round 2: finite outputs: 2; min 2" in out and "round 4:" in out
@@ -368,3 +371,21 @@ def test_order_spatial_renumbers_and_the_summary_says_the_memory(capsys, distanc
     bytes_line = capsys.readouterr().out.splitlines()[1]
     per_robot = protoswarm.Swarm(distance, protoswarm.World(robots=400)).nbytes / 400
     assert bytes_line.startswith(f"memory: {per_robot:.0f} bytes a robot, ")
+
+
+def test_each_output_file_is_named_on_stderr_once_written(tmp_path, capsys, distance):
+    js, cs = tmp_path / "out" / "run.json", tmp_path / "run.csv"
+    assert sim(["--robots", "3", "--rounds", "2", "--json", str(js), "--csv", str(cs)], distance) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err == [f"wrote {js} ({js.stat().st_size:,} bytes)", f"wrote {cs} ({cs.stat().st_size:,} bytes)"]
+    assert sim(["--robots", "3", "--rounds", "2", "--json", str(js), "--quiet"], distance) == 0
+    assert capsys.readouterr().err == ""
+    assert sim(["--robots", "3", "--rounds", "2", "--json", "-"], distance) == 0
+    assert "wrote" not in capsys.readouterr().err   # the document is the output
+
+
+def test_the_first_snapshot_is_the_state_before_the_first_round(capsys):
+    prog = protoswarm.compile("(rep t 5 (+ t 1))").to_bytes()
+    assert sim(["--robots", "2", "--sync", "--rounds", "2", "--every", "1", "--json", "-"], prog) == 0
+    snaps = json.loads(capsys.readouterr().out)["snapshots"]
+    assert [[r["value"] for r in s["results"]] for s in snaps] == [[0, 0], [6, 6], [7, 7]]

@@ -47,7 +47,7 @@ def test_fig5_never_underestimates_beyond_the_noise_and_overestimates_a_little(q
     for v, s in doc["variants_summary"].items():
         assert 1.0 < s["graph_ratio_mean"] < 1.1 and 1.0 < s["ratio_mean"] < 1.1, v
         assert abs(s["vs_graph_mean"]) < 0.03 and s["under_within_bound"], v
-        assert s["k_max"] == "nan" if v == "emulated" else 1.0 < s["k_max"] < 5.0, v
+        assert math.isnan(s["k_max"]) if v == "emulated" else 1.0 < s["k_max"] < 5.0, v
         assert all(4 <= h <= 7 for h in s["longest_tree_hops"]), v
         assert all(3 <= b <= t for b, t in zip(s["longest_bfs_hops"], s["longest_tree_hops"])), v
         assert s["moved_max"] == 0.0  # nobody moves: the positions are the ground truth's

@@ -62,7 +62,8 @@ def test_a_round_over_its_budget_is_in_the_json_and_the_exit_status_with_strict(
     out.unlink()
     assert sim([*argv, "--strict"], prog) == 3
     err = capsys.readouterr().err
-    assert err == ("psc: error: --strict: 12 robot-rounds failed during the run; the latest round failed on "
+    assert err == (f"wrote {out} ({out.stat().st_size} bytes)\n"
+                   "psc: error: --strict: 12 robot-rounds failed during the run; the latest round failed on "
                    "3 robots (budget x3)\n")
     assert json.loads(out.read_text())["failed_rounds"] == 12  # written before the exit status
 
@@ -76,7 +77,7 @@ def test_statuses_are_the_vms_names_and_a_clean_run_is_ok(capsys, distance):
     doc = json.loads(capsys.readouterr().out)
     assert {r["status"] for r in doc["results"]} == {"ok"}
     assert (doc["failed"], doc["failed_rounds"], doc["errors"]) == (0, 0, {})
-    assert [s["failed_rounds"] for s in doc["snapshots"]] == [0, 0, 0]
+    assert [s["failed_rounds"] for s in doc["snapshots"]] == [0, 0, 0, 0]
     assert {r["status"] for s in doc["snapshots"] for r in s["results"]} == {"ok"}
     from protoswarm.native import lib, status_name, status_word
     assert [status_word(k) for k in (lib.PS_OK, lib.PS_ERR_BUDGET, lib.PS_ERR_DEPTH)] == ["ok", "budget", "depth"]

@@ -422,12 +422,11 @@ def instruction_report(swarm: Any) -> str | None:
 
 # output -------------------------------------------------------------------------------------
 
-def json_number(x: float) -> float | str:
-    """A float32 as JSON: its shortest round-tripping decimal, or "inf", "-inf", "nan"."""
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
+def json_number(x: float) -> float:
+    """A float32 as JSON: its shortest round-tripping decimal. Infinities and NaN stay floats, which
+    json.dumps writes as the bare numbers `Infinity`, `-Infinity` and `NaN` (docs/simulator.md)."""
+    if not math.isfinite(x):
+        return x
     return float(str(np.float32(x)))
 
 
@@ -439,12 +438,19 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
+def _shown(v: Any) -> str:
+    """A robot's value for the summary: as in the JSON, but infinity and NaN as `inf` and `nan`."""
+    if isinstance(v, list):
+        return "[" + ", ".join(_shown(x) for x in v) + "]"
+    return repr(json_number(v)) if isinstance(v, float) else str(v)
+
+
 def _probes(swarm: Swarm) -> dict[str, np.ndarray]:
     """Each probe's (N, width) values (none on the emulated backend)."""
     return {p: np.asarray(swarm.probe(p)) for p in swarm.probe_names}
 
 
-def _probe_json(row: np.ndarray) -> float | str | list[float | str]:
+def _probe_json(row: np.ndarray) -> float | list[float]:
     """One robot's probe: a number for a probe of width 1, else a list."""
     values = [json_number(float(x)) for x in row]
     return values[0] if len(values) == 1 else values
@@ -492,9 +498,9 @@ def _metric_values(swarm: Any, metrics: Metrics) -> dict[str, float]:
     return recording.metric_values(metrics, swarm)  # RecordingError (a PscError) names the metric
 
 
-def _metrics_json(swarm: Any, metrics: Metrics) -> dict[str, float | str]:
-    """The metrics as JSON: float64 as they are (they are not a float32 VM's), "nan" or "inf" else."""
-    return {k: v if math.isfinite(v) else json_number(v) for k, v in _metric_values(swarm, metrics).items()}
+def _metrics_json(swarm: Any, metrics: Metrics) -> dict[str, float]:
+    """The metrics as JSON: float64 as they are (they are not a float32 VM's)."""
+    return _metric_values(swarm, metrics)
 
 
 def _summary(swarm: Any, mode: str, metrics: Metrics, out: Any) -> None:
@@ -518,7 +524,7 @@ def _summary(swarm: Any, mode: str, metrics: Metrics, out: Any) -> None:
     if len(finite) < swarm.n:
         print(f"non-finite outputs: {swarm.n - len(finite)}", file=out)
     for i in range(min(swarm.n, 5)):
-        print(f"  robot {i}: {json.dumps(_jsonable(swarm.value(i)))}", file=out)
+        print(f"  robot {i}: {_shown(swarm.value(i))}", file=out)
     if swarm.n > 5:
         print(f"  ... ({swarm.n - 5} more; --json for all)", file=out)
     for name, value in _metric_values(swarm, metrics).items():
@@ -705,6 +711,8 @@ def _simulate(args: argparse.Namespace, program_bytes: bytes, fields: dict[str, 
             samplers.append(rec)
         for sampler in samplers:
             sampler.record(swarm)  # the state before the first round
+        if every is not None:
+            on_snapshot(swarm)     # and so do the snapshots: round 0 first
         with bar:
             _run(swarm, fields, period, bar, every, on_snapshot, samplers)
     except (KeyboardInterrupt, BrokenPipeError):  # stopped by the user: the rounds so far, whole
@@ -722,6 +730,7 @@ def _simulate(args: argparse.Namespace, program_bytes: bytes, fields: dict[str, 
         _summary(swarm, mode, metrics, sys.stdout)
         if report:
             print(report, file=sys.stdout)
+        wrote(outs, args)
         return strict(args, swarm)
     if report:
         print(report, file=sys.stderr)
@@ -744,7 +753,25 @@ def _simulate(args: argparse.Namespace, program_bytes: bytes, fields: dict[str, 
     else:
         outs["json"].write(text + "\n")
         outs["json"].commit()
+    wrote(outs, args)
     return strict(args, swarm)
+
+
+def wrote(outs: dict[str, Output], args: argparse.Namespace) -> None:
+    """One line on stderr for each file the run wrote (not with --quiet): `wrote run.json (2,345 bytes)`."""
+    if args.quiet:
+        return
+    for key in ("json", "csv", "rerun"):
+        if key in outs and outs[key].done:
+            print(f"wrote {outs[key].path} ({_size(outs[key].path)})", file=sys.stderr)
+
+
+def _size(path: Path) -> str:
+    try:
+        n = path.stat().st_size
+    except OSError:  # written in place to a device (/dev/stdout): no size to speak of
+        return "written in place"
+    return f"{n:,} bytes" if n < 10_000 else f"{n / 1e3:,.0f} kB" if n < 10_000_000 else f"{n / 1e6:,.0f} MB"
 
 
 class RoundsFailed(PscError):

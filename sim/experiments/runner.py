@@ -226,15 +226,15 @@ def _cell(v: Any) -> Any:
 
 
 def jsonable(v: Any) -> Any:
-    """Numbers as JSON takes them (non-finite as strings), numpy scalars as Python ones."""
+    """Numbers as JSON takes them, numpy scalars as Python ones. A non-finite float stays one:
+    json.dumps writes `Infinity`, `-Infinity` and `NaN`, which Python's json, numpy and pandas read
+    back as numbers (docs/simulator.md, "JSON")."""
     if isinstance(v, dict):
         return {str(k): jsonable(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
         return [jsonable(x) for x in v]
     if hasattr(v, "item") and not isinstance(v, (str, bytes)):
-        v = v.item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+        return v.item()
     return v
 
 
