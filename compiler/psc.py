@@ -12,6 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from .. import __version__
 from ..errors import Parser, PscError, handled
 from ..firmware.build import TARGETS as FIRMWARE_TARGETS
 from ..native import Program
@@ -147,6 +148,7 @@ def cmd_firmware(args: argparse.Namespace) -> int:
 
 def parser() -> argparse.ArgumentParser:
     p = Parser(prog="psc", description="The Protoswarm compiler and simulator.")
+    p.add_argument("--version", action="version", version=f"psc (protoswarm) {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -32,6 +33,14 @@ def test_psc_help_runs():
     assert r.returncode == 0 and "usage: psc" in r.stdout
     r = subprocess.run([psc, "sim", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "--comm-range" in r.stdout and "--sync" in r.stdout
+
+
+def test_the_version_is_the_packages_metadata():
+    want = re.search(r'^version = "([^"]+)"$', (ROOT / "pyproject.toml").read_text(), re.M).group(1)
+    assert protoswarm.__version__ == want
+    psc = shutil.which("psc", path=os.path.dirname(sys.executable)) or shutil.which("psc")
+    r = subprocess.run([psc, "--version"], capture_output=True, text=True)
+    assert (r.returncode, r.stdout, r.stderr) == (0, f"psc (protoswarm) {want}\n", "")
 
 
 def test_cdef_comes_from_the_headers():
