@@ -16,11 +16,12 @@ from importlib import metadata
 from typing import Any
 
 from .compiler.bytecode import BytecodeError
+from .errors import ProtoswarmWarning
 from .native import LoadError, Program, status_name
 from .sim import Swarm, World, layouts
 
-__all__ = ["BytecodeError", "LoadError", "Program", "Swarm", "World", "__version__", "compile", "compile_file",
-           "layouts", "status_name"]
+__all__ = ["BytecodeError", "LoadError", "Program", "ProtoswarmWarning", "Swarm", "World", "__version__", "compile",
+           "compile_file", "layouts", "status_name"]
 
 # The one version number is pyproject.toml's, as the installed package's metadata says.
 __version__: str = metadata.version("protoswarm")

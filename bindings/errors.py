@@ -16,6 +16,7 @@ import os
 import signal
 import sys
 import traceback
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -34,6 +35,12 @@ class UsageError(PscError):
     """Options that do not go together (exit status 2)."""
 
     status = 2
+
+
+class ProtoswarmWarning(UserWarning):
+    """Something the user most likely did not mean, which does not stop the run (robots told to
+    move in a world where they cannot). The Python API raises it through `warnings`; psc prints it
+    as one line, `psc: warning: MESSAGE`, and goes on (handled())."""
 
 
 class Parser(argparse.ArgumentParser):
@@ -56,6 +63,12 @@ def debugging() -> bool:
     return os.environ.get("PSC_DEBUG", "") not in ("", "0")
 
 
+def _show_warning(message: Warning | str, category: type[Warning], *rest: Any, **kw: Any) -> None:
+    """psc's form of a warning: ours as `psc: warning: MESSAGE`, a library's with its category."""
+    name = "" if issubclass(category, ProtoswarmWarning) else f"{category.__name__}: "
+    _say(f"psc: warning: {name}{_one_line(message)}")
+
+
 def _say(line: str) -> None:
     """One line on stderr, even when stderr is a closed pipe (then it is lost, as it must be)."""
     try:
@@ -64,7 +77,7 @@ def _say(line: str) -> None:
         pass
 
 
-def _one_line(e: BaseException) -> str:
+def _one_line(e: BaseException | str) -> str:
     text = " ".join(str(e).split()) or "(no message)"
     return text if len(text) <= LONGEST_LINE else text[:LONGEST_LINE] + " ..."
 
@@ -123,7 +136,10 @@ def handled(run: Callable[..., int], *args: Any) -> int:
     PSC_DEBUG=1 the traceback of those last three is printed too."""
     previous = _catch_sigterm()
     try:
-        return run(*args)
+        with warnings.catch_warnings():
+            warnings.simplefilter("default", ProtoswarmWarning)  # each once, where it arose
+            warnings.showwarning = _show_warning
+            return run(*args)
     except CompileErrors as e:
         _say(e.format())
         n = len(e.errors)

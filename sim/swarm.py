@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..compiler.opcodes import table
+from ..errors import ProtoswarmWarning
 from ..native import ALIGN, DEFAULT_BUDGET, Program, ffi, lib, ptr, status_name
 from ..native import aligned_zeros as _aligned
 from .recording import Recorder
@@ -201,6 +203,7 @@ class Swarm:
             world = world.replace(layout=positions)
         self.world = world
         self.seed = checked("seed", RUN["seed"], seed)
+        self._stuck_said = False
         try:
             self._build(world)
         except MemoryError as e:  # numpy's says how much one array wanted; this says for what
@@ -536,7 +539,18 @@ class Swarm:
             if until is not None and self._check(until):
                 break
         self._apply_due()
+        self._warn_if_stuck()
         return int(w.failed)
+
+    def _warn_if_stuck(self) -> None:
+        """Once a swarm: robots that asked to move (mov) in a world whose max_speed is 0, where
+        nothing moves them (the older Swarm(program, positions) form makes such a world)."""
+        if self._stuck_said or float(self.world.max_speed) > 0 or not np.any(self._a["velocity"]):
+            return
+        self._stuck_said = True
+        warnings.warn(ProtoswarmWarning(
+            "robots called mov, but the world's max_speed is 0, so none moves: give max_speed "
+            "(Swarm(program, positions, max_speed=0.5), psc sim --max-speed 0.5)"), stacklevel=3)
 
     def span(self, rounds: float | None = None, seconds: float | None = None) -> float:
         """The world time in seconds a run of `rounds` or `seconds` from now would end at; a

@@ -329,3 +329,35 @@ def test_turning_keeps_headings_wrapped_and_moves_along_the_goal():
     # a goal at right angles held while turning at 3 rad/s: a circle of radius 0.2 / 3 about where
     # the robot's left pointed at the start, so the robot stays within 2 radii of where it began
     assert float(np.hypot(*s.positions[0])) <= 2 * 0.2 / 3.0 + 1e-3
+
+
+def test_robots_told_to_move_where_they_cannot_are_warned_of_once():
+    import warnings
+
+    import pytest
+
+    prog = protoswarm.compile("(mov (tup 0.1 0))")
+    still = protoswarm.Swarm(prog, protoswarm.layouts.grid(4), comm_range=2.0)   # the older form: max_speed 0
+    with pytest.warns(protoswarm.ProtoswarmWarning, match="max_speed is 0, so none moves") as said:
+        still.run(3)
+        still.run(3)
+    assert len(said) == 1 and (still.positions == protoswarm.layouts.grid(4)).all()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        moving = protoswarm.Swarm(prog, protoswarm.layouts.grid(4), comm_range=2.0, max_speed=0.5)
+        moving.run(3)
+        assert (moving.positions[:, 0] > protoswarm.layouts.grid(4)[:, 0]).all()
+        protoswarm.Swarm(protoswarm.compile("(mov (tup 0 0))"), protoswarm.layouts.grid(4)).run(3)  # no move asked
+
+
+def test_psc_sim_says_once_that_robots_cannot_move(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "protoswarm.compiler.psc", "sim", "-e", "(mov (tup 0.1 0))",
+                        "--robots", "4", "--rounds", "5", "--max-speed", "0", "--quiet"],
+                       capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0
+    assert r.stderr.splitlines() == ["psc: warning: robots called mov, but the world's max_speed is 0, so none "
+                                     "moves: give max_speed (Swarm(program, positions, max_speed=0.5), psc sim "
+                                     "--max-speed 0.5)"]
