@@ -12,6 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import argcomplete
+
 from .. import __version__
 from ..errors import Parser, PscError, handled
 from ..firmware.build import TARGETS as FIRMWARE_TARGETS
@@ -204,7 +206,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    args = parser().parse_args(argv)
+    p = parser()
+    argcomplete.autocomplete(p)  # a shell asking for completions (README.md) is answered here, and exits
+    args = p.parse_args(argv)
     return args.run(args)
 
 

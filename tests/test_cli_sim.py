@@ -227,7 +227,7 @@ def test_progress_bar_only_on_a_tty_and_not_with_quiet(monkeypatch, capsys, dist
     monkeypatch.setattr(sys, "stderr", tty)
     assert sim(argv, distance) == 0
     drawn = tty.getvalue()
-    assert drawn.startswith("\r[") and "120/120 rounds 100%" in drawn and drawn.endswith("\n")
+    assert drawn.startswith("\r") and "100% |" in drawn and "| 120/120 rounds [" in drawn and drawn.endswith("\n")
     for extra in (["--quiet"], ["--json", "-"]):
         tty.seek(0)
         tty.truncate()
@@ -236,11 +236,18 @@ def test_progress_bar_only_on_a_tty_and_not_with_quiet(monkeypatch, capsys, dist
     capsys.readouterr()
 
 
-def test_progress_line_and_short_runs():
+def test_progress_says_done_of_total_and_time_left_and_skips_short_runs():
     tty = Tty()
-    bar = progress.Progress(200, stream=tty)
-    assert bar.enabled and bar.line(50, 2.0).startswith("[#######-") and "50/200 rounds  25%, 25/s" in bar.line(50, 2.0)
+    with progress.Progress(200, stream=tty) as bar:
+        assert bar.enabled
+        bar.update(50)
+        bar.write("round 50: a line", tty)  # the bar is cleared, the line printed, the bar drawn again
+        bar.update(200)
+    drawn = tty.getvalue()
+    assert "| 50/200 rounds [" in drawn and " left, " in drawn and "round 50: a line\n" in drawn
+    assert drawn.endswith("\n") and "| 200/200 rounds [" in drawn.splitlines()[-1]
     assert not progress.Progress(10, stream=tty).enabled  # too short to be worth a bar
+    assert progress.Progress(3, stream=tty, at_least=1).enabled  # an experiment's three runs
     assert not progress.Progress(200, stream=io.StringIO()).enabled
     assert progress.every(10) == 1 and progress.every(10_000) == 50
 
@@ -389,3 +396,17 @@ def test_the_first_snapshot_is_the_state_before_the_first_round(capsys):
     assert sim(["--robots", "2", "--sync", "--rounds", "2", "--every", "1", "--json", "-"], prog) == 0
     snaps = json.loads(capsys.readouterr().out)["snapshots"]
     assert [[r["value"] for r in s["results"]] for s in snaps] == [[0, 0], [6, 6], [7, 7]]
+
+
+def test_an_experiments_bar_counts_its_runs(monkeypatch):
+    from protoswarm.sim.experiments import runner
+
+    class Pool:  # runs in order, as an executor's map returns them
+        def map(self, fn, todo):
+            return ([{"run": r}] for r in todo)
+
+    tty = Tty()
+    with progress.Progress(4, stream=tty, label="fig2 runs", at_least=1) as bar:
+        rows = runner.run_all(["a", "b", "c", "d"], Pool(), bar)
+    assert [r["run"] for r in rows] == ["a", "b", "c", "d"]
+    assert "| 4/4 fig2 runs [" in tty.getvalue()

@@ -79,3 +79,19 @@ def test_wheel_contains_the_data_files(tmp_path):
     expected |= {f"protoswarm/sim/engine/{p.name}" for p in (ROOT / "sim" / "engine").glob("*.c")}
     assert expected <= names, expected - names
     assert any(n.startswith("protoswarm/_native") and n.endswith(".so") for n in names)
+
+
+def test_the_shell_completes_psc_options(tmp_path):
+    """What bash's completion hook (argcomplete's) asks psc, and what psc answers."""
+    psc = shutil.which("psc", path=os.path.dirname(sys.executable)) or shutil.which("psc")
+    answers = {}
+    for line in ("psc sim --comm", "psc exp", "psc experiment fig2 --qu"):
+        out = tmp_path / "completions"
+        env = {**os.environ, "_ARGCOMPLETE": "1", "COMP_LINE": line, "COMP_POINT": str(len(line)),
+               "_ARGCOMPLETE_STDOUT_FILENAME": str(out)}
+        r = subprocess.run([psc], env=env, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        answers[line] = out.read_text().split("\v")
+    assert [a.strip() for a in answers["psc sim --comm"]] == ["--comm-range"]
+    assert [a.strip() for a in answers["psc exp"]] == ["experiment"]
+    assert [a.strip() for a in answers["psc experiment fig2 --qu"]] == ["--quick", "--quiet"]

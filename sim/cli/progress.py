@@ -1,19 +1,24 @@
-"""A progress bar on stderr for long `psc sim` runs.
+"""Progress on stderr for long runs: `psc sim`'s rounds and `psc experiment`'s runs, drawn by tqdm.
 
-Drawn in place with a carriage return, and only when its stream is a terminal: piped or
-redirected stderr (logs, CI, tests) gets nothing, so a bar never ends up in a file. sim/cli/simulate.py
-updates it from the run callback every few rounds and closes it (one newline) at the end.
+Drawn only when its stream is a terminal: piped or redirected stderr (logs, CI, tests) gets
+nothing, so a bar never ends up in a file. The bar says how many of the total are done, the time
+spent and the time left, and the rate. sim/cli/simulate.py updates it from the run callback
+every few rounds, sim/experiments/runner.py as each run ends; both close it (one newline) at the
+end.
 """
 
 from __future__ import annotations
 
 import sys
-import time
 from typing import Any, TextIO
 
-WIDTH = 30          # characters of bar
+from tqdm import tqdm
+
 MIN_ROUNDS = 50     # shorter runs get no bar: they end before it would be read
 MIN_INTERVAL = 0.1  # seconds between redraws, whatever the update rate
+WIDTH = 30          # characters of bar
+
+tqdm.monitor_interval = 0  # no monitor thread: a bar must not outlive a run, nor meet a signal there
 
 
 def every(total: int) -> int:
@@ -22,47 +27,41 @@ def every(total: int) -> int:
 
 
 class Progress:
-    """`Progress(total)`, then `update(done)` as rounds complete and `close()` at the end.
+    """`Progress(total)`, then `update(done)` as work completes and `close()` at the end.
 
-    enabled=None decides by the stream (a TTY) and the run's length (MIN_ROUNDS); the bar shows
-    rounds done, the percentage, and the simulated rounds per second of wall time."""
+    enabled=None decides by the stream (a terminal) and, for rounds, the run's length
+    (MIN_ROUNDS; `at_least` gives another floor, 1 for an experiment's runs)."""
 
     def __init__(self, total: int, stream: TextIO | None = None, enabled: bool | None = None,
-                 label: str = "rounds") -> None:
+                 label: str = "rounds", at_least: int = MIN_ROUNDS) -> None:
         self.total = max(int(total), 0)
         self.stream = sys.stderr if stream is None else stream
         if enabled is None:
-            enabled = self.total >= MIN_ROUNDS and _isatty(self.stream)
+            enabled = self.total >= at_least and _isatty(self.stream)
         self.enabled = bool(enabled) and self.total > 0
-        self.label = label
-        self._start = time.monotonic()
-        self._last = -MIN_INTERVAL
-        self._drawn = False
+        self._bar: Any = None
+        if self.enabled:
+            self._bar = tqdm(total=self.total, file=self.stream, mininterval=MIN_INTERVAL, dynamic_ncols=False,
+                             bar_format=f"{{percentage:3.0f}}% |{{bar:{WIDTH}}}| {{n_fmt}}/{{total_fmt}} {label} "
+                                        "[{elapsed} so far, {remaining} left, {rate_fmt}]",
+                             unit=f" {label}")
 
     def update(self, done: int) -> None:
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if done < self.total and now - self._last < MIN_INTERVAL:
-            return
-        self._last = now
-        self.stream.write("\r" + self.line(done, now - self._start))
-        self.stream.flush()
-        self._drawn = True
+        """done: how many are done in all (not since the last update)."""
+        if self._bar is not None:
+            self._bar.update(min(max(int(done), 0), self.total) - self._bar.n)
 
-    def line(self, done: int, elapsed: float) -> str:
-        done = min(max(int(done), 0), self.total)
-        frac = done / self.total if self.total else 1.0
-        full = int(frac * WIDTH)
-        bar = "#" * full + "-" * (WIDTH - full)
-        rate = f", {done / elapsed:.0f}/s" if elapsed > 0 and done else ""
-        return f"[{bar}] {done}/{self.total} {self.label} {100 * frac:3.0f}%{rate}"
+    def write(self, line: str, file: TextIO) -> None:
+        """Print a line (to stdout, say) without tearing the bar: it is cleared and drawn again."""
+        if self._bar is not None:
+            tqdm.write(line, file=file)
+        else:
+            print(line, file=file)
 
     def close(self) -> None:
-        if self._drawn:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._drawn = False
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
 
     def __enter__(self) -> Progress:
         return self

@@ -697,9 +697,8 @@ def _simulate(args: argparse.Namespace, program_bytes: bytes, fields: dict[str, 
                 snap["metrics"] = _metrics_json(s, metrics)
             snapshots.append(snap)
         else:
-            bar.close()
             values = ", ".join(f"{k} {v:.6g}" for k, v in _metric_values(s, metrics).items())
-            print(f"round {s.round}: {_finite_line(s)}" + (f"; {values}" if values else ""), file=sys.stdout)
+            bar.write(f"round {s.round}: {_finite_line(s)}" + (f"; {values}" if values else ""), sys.stdout)
 
     check_metrics(metrics, swarm, args, sc)  # a probe the program lacks fails now, not after the run
     samplers: list[recording.Recorder | Series] = []  # closed (their last round written) when the run ends

@@ -29,6 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on a Dask cluster (dask.distributed scheduler address) instead of local processes")
     p.add_argument("--no-record", dest="record", action="store_false", help="write no rerun recording")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr (it is drawn only on a terminal)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -40,7 +41,8 @@ def run(args: argparse.Namespace) -> int:
         sweep = runner.parse_sweep(args.sweep)
         for name in names:
             res = runner.experiment(name, Path(args.out), seeds=args.seeds, quick=args.quick, workers=args.workers,
-                                    scheduler=args.scheduler, sweep=sweep, record=args.record)
+                                    scheduler=args.scheduler, sweep=sweep, record=args.record,
+                                    progress=False if args.quiet else None)
             claims = res.summary.get("claims", [])
             held = sum(bool(c["holds"]) for c in claims)
             print(f"{name}: {len(res.rows)} rows in {res.seconds:.1f} s -> {res.files[0].parent}/: "

@@ -38,6 +38,7 @@ from types import ModuleType
 from typing import Any
 
 from ...outputs import Output, check_dir
+from ..cli.progress import Progress
 from ..world import Bad, FieldError, World, cut, from_text, show, whole
 from . import setting
 
@@ -180,10 +181,13 @@ def executor(workers: int | None, scheduler: str | None) -> Iterator[Executor]:
         yield pool
 
 
-def run_all(todo: list[Run], pool: Executor) -> list[dict[str, Any]]:
+def run_all(todo: list[Run], pool: Executor, bar: Progress | None = None) -> list[dict[str, Any]]:
+    """Every run's rows, in the order of todo; bar (if given) counts the runs done."""
     rows: list[dict[str, Any]] = []
-    for part in pool.map(run_run, todo):
+    for done, part in enumerate(pool.map(run_run, todo), 1):
         rows.extend(part)
+        if bar is not None:
+            bar.update(done)
     return rows
 
 
@@ -249,16 +253,18 @@ class Result:
 
 def experiment(name: str, out: Path, seeds: int | None = None, quick: bool = False, workers: int | None = None,
                scheduler: str | None = None, sweep: dict[str, list[Any]] | None = None,
-               record: bool = True) -> Result:
+               record: bool = True, progress: bool | None = None) -> Result:
     """Run experiment `name` into out/NAME/: NAME.csv (one row per run, or per sample), NAME.json
     (the summary and the setting), NAME.png, and NAME.rrd (a representative run, unless record is
-    False). The output folder is made and checked before anything runs."""
+    False). The output folder is made and checked before anything runs. progress: a bar of the
+    runs done on stderr (None: when stderr is a terminal; psc experiment --quiet: False)."""
     mod = module(name)
     todo = runs(name, seeds, quick, sweep or {})
     where = check_dir(out / name)  # OutputError (a PscError) before anything runs
     start = time.monotonic()
-    with executor(workers, scheduler) as pool:
-        rows = run_all(todo, pool)
+    with executor(workers, scheduler) as pool, Progress(len(todo), enabled=progress, label=f"{name} runs",
+                                                        at_least=1) as bar:
+        rows = run_all(todo, pool, bar)
     summary = mod.summarise(rows)
     paths = {kind: where / f"{name}.{kind}" for kind in ("csv", "json", "png", "rrd")}
     write_csv(rows, paths["csv"])
