@@ -252,7 +252,66 @@ def test_collect_count_after_a_fifth_of_the_robots_fail(setting: str) -> None:
         assert errs[:, 0].mean() < 0.03 and errs[:, 1].mean() < 0.05
 
 
+# ---- broadcast along a gradient ---------------------------------------------------------------
+
+def along(t: Truth, d: np.ndarray, src: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What broadcast-along gives over the potential d the robots hold: a source its own v, any
+    other robot the v at the end of its chain of neighbours with the least d + range (its own v
+    where that is inf); and whether every step of the chain is clear of a near tie."""
+    n = len(d)
+    nxt, clear = np.full(n, -1), np.ones(n, bool)
+    for i in range(n):
+        js = t.nbrs[i]
+        if src[i] or not len(js) or not np.isfinite((d[js] + t.d[i, js]).min()):
+            continue
+        via = d[js] + t.d[i, js]
+        order = np.argsort(via, kind="stable")   # ties: the first in the table, the least id
+        nxt[i] = js[order[0]]
+        clear[i] = len(js) == 1 or via[order[1]] - via[order[0]] > 1e-4
+    out, ok = v.copy(), clear.copy()
+    for i in range(n):
+        j, k = i, 0
+        while nxt[j] >= 0:
+            j, k = int(nxt[j]), k + 1
+            ok[i] &= clear[j]
+            assert k <= n, f"a cycle through robot {i}"
+        out[i] = v[j]
+    return out, ok
+
+
+@pytest.mark.parametrize("potential", ["(distance-to src)", "(rep h (inf) (mux src 0 (+ 1 (min-hood (nbr h)))))"])
+def test_broadcast_along_gives_each_robot_the_value_its_gradient_leads_to(potential: str) -> None:
+    """Exact in lockstep, for the distance and for a hop count: several sources in some
+    components, none in others (whose robots keep their own value)."""
+    t = Truth(SPARSE)
+    n = len(SPARSE)
+    lit = np.flatnonzero(np.arange(n) % 9 == 4)
+    src = np.isin(np.arange(n), lit)
+    per_comp = np.bincount(t.comp[lit], minlength=n)
+    assert per_comp.max() >= 3 and np.sum((per_comp == 0) & (np.bincount(t.comp, minlength=n) > 1)) >= 3
+    prog = f"(let* ((src {SRC}) (d {potential})) (tup d (broadcast-along d src {V})))"
+    s = run(prog, lockstep(SPARSE), 3 * t.hops + 10, lit)
+    d, got = s.outputs[:, 0].astype(np.float64), s.outputs[:, 1].astype(np.float64)
+    v = values(n)
+    want, ok = along(t, d, src, v)
+    assert ok.sum() > 0.9 * n
+    np.testing.assert_array_equal(got[ok], want[ok])
+    # it can fail: most reached robots hold another robot's value, the unreached their own
+    reached = np.isfinite(d) & ~src
+    assert np.sum(want[ok & reached] != v[ok & reached]) > 50
+    assert np.sum(~np.isfinite(d)) > 10 and np.all(got[~np.isfinite(d)] == v[~np.isfinite(d)])
+    if potential == "(distance-to src)":   # the nearest source's value, where it is nearest clearly
+        dist = np.array([dijkstra(t.nbrs, t.d, np.arange(n) == k) for k in lit])
+        first, second = np.sort(dist, axis=0)[:2]
+        with np.errstate(invalid="ignore"):   # inf - inf where no source reaches
+            sure = np.isfinite(first) & (second - first > 1e-3)
+        np.testing.assert_array_equal(got[sure], v[lit[np.argmin(dist, axis=0)]][sure])
+
+
 # ---- averaging ----------------------------------------------------------------------------------
+
+AVERAGES = {"average": f"(average {SRC} {V})", "swarm-average": f"(swarm-average {V})"}
+
 
 def test_average_is_each_components_mean_in_lockstep() -> None:
     t = Truth(SPARSE)
@@ -262,17 +321,53 @@ def test_average_is_each_components_mean_in_lockstep() -> None:
     np.testing.assert_allclose(s.outputs[:, 1], want, rtol=1e-5)
 
 
-def test_average_in_the_swarmbot_setting() -> None:
+# measured with these layouts and seeds (docs/language.md, section 15): mean |error| 0.074 and
+# 0.104, 95th percentile 0.25 and 0.42 (values 0..100)
+@pytest.mark.parametrize("block", AVERAGES)
+def test_average_in_the_swarmbot_setting(block: str) -> None:
     t = Truth(DENSE)
-    s = run(f"(average {SRC} {V})", swarmbot(DENSE), 100, t.sources)
+    s = run(AVERAGES[block], swarmbot(DENSE), 100, t.sources)
     errs = []
     for _ in range(100):
         s.run(1)
         errs.append(np.abs(s.outputs[:, 0] - t.mean[0]))
     errs = np.array(errs)
-    print(f"\naverage, SwarmBot setting: mean |error| {errs.mean():.3f} (values 0..100, mean {t.mean[0]:.2f}),"
+    print(f"\n{block}, SwarmBot setting: mean |error| {errs.mean():.3f} (values 0..100, mean {t.mean[0]:.2f}),"
           f" p95 {np.quantile(errs, 0.95):.3f}")
     assert errs.mean() < 0.005 * t.mean[0] and np.quantile(errs, 0.95) < 0.02 * t.mean[0]
+
+
+# a fifth of the robots, those with the greatest values (not robot 0): the mean falls by a fifth
+HIGH = np.sort(np.argsort(-values(200)[1:], kind="stable")[:40] + 1)
+
+
+@pytest.mark.parametrize("setting", ["lockstep", "swarmbot"])
+@pytest.mark.parametrize("block", AVERAGES)
+def test_average_is_the_survivors_mean_after_a_fifth_of_the_robots_fail(block: str, setting: str) -> None:
+    """average keeps its source; swarm-average loses its leader, robot 0, too, and elects anew."""
+    before = Truth(DENSE)
+    world = lockstep(DENSE) if setting == "lockstep" else swarmbot(DENSE)
+    s = run(AVERAGES[block], world, 6 * before.hops + 20, [0])
+    if setting == "lockstep":
+        np.testing.assert_allclose(s.outputs[:, 0], before.mean[0], rtol=1e-5)
+    s.fail(HIGH if block == "average" else np.append(HIGH[1:], 0))
+    after = Truth(DENSE, np.asarray(s.alive, bool))
+    assert len(after.sources) == 1 and after.count[0] == 160   # the survivors stay connected
+    assert before.mean[0] - after.mean[0] > 9                  # the old mean cannot pass for the new
+    s.run(150)
+    errs = []
+    for _ in range(100):
+        s.run(1)
+        errs.append(np.abs(s.outputs[after.alive, 0] - after.mean[0]))
+    errs = np.array(errs)
+    print(f"\n{block}, {setting}, after a fifth fail: mean |error| {errs.mean():.4f} (mean {after.mean[0]:.2f}),"
+          f" p95 {np.quantile(errs, 0.95):.4f}")
+    if setting == "lockstep":
+        assert np.all(errs <= 1e-5 * after.mean[0])
+    elif block == "average":
+        assert errs.mean() < 0.005 * after.mean[0] and np.quantile(errs, 0.95) < 0.02 * after.mean[0]
+    else:  # the tree is rooted at robot 1 now, farther into the thinner swarm (seeds 1-5: p95 up to 3.1%)
+        assert errs.mean() < 0.01 * after.mean[0] and np.quantile(errs, 0.95) < 0.04 * after.mean[0]
 
 
 # ---- sparse choice ------------------------------------------------------------------------------

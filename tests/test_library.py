@@ -358,7 +358,8 @@ LIBRARY_CALLS = [
     "(sum-hood (from-child (tree-parent (id)) (id) 0 (id) 0))", "(tree-sum (id) 1)", "(tree-min (id) (id))",
     "(tree-max (id) (id))", "(multi-sum (id) 1)", "(collect-sum (= (id) 0) (id))", "(collect-count (= (id) 0))",
     "(collect-min (= (id) 0) (id))", "(collect-max (= (id) 0) (id))", "(collect-multi-sum (= (id) 0) (id))",
-    "(collect-multi-count (= (id) 0))", "(average (= (id) 0) (id))", "(swarm-average (id))",
+    "(collect-multi-count (= (id) 0))", "(broadcast-along (id) (= (id) 0) (id))",
+    "(average-along (distance-to (= (id) 0)) (= (id) 0) (id))", "(average (= (id) 0) (id))", "(swarm-average (id))",
     "(swarm-average (id) 2)", "(sparse-choice 1)", "(decay 1 0 (fun (v) (* v 0.5)))", "(timer 1)",
     "(gossip-min (id))", "(gossip-min (id) 2)", "(gossip-max (id))", "(gossip-max (id) 2)",
 ]
