@@ -389,6 +389,8 @@ BLOCKS = {  # each within the SwarmBot radio's 22 exports (104-byte packets)
     "collect": "(tup (collect-count (= (id) 0)) (timer 1))",
     "choice": "(tup (gossip-min (id)) (gossip-max (id)) (sparse-choice 1.5))",
     "multi": "(tup (collect-multi-count (= (id) 0)))",
+    "average": "(average (= (id) 0) (id))",
+    "swarm-average": "(swarm-average (id))",
 }
 
 
@@ -411,6 +413,8 @@ def test_building_blocks_on_swarmbots_equal_native(name):
     assert not np.any(emu.status) and emu.errors() == {}
     if name in ("collect", "multi"):
         assert nat.outputs[0, 0] > 20     # the source counts most of the 30
+    elif name in ("average", "swarm-average"):
+        assert np.all(np.abs(nat.outputs[:, 0] - 14.5) < 0.5)   # the mean id (measured: exact at 4 s)
     else:
         assert np.all(nat.outputs[:, 0] == 0) and np.all(nat.outputs[:, 1] == 29)
     assert emu.instructions()["most"].max() * 1.6 / 40e6 < 0.1 / 10
