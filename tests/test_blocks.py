@@ -1,5 +1,5 @@
-"""The building blocks of compiler/library.proto (collection, sparse choice, time decay, gossip,
-averaging) against ground truth computed in numpy from the positions: the unit-disk graph's
+"""The building blocks of compiler/library.proto (collection, broadcast, sparse choice, time decay,
+gossip, averaging) against ground truth computed in numpy from the positions: the unit-disk graph's
 connected components, Dijkstra distances, and each component's true count, sum, min, max and mean.
 
 Two settings: lockstep rounds over a perfect radio (World(sync=True)), where every answer is
