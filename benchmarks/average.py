@@ -87,11 +87,11 @@ def measure(program: str, sourced: bool, pos: np.ndarray, seed: int) -> tuple[in
     return settled(marks[0]), settled(marks[1])
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--robots", type=int, default=1000)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     print(f"{args.robots} robots, {DENSITY:g} per m², range {RANGE:g} m, lockstep; a fifth fail after {FAIL_AT}"
           f" rounds; rounds to converge / to converge again (None: not within the rounds), seeds 1..{args.seeds}")
     for label, (program, sourced) in PROGRAMS.items():
@@ -103,7 +103,8 @@ def main() -> None:
         again = " ".join(str(h) for _, h in rows)
         print(f"{label:18} {size:5} B ({len(bc.code)} code), {bc.nexport:2} exports ({15 + 4 * bc.nexport} B packet)"
               f"  first {first:12} after the failures {again:14} ({time.time() - t0:.0f} s)", flush=True)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

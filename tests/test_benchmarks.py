@@ -77,3 +77,15 @@ def test_bench_big_runs(capsys):
         assert build > 0 and all(t > 0 for t in rounds) and 300 < per_robot < 2000
     psc = [ln for ln in lines if ln.startswith("psc sim ")]
     assert len(psc) == 2 and all("(memory: " in ln and " bytes a robot" in ln for ln in psc)
+
+
+def test_average_benchmark_runs(capsys):
+    """benchmarks/average.py: a row per program, the library's on fewer exports than the old
+    definitions, and every one reaching the exact mean in lockstep, before and after the failures."""
+    bench = load("average")
+    assert bench.main(["--robots", "100", "--seeds", "1"]) == 0
+    rows = {ln[:18].strip(): ln[18:] for ln in capsys.readouterr().out.splitlines()[1:]}
+    assert set(rows) == set(bench.PROGRAMS)
+    exports = {k: int(v.split(" exports")[0].split()[-1]) for k, v in rows.items()}
+    assert exports["average"] < exports["old average"] and exports["swarm-average"] < exports["old swarm-average"]
+    assert all("None" not in v for v in rows.values()), rows
