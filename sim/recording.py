@@ -222,8 +222,66 @@ def metric(spec: dict[str, Any]) -> Callable[[Any], float]:
                 d = np.minimum(d, np.hypot(*(p - p[i]).T))
             return float(np.abs(v[ok] - d[ok]).mean())
         return error
-    raise RecordingError(f"a metric is {{'count': PROBE, 'equals': V}}, {{'mean': PROBE}} or "
-                         f"{{'error': PROBE, 'distance_to': [ids]}}, got {spec!r}")
+    if "position" in keys:
+        return position_metric(spec)
+    raise RecordingError(f"a metric is {{'count': PROBE, 'equals': V}}, {{'mean': PROBE}}, "
+                         f"{{'error': PROBE, 'distance_to': [ids]}} or {{'position': KIND, ...}} "
+                         f"({', '.join(POSITION_KINDS)}), got {spec!r}")
+
+
+# The position metrics: KIND -> the keys it takes besides "position" (docs/scenarios.md, Metrics).
+POSITION_KINDS: dict[str, frozenset[str]] = {
+    "spread": frozenset(), "nearest-mean": frozenset(), "nearest-min": frozenset(),
+    "groups": frozenset({"range"}), "polarisation": frozenset(), "distance": frozenset({"between"}),
+    "light": frozenset({"above"}), "inside": frozenset({"shape"}),
+}
+
+
+def position_metric(spec: dict[str, Any]) -> Callable[[Any], float]:
+    """{"position": KIND, ...}: a number about where the live robots are (sim/positions.py):
+    spread (radius of gyration, m), nearest-mean and nearest-min (nearest-neighbour distance, m),
+    groups (connected groups at the comm range, or "range": R), polarisation (length of the mean
+    unit heading), distance ("between": [a, b], m), light (mean distance to the nearest region
+    lit above "above", default 0.5, m) and inside (the fraction inside "shape": [x, y, r] or
+    [x0, y0, x1, y1]). The values are checked by sim/scenario.py's metric_of first."""
+    from . import positions as ps
+
+    kind = spec["position"]
+    if kind not in POSITION_KINDS:
+        raise RecordingError(f"'position' must be one of {', '.join(POSITION_KINDS)}, got {kind!r}")
+    extra = set(spec) - {"position"} - POSITION_KINDS[kind]
+    if extra:
+        raise RecordingError(f"a {kind!r} metric takes no {', '.join(sorted(map(repr, extra)))}")
+    if kind == "spread":
+        return lambda s: ps.spread(s.positions, live(s))
+    if kind in ("nearest-mean", "nearest-min"):
+        pick = np.mean if kind == "nearest-mean" else np.min
+
+        def near(s: Any) -> float:
+            d = ps.nearest(s.positions, live(s))
+            return float(pick(d)) if len(d) else math.nan
+        return near
+    if kind == "groups":
+        reach = spec.get("range")
+        return lambda s: float(ps.groups(s.positions, s.world.comm_range if reach is None else reach, live(s)))
+    if kind == "polarisation":
+        return lambda s: ps.polarisation(s.heading, live(s))
+    if kind == "distance":
+        a, b = spec["between"]
+        return lambda s: ps.distance(s.positions, a, b)
+    if kind == "light":
+        above = float(spec.get("above", ps.LIT))
+
+        def light(s: Any) -> float:
+            d = ps.to_lit(s.positions, ps.lit_disks(s.world.lights, above), live(s))
+            return float(d.mean()) if len(d) else math.nan
+        return light
+    shape = tuple(spec["shape"])
+
+    def share(s: Any) -> float:
+        inn = ps.inside(s.positions, shape, live(s))
+        return float(inn.mean()) if len(inn) else math.nan
+    return share
 
 
 def metric_values(metrics: dict[str, Callable[[Any], float]], swarm: Any) -> dict[str, float]:

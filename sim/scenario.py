@@ -24,7 +24,22 @@ import numpy as np
 
 from ..errors import PscError
 from . import layouts
-from .world import RUN, Bad, FieldError, Number, World, checked, integer, is_number, listof, real, robots, show
+from .world import (
+    RULES,
+    RUN,
+    Bad,
+    FieldError,
+    Number,
+    World,
+    checked,
+    integer,
+    is_number,
+    listof,
+    obstacle,
+    real,
+    robots,
+    show,
+)
 
 
 class ScenarioError(PscError, ValueError):
@@ -236,6 +251,9 @@ def metric_of(name: Any, spec: Any) -> Metric:
         raise FieldError("metric", f"{name!r} must be an object, got {show(spec)}")
     column = next((spec[k] for k in ("count", "mean", "error") if k in spec), None)
     try:
+        if "position" in spec:
+            spec, sources = _position_spec(spec)
+            return Metric(build(spec), "", sources)
         if column is not None and not (isinstance(column, str) and column):
             raise Bad(f"must name \"output\" or a probe, got {show(column)}")
         if "equals" in spec:
@@ -251,12 +269,43 @@ def metric_of(name: Any, spec: Any) -> Metric:
         raise FieldError("metric", f"{name!r}: {e}") from None
 
 
+def _position_spec(spec: dict[str, Any]) -> tuple[dict[str, Any], tuple[int, ...]]:
+    """A position metric's values checked, each by the rule of its kind (the range as the World's
+    comm_range, the shape as an obstacle), and the robots it names."""
+    from .recording import POSITION_KINDS
+
+    kind = spec["position"]
+    if not isinstance(kind, str) or kind not in POSITION_KINDS:
+        raise Bad(f"has 'position' {show(kind)}: it must be one of {', '.join(POSITION_KINDS)}")
+    extra = sorted(set(spec) - {"position"} - POSITION_KINDS[kind])
+    if extra:
+        takes = ", ".join(repr(k) for k in sorted(POSITION_KINDS[kind])) or "no other key"
+        raise Bad(f"is a {kind!r} metric, which takes {takes}, not {', '.join(map(repr, extra))}")
+    out = dict(spec)
+    if "range" in spec:
+        out["range"] = checked("range", RULES["comm_range"], spec["range"])
+    if "above" in spec:
+        out["above"] = checked("above", EQUALS, spec["above"])
+    if kind == "inside":
+        if "shape" not in spec:
+            raise Bad("is an 'inside' metric: give its 'shape', [x, y, r] or [x0, y0, x1, y1]")
+        out["shape"] = checked("shape", obstacle, spec["shape"])
+    sources: tuple[int, ...] = ()
+    if kind == "distance":
+        ids = robots(spec["between"]) if "between" in spec else None
+        if not (isinstance(ids, tuple) and len(ids) == 2):
+            got = f", got {show(spec['between'])}" if "between" in spec else ""
+            raise Bad(f"is a 'distance' metric: give 'between', two robot ids{got}")
+        out["between"] = sources = ids
+    return out, sources
+
+
 def check_metric(name: str, metric: Any, swarm: Any) -> None:
     """A FieldError(NAME, problem) for a metric that cannot read this swarm: a probe the program
     has not (or the emulated backend, which reports none), a distance_to robot beyond the count."""
     if not isinstance(metric, Metric):
         return
-    if metric.column != "output" and metric.column not in swarm.probe_names:
+    if metric.column not in ("output", "") and metric.column not in swarm.probe_names:
         if metric.column in swarm.program.probe_names():
             raise FieldError(name, f"probe {metric.column!r}: the emulated backend reports no probes")
         raise FieldError(name, f"no probe named {metric.column!r} (the program's probes: "

@@ -38,7 +38,7 @@ from ...errors import PscError, UsageError
 from ...firmware.build import TARGETS as FIRMWARE_TARGETS
 from ...native import status_word
 from ...outputs import Output
-from .. import layouts, recording
+from .. import layouts, positions, recording
 from .. import scenario as scn
 from ..swarm import Swarm
 from ..world import ACTIONS, FieldError, World, cut, from_text, integer, real, show
@@ -494,6 +494,22 @@ def _finite_line(swarm: Any) -> str:
     return f"finite outputs: {stats}" if stats else "no finite outputs"
 
 
+def motion_line(start: np.ndarray, swarm: Any) -> str | None:
+    """Where the robots went, if any moved: the live robots' spread (radius of gyration) and
+    connected groups at the comm range, at the start and now, and how far they moved (None when
+    no robot moved)."""
+    now = np.asarray(swarm.positions, np.float64)
+    ok = recording.live(swarm)
+    step = np.hypot(*(now - start).T)[ok]
+    if not step.size or not step.max() > 0:
+        return None
+    r = swarm.world.comm_range
+    before = (positions.spread(start, ok), positions.groups(start, r, ok))
+    after = (positions.spread(now, ok), positions.groups(now, r, ok))
+    return (f"robots moved: spread {before[0]:.3g} m -> {after[0]:.3g} m, groups at the comm range "
+            f"{before[1]} -> {after[1]}; each moved {step.mean():.3g} m on average, {step.max():.3g} m at most")
+
+
 def _metric_values(swarm: Any, metrics: Metrics) -> dict[str, float]:
     return recording.metric_values(metrics, swarm)  # RecordingError (a PscError) names the metric
 
@@ -503,11 +519,14 @@ def _metrics_json(swarm: Any, metrics: Metrics) -> dict[str, float]:
     return _metric_values(swarm, metrics)
 
 
-def _summary(swarm: Any, mode: str, metrics: Metrics, out: Any) -> None:
+def _summary(swarm: Any, mode: str, metrics: Metrics, out: Any, start: np.ndarray) -> None:
     o = swarm.outputs
     print(f"{swarm.n} robots, {swarm.round} rounds ({mode}), {swarm.time:.4g} s simulated, output width "
           f"{o.shape[1]}", file=out)
     print(f"memory: {swarm.nbytes / swarm.n:.0f} bytes a robot, {swarm.nbytes / 1e6:.4g} MB", file=out)
+    moved = motion_line(start, swarm)
+    if moved:
+        print(moved, file=out)
     alive = swarm.alive
     if not np.all(alive):
         print(f"failed robots: {swarm.n - int(np.count_nonzero(alive))}", file=out)
@@ -712,6 +731,7 @@ def _simulate(args: argparse.Namespace, program_bytes: bytes, fields: dict[str, 
             sampler.record(swarm)  # the state before the first round
         if every is not None:
             on_snapshot(swarm)     # and so do the snapshots: round 0 first
+        start = np.array(swarm.positions, np.float64)  # the summary says where the robots went
         with bar:
             _run(swarm, fields, period, bar, every, on_snapshot, samplers)
     except (KeyboardInterrupt, BrokenPipeError):  # stopped by the user: the rounds so far, whole
@@ -726,7 +746,7 @@ def _simulate(args: argparse.Namespace, program_bytes: bytes, fields: dict[str, 
         sampler.close(swarm)
     report = instruction_report(swarm) if emulated and not args.quiet else None
     if args.json is None:
-        _summary(swarm, mode, metrics, sys.stdout)
+        _summary(swarm, mode, metrics, sys.stdout, start)
         if report:
             print(report, file=sys.stdout)
         wrote(outs, args)
