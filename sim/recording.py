@@ -304,7 +304,8 @@ def live(swarm: Any) -> np.ndarray:
 
 
 class Recorder:
-    """Log `swarm` to a rerun recording: a file at `path`, a viewer it spawns (`spawn=True`), or both.
+    """Log `swarm` to a rerun recording: a file at `path`, a viewer it spawns (`spawn=True`), or both;
+    or, in a Jupyter notebook, rerun's notebook viewer (`notebook=True`: show `recorder.viewer`).
 
     every: record a round only when at least `every` rounds have passed since the last recorded one.
     links: also log the pairs of robots within comm_range (costs O(links) per recorded round).
@@ -316,10 +317,13 @@ class Recorder:
 
     def __init__(self, swarm: Any, path: str | Path | Output | None = None, spawn: bool = False, every: int = 1,
                  links: bool = False, labels: bool = False, metrics: dict[str, Callable[[Any], float]] | None = None,
-                 probes: bool = True, world: Any = None, recording_id: str | None = None) -> None:
+                 probes: bool = True, world: Any = None, recording_id: str | None = None,
+                 notebook: bool = False, height: int = 480) -> None:
         rr = _rr()
-        if path is None and not spawn:
-            raise RecordingError("a Recorder needs a path to write, spawn=True, or both")
+        if notebook and (path is not None or spawn):
+            raise RecordingError("a notebook Recorder sends to its notebook viewer only: give no path and no spawn")
+        if path is None and not spawn and not notebook:
+            raise RecordingError("a Recorder needs a path to write, spawn=True, both, or notebook=True")
         if int(every) < 1:
             raise RecordingError(f"every must be at least 1, got {every}")
         self.every, self.links, self.labels, self.probes = int(every), bool(links), bool(labels), bool(probes)
@@ -336,12 +340,19 @@ class Recorder:
         # the file: written under a temporary name beside it, renamed over it by close()
         self.out = path if isinstance(path, Output) or path is None else _output(Path(path))
         self.path = None if self.out is None else self.out.path
+        self.viewer: Any = None  # notebook=True: rerun's notebook widget, which the recording streams to
         try:
             self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-            sinks = [rr.GrpcSink(_spawn_viewer())] if spawn else []
-            if self.out is not None:
-                sinks.append(rr.FileSink(str(self.out.temp)))
-            self._connect(sinks)
+            if notebook:
+                from rerun.notebook import Viewer  # rerun-notebook, the notebook extra (docs/notebooks/)
+
+                self.viewer = Viewer(height=int(height))
+                self.viewer.add_recording(self.rec, blueprint=self.blueprint())
+            else:
+                sinks = [rr.GrpcSink(_spawn_viewer())] if spawn else []
+                if self.out is not None:
+                    sinks.append(rr.FileSink(str(self.out.temp)))
+                self._connect(sinks)
             self._log_static(swarm)
         except BaseException as e:
             self.discard()
