@@ -279,10 +279,24 @@ def test_average_in_the_swarmbot_setting() -> None:
 
 SPARSE_R = 2.0
 WIDE = scattered(300, 1, arena=(0, 0, 9, 9))
+# float32 sums of ranges against float64 Dijkstra: the only slack the lockstep checks allow
+F32 = 1e-4
+# measured on these layouts (docs/language.md, section 15): the first election settles within 34
+# lockstep rounds, the survivors of every leader's failure within 48
+SETTLE, REELECT = 40, 60
+# ScaFi's S, the library's sparse-choice before: leaders only r/2 apart (1.52 m of 2 on WIDE)
+SCAFI_S = """(def scafi-s (r)
+  (= (id) (rep lead (id)
+            (let ((d (distance-to (= lead (id)))) (h (* 0.5 r)))
+              (mux (> d r) (id)
+                (mux (>= d h) (inf)
+                  (min (mux (= lead (id)) (id) (inf))
+                       (min-hood (mux (< (+ (nbr d) (nbr-range)) h) (nbr lead) (inf))))))))))"""
 
 
-def sparse_ok(t: Truth, leaders: np.ndarray, slack: float = 0.0) -> tuple[float, float]:
-    """The farthest robot from a leader and the closest two leaders, along the graph."""
+def sparse_ok(t: Truth, leaders: np.ndarray) -> tuple[float, float]:
+    """The farthest robot from a leader and the closest two leaders, along the graph (alive robots
+    only): inf when some component has no leader, inf when no two leaders share a component."""
     lead = leaders & t.alive
     far = dijkstra(t.nbrs, t.d, lead)[t.alive].max()
     idx = np.flatnonzero(lead)
@@ -291,29 +305,79 @@ def sparse_ok(t: Truth, leaders: np.ndarray, slack: float = 0.0) -> tuple[float,
     return float(far), float(close)
 
 
-@pytest.mark.parametrize("setting", ["lockstep", "swarmbot"])
-def test_sparse_choice_covers_and_spreads_and_reelects(setting: str) -> None:
-    t = Truth(WIDE)
-    world = lockstep(WIDE) if setting == "lockstep" else swarmbot(WIDE)
-    s = run(f"(sparse-choice {SPARSE_R})", world, 60)
-    # every robot within r of a leader, no two leaders nearer than r/2 (docs/language.md)
-    lead = s.outputs[:, 0] != 0
+def leaders(s: protoswarm.Swarm) -> np.ndarray:
+    return (s.outputs[:, 0] != 0) & np.asarray(s.alive, bool)
+
+
+def settled(s: protoswarm.Swarm, t: Truth, rounds: int) -> np.ndarray:
+    """Run `rounds`, check the leaders meet the contract exactly (up to float32) and stay put
+    20 more rounds; the leaders."""
+    s.run(rounds)
+    lead = leaders(s)
     far, close = sparse_ok(t, lead)
-    print(f"\n{setting}: {lead.sum()} leaders, farthest robot {far:.2f} m, closest leaders {close:.2f} m")
-    assert far <= SPARSE_R + 1e-4 and close >= SPARSE_R / 2
+    print(f"  {lead.sum()} leaders, farthest robot {far:.3f} m, closest leaders {close:.3f} m")
+    assert far <= SPARSE_R + F32 and close >= SPARSE_R - F32
     s.run(20)
-    np.testing.assert_array_equal(s.outputs[:, 0] != 0, lead)   # it settled
-    # the checks can fail: everyone a leader, or one
-    assert sparse_ok(t, np.ones(len(lead), bool))[1] < SPARSE_R / 2
+    np.testing.assert_array_equal(leaders(s), lead)
+    return lead
+
+
+@pytest.mark.parametrize("layout", ["wide", "components"])
+def test_sparse_choice_leaders_r_apart_cover_and_reelect_in_lockstep(layout: str) -> None:
+    pos = WIDE if layout == "wide" else SPARSE
+    t = Truth(pos)
+    s = run(f"(sparse-choice {SPARSE_R})", lockstep(pos), 0)
+    lead = settled(s, t, SETTLE)
+    # the checks can fail: every robot a leader, none, one
+    assert sparse_ok(t, np.ones(len(lead), bool))[1] < SPARSE_R
+    assert sparse_ok(t, np.zeros(len(lead), bool))[0] == np.inf
     assert sparse_ok(t, np.arange(len(lead)) == 0)[0] > SPARSE_R
-    # every leader fails: the survivors elect anew
+    # every leader fails: the survivors elect anew, with the same guarantees
+    s.fail(np.flatnonzero(lead))
+    after = Truth(pos, np.asarray(s.alive, bool))
+    settled(s, after, REELECT)
+
+
+def test_scafis_s_block_leaves_leaders_nearer_than_r() -> None:
+    """What the check above adds: ScaFi's S (r/2 apart) fails it on the same swarm."""
+    t = Truth(WIDE)
+    s = run(SCAFI_S + f"\n(scafi-s {SPARSE_R})", lockstep(WIDE), SETTLE + 20)
+    far, close = sparse_ok(t, leaders(s))
+    print(f"\nScaFi's S: farthest robot {far:.3f} m, closest leaders {close:.3f} m")
+    assert far <= SPARSE_R + F32 and SPARSE_R / 2 <= close < SPARSE_R
+
+
+# measured (docs/language.md, section 15), rounds 60-260 and 100-160 after every leader fails, on
+# three layouts: farthest robot at most 2.065 m, closest leaders at least 2.005 m, 5 changes of
+# leader in 200 rounds at most
+def test_sparse_choice_in_the_swarmbot_setting() -> None:
+    t = Truth(WIDE)
+    s = run(f"(sparse-choice {SPARSE_R})", swarmbot(WIDE), 60)
+    fars, closes, changes, prev = [], [], 0, leaders(s)
+    for k in range(200):
+        s.run(1)
+        lead = leaders(s)
+        changes += int((lead != prev).sum())
+        prev = lead
+        if k % 4 == 0:
+            far, close = sparse_ok(t, lead)
+            fars.append(far)
+            closes.append(close)
+    print(f"\nSwarmBot setting: {lead.sum()} leaders, farthest robot at most {max(fars):.3f} m, closest "
+          f"leaders at least {min(closes):.3f} m, {changes} changes in 200 rounds")
+    assert max(fars) <= 1.05 * SPARSE_R and min(closes) >= 0.95 * SPARSE_R and changes <= 10
     s.fail(np.flatnonzero(lead))
     after = Truth(WIDE, np.asarray(s.alive, bool))
-    s.run(60)
-    lead2 = (s.outputs[:, 0] != 0) & after.alive
-    far, close = sparse_ok(after, lead2)
-    print(f"  after every leader failed: {lead2.sum()} leaders, farthest {far:.2f} m, closest {close:.2f} m")
-    assert far <= SPARSE_R + 1e-4 and close >= SPARSE_R / 2
+    s.run(100)
+    fars, closes = [], []
+    for _ in range(15):
+        s.run(4)
+        far, close = sparse_ok(after, leaders(s))
+        fars.append(far)
+        closes.append(close)
+    print(f"  after every leader failed: farthest robot at most {max(fars):.3f} m, closest leaders at "
+          f"least {min(closes):.3f} m")
+    assert max(fars) <= 1.05 * SPARSE_R and min(closes) >= 0.95 * SPARSE_R
 
 
 # ---- gossip -------------------------------------------------------------------------------------
