@@ -347,9 +347,10 @@ def test_scafis_s_block_leaves_leaders_nearer_than_r() -> None:
     assert far <= SPARSE_R + F32 and SPARSE_R / 2 <= close < SPARSE_R
 
 
-# measured (docs/language.md, section 15), rounds 60-260 and 100-160 after every leader fails, on
-# three layouts: farthest robot at most 2.065 m, closest leaders at least 2.005 m, 5 changes of
-# leader in 200 rounds at most
+# measured (docs/language.md, section 15) on three layouts and three radio seeds, every 4th round
+# of rounds 60-260 and 100-160 after every leader fails: the farthest robot at most 2.066 m from a
+# leader, the closest leaders at least 1.996 m apart, at most 26 changes of leader in 200 rounds
+# (this layout and seed: 1.982 m, 2.066 m, none)
 def test_sparse_choice_in_the_swarmbot_setting() -> None:
     t = Truth(WIDE)
     s = run(f"(sparse-choice {SPARSE_R})", swarmbot(WIDE), 60)
@@ -365,7 +366,7 @@ def test_sparse_choice_in_the_swarmbot_setting() -> None:
             closes.append(close)
     print(f"\nSwarmBot setting: {lead.sum()} leaders, farthest robot at most {max(fars):.3f} m, closest "
           f"leaders at least {min(closes):.3f} m, {changes} changes in 200 rounds")
-    assert max(fars) <= 1.05 * SPARSE_R and min(closes) >= 0.95 * SPARSE_R and changes <= 10
+    assert max(fars) <= 1.05 * SPARSE_R and min(closes) >= 0.95 * SPARSE_R and changes <= 30
     s.fail(np.flatnonzero(lead))
     after = Truth(WIDE, np.asarray(s.alive, bool))
     s.run(100)
