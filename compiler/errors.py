@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 LIBRARY = "<library>"  # the file name of library.proto's code
 
@@ -26,10 +27,20 @@ class CompileError(Exception):
     span: Span | None
     message: str
     notes: list[tuple[Span | None, str]] = field(default_factory=list)
+    severity: ClassVar[str] = "error"
 
     def __str__(self) -> str:
         where = f"{self.span}: " if self.span else ""
-        return f"{where}error: {self.message}"
+        return f"{where}{self.severity}: {self.message}"
+
+
+class CompileWarning(CompileError):
+    """What compiles but is likely not what was meant (a def that replaces a library function):
+    `psc` prints it in the errors' form and goes on, exit status 0; the language server shows it
+    as a warning. Collected by Diagnostics.warn, carried by Compiled.warnings and
+    CompileErrors.warnings."""
+
+    severity = "warning"
 
 
 class OverLimit(CompileError):
@@ -39,23 +50,34 @@ class OverLimit(CompileError):
 class CompileErrors(Exception):
     """All the errors of one compilation, in source order."""
 
-    def __init__(self, errors: list[CompileError], sources: dict[str, str]):
+    def __init__(self, errors: list[CompileError], sources: dict[str, str],
+                 warnings: list[CompileWarning] | None = None):
         super().__init__(f"{len(errors)} error(s)")
-        self.errors = sorted(errors, key=lambda e: (e.span.file, e.span.line, e.span.col) if e.span else ("", 0, 0))
+        self.errors = in_order(errors)
+        self.warnings = in_order(warnings or [])  # those found before the errors stopped the compilation
         self.sources = sources
 
     def format(self) -> str:
-        lines: dict[str, list[str]] = {}
-        shown = [render(e, self.sources, lines) for e in self.errors[:MAX_SHOWN]]
-        if len(self.errors) > MAX_SHOWN:
-            shown.append(f"({len(self.errors) - MAX_SHOWN} more errors not shown)")
-        return "\n".join(shown)
+        return render_all(self.errors, self.sources)
 
     def __str__(self) -> str:
         return self.format()
 
 
 MAX_SHOWN = 100  # errors listed in full; the rest are counted
+
+
+def in_order(errors: list) -> list:
+    return sorted(errors, key=lambda e: (e.span.file, e.span.line, e.span.col) if e.span else ("", 0, 0))
+
+
+def render_all(errors: list[CompileError], sources: dict[str, str]) -> str:
+    """Errors (or warnings) in source order, each with its excerpt, at most MAX_SHOWN of them."""
+    lines: dict[str, list[str]] = {}
+    shown = [render(e, sources, lines) for e in errors[:MAX_SHOWN]]
+    if len(errors) > MAX_SHOWN:
+        shown.append(f"({len(errors) - MAX_SHOWN} more {errors[0].severity}s not shown)")
+    return "\n".join(shown)
 EXCERPT = 100  # characters of a long source line shown around the place
 
 
@@ -97,7 +119,14 @@ class Diagnostics:
 
     def __init__(self) -> None:
         self.errors: list[CompileError] = []
+        self.warnings: list[CompileWarning] = []
         self._seen: set[tuple[Span | None, str]] = set()
+
+    def warn(self, span: Span | None, message: str, notes: list[tuple[Span | None, str]] | None = None) -> None:
+        """A warning never stops a compilation: `if diag:` is about errors only."""
+        if (span, message) not in self._seen:
+            self._seen.add((span, message))
+            self.warnings.append(CompileWarning(span, message, notes or []))
 
     def error(self, span: Span | None, message: str, notes: list[tuple[Span | None, str]] | None = None) -> None:
         self.add(CompileError(span, message, notes or []))

@@ -408,9 +408,22 @@ def library() -> tuple[dict[str, Def], str]:
     return defs, text
 
 
+def _warn_replaced(mine: Def, theirs: Def, diag: Diagnostics) -> None:
+    """A def that replaces a library function: said, with what the library's does that the paper's
+    text does not where docs/language.md says it (reference.py reads that table)."""
+    from .reference import replaced
+
+    differs = replaced(mine.name)
+    diag.warn(mine.span, f"'{mine.name}' replaces the library function of that name for this program"
+              + (f"; the library's '{mine.name}' {differs}" if differs else ""),
+              [(theirs.span, f"the library's '{mine.name}' is defined here")])
+
+
 def expand_program(forms: list[SExpr], diag: Diagnostics, file: str) -> Expanded | None:
     lib, _ = library()
     user, rest = _collect_defs(forms, "user", diag)
+    for name in user.keys() & lib.keys():
+        _warn_replaced(user[name], lib[name], diag)
     visible = {**lib, **user}
     _expand_defs(user, visible, diag)
     if not rest:

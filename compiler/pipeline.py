@@ -9,12 +9,12 @@ import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .bytecode import Bytecode
 from .emit import emit_program
-from .errors import LIBRARY, CompileError, CompileErrors, Diagnostics, Span
+from .errors import LIBRARY, CompileError, CompileErrors, CompileWarning, Diagnostics, Span, render_all
 from .expand import expand_program
 from .expand import library as expand_library
 from .infer import infer_program
@@ -31,9 +31,14 @@ class Compiled:
     bytecode: Bytecode
     source: str
     file: str
+    warnings: tuple[CompileWarning, ...] = field(default=())
 
     def to_bytes(self, strip: bool = False) -> bytes:
         return (self.bytecode.stripped() if strip else self.bytecode).to_bytes()
+
+    def format_warnings(self) -> str:
+        """The warnings as `file:line:col: warning: ...` with excerpts, as errors are shown; '' if none."""
+        return render_all(list(self.warnings), {self.file: self.source, LIBRARY: expand_library()[1]})
 
 
 _room = threading.Lock()
@@ -76,7 +81,8 @@ def _compile(text: str, file: str, max_depth: int) -> Compiled:
     def checked(result):
         if diag or result is None:
             somewhere = Span(file, 1, 1, 1, 2)  # an error about the whole program is the file's
-            raise CompileErrors([e if e.span else replace(e, span=somewhere) for e in diag.errors], sources)
+            raise CompileErrors([e if e.span else replace(e, span=somewhere) for e in diag.errors], sources,
+                                diag.warnings)
         return result
 
     def shallow(roots: list) -> None:  # what the next pass recurses on is never too deep for it
@@ -94,7 +100,7 @@ def _compile(text: str, file: str, max_depth: int) -> Compiled:
         inst.body = simplify(inst.body)  # type: ignore[arg-type]
     shallow([typed.main, *(inst.body for inst in typed.instances)])
     lowered = checked(lower_program(typed, diag))
-    return Compiled(checked(emit_program(lowered, file, diag, max_depth)), text, file)
+    return Compiled(checked(emit_program(lowered, file, diag, max_depth)), text, file, tuple(diag.warnings))
 
 
 def decode_source(data: bytes, file: str) -> str:

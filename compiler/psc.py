@@ -16,7 +16,7 @@ from ..errors import Parser, PscError, handled
 from ..firmware.build import TARGETS as FIRMWARE_TARGETS
 from ..native import Program
 from ..outputs import Output, check_dir
-from . import CompileErrors, compile_source
+from . import Compiled, CompileErrors, compile_source
 from .bytecode import Bytecode, BytecodeError
 from .disasm import listing
 from .limits import MAX_CALL_DEPTH, MAX_DEPTH_DEFAULT
@@ -43,6 +43,15 @@ def _read_source(path: Path) -> str:
                        f"column {e.errors[0].span.col})") from None  # type: ignore[union-attr]
 
 
+def _compiled(text: str, file: str, **kw) -> Compiled:
+    """compile_source, its warnings listed on stderr as errors are (`file:line:col: warning: ...`), then counted."""
+    compiled = compile_source(text, file, **kw)
+    if compiled.warnings:
+        n = len(compiled.warnings)
+        print(f"{compiled.format_warnings()}\n{n} warning{'s' if n != 1 else ''}", file=sys.stderr)
+    return compiled
+
+
 def _verified(path: Path, data: bytes) -> None:
     """Have the VM's own verifier check the code, so a tool never lists what a robot refuses."""
     try:
@@ -60,7 +69,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
         raise PscError(f"the output {out} is the source file; give another with -o")
     text = _read_source(src)
     with Output(out, "-o" if args.output else None) as output:  # checked now; written whole, or not at all
-        compiled = compile_source(text, str(src), max_depth=args.max_depth)
+        compiled = _compiled(text, str(src), max_depth=args.max_depth)
         data = compiled.to_bytes(strip=args.strip)
         try:
             state, scratch = _ram(data, NBR_CAPACITY_REPORTED)  # the VM's verifier, before anything is written
@@ -107,7 +116,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.expr is not None:
         if args.program is not None:
             raise PscError("give a program file or -e EXPR, not both")
-        data = compile_source(args.expr, "<-e>").to_bytes()
+        data = _compiled(args.expr, "<-e>").to_bytes()
     elif args.program is None:
         if getattr(args, "scenario", None):
             return sim_cli.run(args, None)  # the scenario file names the program
@@ -116,7 +125,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         data = _read_psb(Path(args.program))[1]
     else:
         path = Path(args.program)
-        data = compile_source(_read_source(path), str(path)).to_bytes()
+        data = _compiled(_read_source(path), str(path)).to_bytes()
     return sim_cli.run(args, data)
 
 
@@ -135,13 +144,20 @@ def cmd_firmware(args: argparse.Namespace) -> int:
     if path.suffix == ".psb":
         data = _read_psb(path)[1]
     else:
-        data = compile_source(_read_source(path), str(path)).to_bytes(strip=True)
+        data = _compiled(_read_source(path), str(path)).to_bytes(strip=True)
     try:
         img = build_firmware(data, args.target, args.output or ".", name=path.stem,
                              nbr_capacity=args.neighbours)
     except BuildError as e:
         raise PscError(f"{path}: {e}") from None
     print(img.report())
+    return 0
+
+
+def cmd_lsp(args: argparse.Namespace) -> int:
+    from .lsp import serve  # imported late: pygls is loaded only by the language server
+
+    serve()
     return 0
 
 
@@ -194,6 +210,9 @@ def parser() -> argparse.ArgumentParser:
     fb.add_argument("--neighbours", type=int, default=NBR_CAPACITY_REPORTED, metavar="N",
                     help=f"neighbour table size (default {NBR_CAPACITY_REPORTED})")
     fb.set_defaults(run=cmd_firmware)
+
+    lsp = sub.add_parser("lsp", help="the language server for editors, on standard input and output (docs/editors.md)")
+    lsp.set_defaults(run=cmd_lsp)
     return p
 
 
