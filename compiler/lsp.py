@@ -161,9 +161,9 @@ def scope_at(forms: list[SExpr], line: int, col: int) -> dict[str, tuple[Atom, s
         head, items = sx.head_name(), sx.items
         inside = next((i for i, item in enumerate(items) if _contains(item.span, line, col)), None)
         if head in _BINDERS and inside is not None:
-            if head == "def" and inside >= 3:
+            if head == "def" and inside >= 2:  # the parameter list too: a name there is its own binding
                 bind(_params(items[2]), "a parameter of " + str(getattr(items[1], "value", "def")))
-            elif head == "fun" and inside >= 2:
+            elif head == "fun" and inside >= 1:
                 bind(_params(items[1]), "a parameter of fun")
             elif head in ("let", "let*") and len(items) > 1:
                 if inside >= 2:
@@ -173,6 +173,8 @@ def scope_at(forms: list[SExpr], line: int, col: int) -> dict[str, tuple[Atom, s
                         if _contains(b.span, line, col):
                             break
                         bind(_let_names(SList((b,), b.span)), "bound by let*")
+                if inside == 1:  # a name being bound is its own binding
+                    bind([a for a in _let_names(items[1]) if _contains(a.span, line, col)], f"bound by {head}")
             elif head in ("rep", "share") and inside >= 3:
                 bind(_pattern_names(items[1]), f"the variable of {head}")
         for item in items:
@@ -256,6 +258,8 @@ def to_diagnostic(err: CompileError, doc: TextDocument) -> T.Diagnostic:
                            range=_range(span, lib_text if in_lib else doc.source, units))
         related.append(T.DiagnosticRelatedInformation(location=where, message=note))
     span = err.span or Span(_file_of(doc.uri), 1, 1, 1, 2)
+    if (span.line, span.col) == (span.end_line, span.end_col):  # about the whole file: its first character
+        span = Span(span.file, span.line, span.col, span.line, span.col + 1)
     return T.Diagnostic(range=_range(span, doc.source, units), message=message, source="psc",
                         severity=T.DiagnosticSeverity.Warning if isinstance(err, CompileWarning)
                         else T.DiagnosticSeverity.Error,

@@ -147,3 +147,25 @@ async def test_completion_offers_the_library_the_users_defs_and_the_locals_in_sc
     inner = await client.text_document_completion_async(T.CompletionParams(
         text_document=T.TextDocumentIdentifier(uri=URI), position=at(text, "a)) b)")))
     assert {"a", "near"} <= {i.label for i in inner.items} and "b" not in {i.label for i in inner.items}
+
+
+def test_the_names_in_scope_follow_the_binding_rules() -> None:
+    from protoswarm.compiler.lsp import read_forms, scope_at
+
+    text = "(def g (a (b 2)) (let* ((x a) (y x)) (+ x y b (rep (tup r s) (tup 0 0) r))))"
+    forms = read_forms(text, "f")
+
+    def names(needle: str, nth: int = 0) -> list[str]:
+        i = -1
+        for _ in range(nth + 1):
+            i = text.index(needle, i + 1)
+        return sorted(scope_at(forms, 1, i + 1))
+
+    assert names("(def") == []
+    assert names("x a)") == ["a", "b", "x"]  # the name being bound is its own binding
+    assert names("a)") == ["a", "b"]  # let*: x's expression does not see x
+    assert names("x)") == ["a", "b", "x"]  # y's sees x, not y
+    assert names("x y b") == ["a", "b", "x", "y"]
+    assert names("(tup 0 0)") == ["a", "b", "x", "y"]  # a rep's initial value does not see its variable
+    assert names("r))") == ["a", "b", "r", "s", "x", "y"]  # its update does, taken apart
+    assert sorted(scope_at(read_forms(text + " (+ 1", "f"), 1, len(text) + 4)) == []  # an open form, outside g
