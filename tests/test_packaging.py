@@ -65,7 +65,8 @@ def test_wheel_contains_the_data_files(tmp_path):
     expected = {"protoswarm/vm/opcodes.def", "protoswarm/vm/ps_vm.h", "protoswarm/hal/hal.h",
                 "protoswarm/sim/engine/world.h", "protoswarm/compiler/protoswarm.lark", "protoswarm/__init__.py",
                 "protoswarm/sim/cli/simulate.py", "protoswarm/firmware/emulated.py",
-                "protoswarm/firmware/emulator/emulator.c", "protoswarm/firmware/stats.h"}
+                "protoswarm/firmware/emulator/emulator.c", "protoswarm/firmware/stats.h",
+                "protoswarm/compiler/library.proto", "protoswarm/compiler/reference.json"}  # reference.py, hover
     expected |= {f"protoswarm/vm/{p.name}" for p in (ROOT / "vm").glob("*.c")}
     expected |= {f"protoswarm/sim/engine/{p.name}" for p in (ROOT / "sim" / "engine").glob("*.c")}
     assert expected <= names, expected - names
