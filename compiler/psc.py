@@ -226,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None) -> int:
     p = parser()
-    argcomplete.autocomplete(p)  # a shell asking for completions (README.md) is answered here, and exits
+    argcomplete.autocomplete(p)  # a shell asking for completions (docs/cli.md) is answered here, and exits
     args = p.parse_args(argv)
     return args.run(args)
 
