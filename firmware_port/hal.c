@@ -1,6 +1,6 @@
 /* hal.c: the ps_hal of the SwarmBot, over the register map (regs.h). The context is the
  * robot's neighbour table (radio.c); sensors and actuators are registers. Values the VM asks
- * for beyond what a sensor has read 0; extra values it gives are ignored (as sim/sim_hal.c).
+ * for beyond what a sensor has read 0; extra values it gives are ignored (as sim/engine/sim_hal.c).
  */
 #include "fw.h"
 

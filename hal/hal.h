@@ -3,7 +3,7 @@
  * Each target supplies one ps_hal (a table of functions, shared by every robot it hosts) and
  * one context pointer per robot, passed back on every call, so robot 17 and robot 18 in one
  * process are different robots. The simulator implements it in C over shared arrays
- * (sim/sim_hal.c); the SwarmBot implements it over its registers (firmware_port/).
+ * (sim/engine/sim_hal.c); the SwarmBot implements it over its registers (firmware_port/).
  *
  * The VM calls, per round, in this order: clock_us once; neighbours once (only if the program
  * has a neighbourhood operation); sense/actuate/probe as the program evaluates them; send once,

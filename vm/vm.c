@@ -9,6 +9,7 @@
 
 #include "ps_internal.h"
 #include "ps_math.h"
+#include "ps_hash.h"
 #include "opcodes.h"
 
 #define PS_GOLDEN 0x9E3779B9u
@@ -55,17 +56,6 @@ uint32_t ps_vm_size(const ps_program *prog)
     return n == SIZE_OVERFLOW ? 0 : n;
 }
 
-/* lowbias32, the integer hash of the random generator (docs/bytecode.md) */
-static uint32_t hash32(uint32_t x)
-{
-    x ^= x >> 16;
-    x *= 0x7FEB352Du;
-    x ^= x >> 15;
-    x *= 0x846CA68Bu;
-    x ^= x >> 16;
-    return x;
-}
-
 ps_vm *ps_vm_init(void *mem, uint32_t size, const ps_program *prog, uint32_t id, uint32_t seed)
 {
     struct ps_vm *vm = (struct ps_vm *)mem;
@@ -78,7 +68,7 @@ ps_vm *ps_vm_init(void *mem, uint32_t size, const ps_program *prog, uint32_t id,
     memset(mem, 0, need);
     vm->prog = prog;
     vm->id = id;
-    vm->rng = hash32(seed ^ hash32(id + PS_GOLDEN));
+    vm->rng = ps_hash32(seed ^ ps_hash32(id + PS_GOLDEN));
     vm->status = PS_OK;
     off = align_up((uint32_t)sizeof(struct ps_vm));
     vm->off_state = off;
@@ -197,7 +187,7 @@ static float sense1(const ps_hal *hal, void *ctx, ps_sensor which)
 static float rnd01(ps_vm *vm)
 {
     vm->rng += PS_GOLDEN;
-    return (float)(hash32(vm->rng) >> 8) * (1.0f / 16777216.0f);
+    return (float)(ps_hash32(vm->rng) >> 8) * (1.0f / 16777216.0f);
 }
 
 typedef struct run_result {

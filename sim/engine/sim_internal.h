@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include "ps_hash.h"
 #include "world.h"
 
 /* The per-robot context the VM hands back to every HAL call. */
@@ -23,20 +24,11 @@ extern const ps_hal ps_sim_hal;
 
 /* hashing: every random decision of the world is a hash of the seed and what it is about, so
  * it does not depend on the order robots run in */
-static inline uint32_t ps_mix32(uint32_t x) {
-    x ^= x >> 16;
-    x *= 0x7feb352du;
-    x ^= x >> 15;
-    x *= 0x846ca68bu;
-    x ^= x >> 16;
-    return x;
-}
-
 static inline uint32_t ps_hash4(uint32_t a, uint32_t b, uint32_t c, uint32_t d) {
-    uint32_t h = ps_mix32(a + 0x9e3779b9u);
-    h = ps_mix32(h ^ (b + 0x85ebca6bu));
-    h = ps_mix32(h ^ (c + 0xc2b2ae35u));
-    return ps_mix32(h ^ (d + 0x27d4eb2fu));
+    uint32_t h = ps_hash32(a + 0x9e3779b9u);
+    h = ps_hash32(h ^ (b + 0x85ebca6bu));
+    h = ps_hash32(h ^ (c + 0xc2b2ae35u));
+    return ps_hash32(h ^ (d + 0x27d4eb2fu));
 }
 
 /* uniform in [0, 1) with 24 bits */

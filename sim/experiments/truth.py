@@ -1,6 +1,6 @@
 """The ground truth the experiments measure against: computed from positions, never by the library.
 
-The neighbour graph is the one the simulator's radio sees (sim/neighbours.c): positions as float32,
+The neighbour graph is the one the simulator's radio sees (sim/engine/neighbours.c): positions as float32,
 robot j hears robot i where dx*dx + dy*dy <= range*range in float32 (dx = x_j - x_i), robots not
 alive left out. It is found through a grid of range-sized cells, numpy throughout, and kept in CSR
 form, so nothing here builds an N x N matrix: 100,000 robots take about a second. Over it:
