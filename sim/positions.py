@@ -20,9 +20,40 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .recording import links
-
 LIT = 0.5  # a robot is lit where (light) > LIT: the library's is-light
+
+
+def links(positions: np.ndarray, comm_range: float, alive: np.ndarray | None = None) -> np.ndarray:
+    """(M, 2) index pairs i < j of robots within comm_range of each other (both alive), found with
+    a grid of comm_range cells in numpy, O(N + M)."""
+    idx = np.arange(len(positions)) if alive is None else np.flatnonzero(alive)
+    if len(idx) < 2 or not comm_range > 0:
+        return np.zeros((0, 2), np.int64)
+    p = np.asarray(positions, np.float64)[idx]
+    cell = np.floor((p - p.min(axis=0)) / comm_range).astype(np.int64)
+    width = int(cell[:, 1].max()) + 3
+    key = (cell[:, 0] + 1) * width + cell[:, 1] + 1
+    order = np.argsort(key, kind="stable")  # work in cell order: every search below is sorted too
+    key, p, idx = key[order], p[order], idx[order]
+    r2 = comm_range * comm_range
+    pairs = []
+    for dx, dy in ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1)):  # each neighbouring cell pair once
+        target = key + dx * width + dy
+        lo = np.searchsorted(key, target, "left")
+        count = np.searchsorted(key, target, "right") - lo
+        if (dx, dy) == (0, 0):  # within a cell: only the robots after this one
+            count = count - (np.arange(len(key)) - lo + 1)
+            lo = np.arange(len(key)) + 1
+        total = int(count.sum())
+        if not total:
+            continue
+        a = np.repeat(np.arange(len(key)), count)
+        b = np.repeat(lo - (np.cumsum(count) - count), count) + np.arange(total)
+        d = p[a] - p[b]
+        near = (d * d).sum(axis=1) <= r2
+        i, j = idx[a[near]], idx[b[near]]
+        pairs.append(np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1))
+    return np.concatenate(pairs) if pairs else np.zeros((0, 2), np.int64)
 
 
 def _pick(pos: np.ndarray, alive: np.ndarray | None) -> np.ndarray:

@@ -45,6 +45,9 @@ import numpy as np
 
 from ..errors import PscError, debugging
 from ..outputs import Output, OutputError
+from .metrics import live
+from .metrics import values as metric_values
+from .positions import links
 
 APPLICATION_ID = "protoswarm"
 LED_OFF = (96, 96, 96)          # a robot with every LED off (black would vanish on the dark background)
@@ -126,39 +129,6 @@ def summary(values: np.ndarray) -> list[float]:
     return out
 
 
-def links(positions: np.ndarray, comm_range: float, alive: np.ndarray | None = None) -> np.ndarray:
-    """(M, 2) index pairs i < j of robots within comm_range of each other (both alive), found with
-    a grid of comm_range cells in numpy, O(N + M)."""
-    idx = np.arange(len(positions)) if alive is None else np.flatnonzero(alive)
-    if len(idx) < 2 or not comm_range > 0:
-        return np.zeros((0, 2), np.int64)
-    p = np.asarray(positions, np.float64)[idx]
-    cell = np.floor((p - p.min(axis=0)) / comm_range).astype(np.int64)
-    width = int(cell[:, 1].max()) + 3
-    key = (cell[:, 0] + 1) * width + cell[:, 1] + 1
-    order = np.argsort(key, kind="stable")  # work in cell order: every search below is sorted too
-    key, p, idx = key[order], p[order], idx[order]
-    r2 = comm_range * comm_range
-    pairs = []
-    for dx, dy in ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1)):  # each neighbouring cell pair once
-        target = key + dx * width + dy
-        lo = np.searchsorted(key, target, "left")
-        count = np.searchsorted(key, target, "right") - lo
-        if (dx, dy) == (0, 0):  # within a cell: only the robots after this one
-            count = count - (np.arange(len(key)) - lo + 1)
-            lo = np.arange(len(key)) + 1
-        total = int(count.sum())
-        if not total:
-            continue
-        a = np.repeat(np.arange(len(key)), count)
-        b = np.repeat(lo - (np.cumsum(count) - count), count) + np.arange(total)
-        d = p[a] - p[b]
-        near = (d * d).sum(axis=1) <= r2
-        i, j = idx[a[near]], idx[b[near]]
-        pairs.append(np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1))
-    return np.concatenate(pairs) if pairs else np.zeros((0, 2), np.int64)
-
-
 def _strips(segments: np.ndarray) -> Any:
     """One row of M line strips (M, 2, 2) as a LineStrips2D:strips column, built in arrow directly
     (rerun's own converter loops over the strips in Python)."""
@@ -172,135 +142,6 @@ def _strips(segments: np.ndarray) -> Any:
     strips = pa.ListArray.from_arrays(pa.array(np.arange(0, 2 * m + 1, 2, dtype=np.int32)), points, type=strip)
     row = pa.ListArray.from_arrays(pa.array(np.array([0, m], np.int32)), strips)
     return rr.AnyBatchValue.column(rr.LineStrips2D.descriptor_strips(), row)
-
-
-# metrics: a scenario's (or a caller's) numbers to plot, fn(swarm) -> float ------------------
-
-def _column(swarm: Any, name: str) -> np.ndarray:
-    if name == "output":
-        return np.asarray(swarm.outputs, np.float64)[:, 0]
-    names = swarm.probe_names
-    if name not in names and not names and swarm.program.probe_names():  # the emulated swarm
-        raise RecordingError(f"probe {name!r}: the emulated backend reports no probes")
-    if name not in names:
-        raise RecordingError(f"no probe named {name!r} (the program's probes: {', '.join(names) or 'none'})")
-    return np.asarray(swarm.probe(name), np.float64)[:, 0]
-
-
-def metric(spec: dict[str, Any]) -> Callable[[Any], float]:
-    """A metric from plain data (a scenario file's), over live robots:
-    {"count": PROBE, "equals": V}: how many robots' PROBE (or "output") is V (default 1);
-    {"mean": PROBE}: the mean of its finite values;
-    {"error": PROBE, "distance_to": [ids]}: the mean |PROBE - d| over robots where PROBE is finite,
-    d the straight-line distance to the nearest live robot of ids (what distance-to estimates)."""
-    keys = set(spec)
-    if keys <= {"count", "equals"} and "count" in keys:
-        name, value = str(spec["count"]), float(spec.get("equals", 1.0))
-        return lambda s: float(np.count_nonzero((_column(s, name) == value) & live(s)))
-    if keys == {"mean"}:
-        name = str(spec["mean"])
-
-        def mean(s: Any) -> float:
-            v = _column(s, name)[live(s)]
-            v = v[np.isfinite(v)]
-            return float(v.mean()) if v.size else math.nan
-        return mean
-    if keys == {"error", "distance_to"}:
-        name, sources = str(spec["error"]), np.asarray(spec["distance_to"], np.int64).reshape(-1)
-
-        def error(s: Any) -> float:
-            alive = live(s)
-            src = sources[(sources >= 0) & (sources < s.n)]
-            src = src[alive[src]]
-            v = _column(s, name)
-            ok = alive & np.isfinite(v)
-            if not src.size or not ok.any():
-                return math.nan
-            p = np.asarray(s.positions, np.float64)
-            d = np.full(s.n, np.inf)
-            for i in src:  # few sources: O(N) each
-                d = np.minimum(d, np.hypot(*(p - p[i]).T))
-            return float(np.abs(v[ok] - d[ok]).mean())
-        return error
-    if "position" in keys:
-        return position_metric(spec)
-    raise RecordingError(f"a metric is {{'count': PROBE, 'equals': V}}, {{'mean': PROBE}}, "
-                         f"{{'error': PROBE, 'distance_to': [ids]}} or {{'position': KIND, ...}} "
-                         f"({', '.join(POSITION_KINDS)}), got {spec!r}")
-
-
-# The position metrics: KIND -> the keys it takes besides "position" (docs/scenarios.md, Metrics).
-POSITION_KINDS: dict[str, frozenset[str]] = {
-    "spread": frozenset(), "nearest-mean": frozenset(), "nearest-min": frozenset(),
-    "groups": frozenset({"range"}), "polarisation": frozenset(), "distance": frozenset({"between"}),
-    "light": frozenset({"above"}), "inside": frozenset({"shape"}),
-}
-
-
-def position_metric(spec: dict[str, Any]) -> Callable[[Any], float]:
-    """{"position": KIND, ...}: a number about where the live robots are (sim/positions.py):
-    spread (radius of gyration, m), nearest-mean and nearest-min (nearest-neighbour distance, m),
-    groups (connected groups at the comm range, or "range": R), polarisation (length of the mean
-    unit heading), distance ("between": [a, b], m), light (mean distance to the nearest region
-    lit above "above", default 0.5, m) and inside (the fraction inside "shape": [x, y, r] or
-    [x0, y0, x1, y1]). The values are checked by sim/scenario.py's metric_of first."""
-    from . import positions as ps
-
-    kind = spec["position"]
-    if kind not in POSITION_KINDS:
-        raise RecordingError(f"'position' must be one of {', '.join(POSITION_KINDS)}, got {kind!r}")
-    extra = set(spec) - {"position"} - POSITION_KINDS[kind]
-    if extra:
-        raise RecordingError(f"a {kind!r} metric takes no {', '.join(sorted(map(repr, extra)))}")
-    if kind == "spread":
-        return lambda s: ps.spread(s.positions, live(s))
-    if kind in ("nearest-mean", "nearest-min"):
-        pick = np.mean if kind == "nearest-mean" else np.min
-
-        def near(s: Any) -> float:
-            d = ps.nearest(s.positions, live(s))
-            return float(pick(d)) if len(d) else math.nan
-        return near
-    if kind == "groups":
-        reach = spec.get("range")
-        return lambda s: float(ps.groups(s.positions, s.world.comm_range if reach is None else reach, live(s)))
-    if kind == "polarisation":
-        return lambda s: ps.polarisation(s.heading, live(s))
-    if kind == "distance":
-        a, b = spec["between"]
-        return lambda s: ps.distance(s.positions, a, b)
-    if kind == "light":
-        above = float(spec.get("above", ps.LIT))
-
-        def light(s: Any) -> float:
-            d = ps.to_lit(s.positions, ps.lit_disks(s.world.lights, above), live(s))
-            return float(d.mean()) if len(d) else math.nan
-        return light
-    shape = tuple(spec["shape"])
-
-    def share(s: Any) -> float:
-        inn = ps.inside(s.positions, shape, live(s))
-        return float(inn.mean()) if len(inn) else math.nan
-    return share
-
-
-def metric_values(metrics: dict[str, Callable[[Any], float]], swarm: Any) -> dict[str, float]:
-    """Each metric's value now: what the recording plots and psc sim reports (RecordingError names
-    a metric that cannot read this swarm)."""
-    out: dict[str, float] = {}
-    for name, fn in metrics.items():
-        try:
-            out[name] = float(fn(swarm))
-        except RecordingError as e:
-            raise RecordingError(f"metric {name!r}: {e}") from None
-    return out
-
-
-def live(swarm: Any) -> np.ndarray:
-    """(N,) bool: the robots not failed by an event whose latest round ran without a VM error."""
-    alive = getattr(swarm, "alive", None)
-    ok = np.asarray(swarm.status) == 0
-    return ok if alive is None else ok & np.asarray(alive, bool)
 
 
 class Recorder:

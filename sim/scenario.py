@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import json
-import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,21 +22,17 @@ from typing import Any
 import numpy as np
 
 from ..errors import PscError
-from . import layouts
+from . import layouts, metrics
 from .world import (
-    RULES,
     RUN,
     Bad,
     FieldError,
-    Number,
     World,
     checked,
     integer,
     is_number,
     listof,
-    obstacle,
     real,
-    robots,
     show,
 )
 
@@ -216,104 +211,10 @@ def _metrics(value: Any, path: Path) -> dict[str, Callable[[Any], float]]:
     out = {}
     for name, spec in value.items():
         try:
-            out[str(name)] = metric_of(name, spec)
+            out[str(name)] = metrics.metric(spec, name)
         except FieldError as e:
             raise ScenarioError(f"{path}: 'metrics': {e}") from None
     return out
-
-
-@dataclass(frozen=True)
-class Metric:
-    """A metric (recording.metric's function) and what it reads, so that a run can check it
-    against the program's probes and the robot count before it starts (check_metric)."""
-
-    fn: Callable[[Any], float]
-    column: str                 # "output" or a probe's name
-    sources: tuple[int, ...]    # the robots an error metric measures the distance to
-
-    def __call__(self, swarm: Any) -> float:
-        return self.fn(swarm)
-
-
-EQUALS = Number("a finite number", np.isfinite)
-
-
-def metric_of(name: Any, spec: Any) -> Metric:
-    """The metric NAME: SPEC of a scenario's "metrics" (or psc sim --metric), as recording.metric
-    builds it, its values checked first; FieldError("metric", "'NAME' ...")."""
-    from .recording import RecordingError
-    from .recording import metric as build
-
-    if not re.fullmatch(r"[A-Za-z0-9_.-]+", str(name)):
-        raise FieldError("metric", f"name {show(str(name))}: use letters, digits, '_', '-' or '.' "
-                         "(it names a plot in the recording and a CSV column)")
-    if not isinstance(spec, dict):
-        raise FieldError("metric", f"{name!r} must be an object, got {show(spec)}")
-    column = next((spec[k] for k in ("count", "mean", "error") if k in spec), None)
-    try:
-        if "position" in spec:
-            spec, sources = _position_spec(spec)
-            return Metric(build(spec), "", sources)
-        if column is not None and not (isinstance(column, str) and column):
-            raise Bad(f"must name \"output\" or a probe, got {show(column)}")
-        if "equals" in spec:
-            spec = {**spec, "equals": checked("equals", EQUALS, spec["equals"])}
-        sources: tuple[int, ...] = ()
-        if "distance_to" in spec:
-            ids = robots(spec["distance_to"])
-            if not isinstance(ids, (int, tuple)):
-                raise Bad(f"must have a distance_to that is a list of robot ids, got {show(spec['distance_to'])}")
-            sources = (ids,) if isinstance(ids, int) else ids
-        return Metric(build(spec), str(column), sources)
-    except (Bad, FieldError, RecordingError) as e:
-        raise FieldError("metric", f"{name!r}: {e}") from None
-
-
-def _position_spec(spec: dict[str, Any]) -> tuple[dict[str, Any], tuple[int, ...]]:
-    """A position metric's values checked, each by the rule of its kind (the range as the World's
-    comm_range, the shape as an obstacle), and the robots it names."""
-    from .recording import POSITION_KINDS
-
-    kind = spec["position"]
-    if not isinstance(kind, str) or kind not in POSITION_KINDS:
-        raise Bad(f"has 'position' {show(kind)}: it must be one of {', '.join(POSITION_KINDS)}")
-    extra = sorted(set(spec) - {"position"} - POSITION_KINDS[kind])
-    if extra:
-        takes = ", ".join(repr(k) for k in sorted(POSITION_KINDS[kind])) or "no other key"
-        raise Bad(f"is a {kind!r} metric, which takes {takes}, not {', '.join(map(repr, extra))}")
-    out = dict(spec)
-    if "range" in spec:
-        out["range"] = checked("range", RULES["comm_range"], spec["range"])
-    if "above" in spec:
-        out["above"] = checked("above", EQUALS, spec["above"])
-    if kind == "inside":
-        if "shape" not in spec:
-            raise Bad("is an 'inside' metric: give its 'shape', [x, y, r] or [x0, y0, x1, y1]")
-        out["shape"] = checked("shape", obstacle, spec["shape"])
-    sources: tuple[int, ...] = ()
-    if kind == "distance":
-        ids = robots(spec["between"]) if "between" in spec else None
-        if not (isinstance(ids, tuple) and len(ids) == 2):
-            got = f", got {show(spec['between'])}" if "between" in spec else ""
-            raise Bad(f"is a 'distance' metric: give 'between', two robot ids{got}")
-        out["between"] = sources = ids
-    return out, sources
-
-
-def check_metric(name: str, metric: Any, swarm: Any) -> None:
-    """A FieldError(NAME, problem) for a metric that cannot read this swarm: a probe the program
-    has not (or the emulated backend, which reports none), a distance_to robot beyond the count."""
-    if not isinstance(metric, Metric):
-        return
-    if metric.column not in ("output", "") and metric.column not in swarm.probe_names:
-        if metric.column in swarm.program.probe_names():
-            raise FieldError(name, f"probe {metric.column!r}: the emulated backend reports no probes")
-        raise FieldError(name, f"no probe named {metric.column!r} (the program's probes: "
-                         f"{', '.join(swarm.probe_names) or 'none'})")
-    far = [i for i in metric.sources if i >= swarm.n]
-    if far:
-        raise FieldError(name, f"measures the distance to robot {far[0]}, but there are {swarm.n} robots "
-                         f"(ids 0..{swarm.n - 1})")
 
 
 def layout_of(fields: dict[str, Any]) -> Any:

@@ -755,7 +755,7 @@ class Swarm:
         if isinstance(name_or_id, str):
             names = self.probe_names
             if name_or_id not in names:
-                raise KeyError(f"no probe named {name_or_id!r} (probes: {', '.join(names) or 'none'})")
+                raise KeyError(f"no probe named {name_or_id!r} (the program's probes: {', '.join(names) or 'none'})")
             pid = names.index(name_or_id)
         else:
             if not isinstance(name_or_id, (int, np.integer)) or isinstance(name_or_id, (bool, np.bool_)):

@@ -152,7 +152,7 @@ def test_metric_option_replaces_the_scenarios(capsys, scenario):
     (["--metric", "x={"], "--metric x: SPEC is not JSON"),
     (["--metric", "x=3"], "--metric x=3: metric 'x' must be an object, got 3"),
     (["--metric", 'a b={"mean":"output"}'], "metric name 'a b': use letters"),
-    (["--metric", 'x={"median":"output"}'], "metric 'x': a metric is"),
+    (["--metric", 'x={"median":"output"}'], "metric 'x': must be {'count': PROBE"),
     (["--metric", 'x={"mean":"q"}'], "metric 'x': no probe named 'q' (the program's probes: d)"),
     (["--metric", 'round={"mean":"d"}', "--csv", "TMP/s.csv"],
      "--csv: metric 'round' is also the name of another column"),

@@ -12,7 +12,7 @@ import pytest
 import protoswarm
 from protoswarm.compiler.psc import main as psc
 from protoswarm.sim import positions as ps
-from protoswarm.sim.scenario import metric_of
+from protoswarm.sim.metrics import metric
 
 
 def brute_nearest(p: np.ndarray) -> np.ndarray:
@@ -130,7 +130,7 @@ def test_the_summary_says_where_robots_went_only_when_they_moved(capsys):
 ])
 def test_bad_position_metrics_are_named(spec, says):
     with pytest.raises(protoswarm.sim.world.FieldError, match="metric") as e:
-        metric_of("m", spec)
+        metric(spec, "m")
     assert says in str(e.value)
 
 

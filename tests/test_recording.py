@@ -18,8 +18,9 @@ import pytest
 
 import protoswarm
 from protoswarm import World
-from protoswarm.sim import recording
+from protoswarm.sim import metrics, positions, recording
 from protoswarm.sim.cli import record, view
+from protoswarm.sim.world import FieldError
 
 rr = pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402
@@ -193,11 +194,11 @@ def test_links_against_brute_force():
     rng = np.random.default_rng(5)
     pos = (rng.random((400, 2)) * 12 - 3).astype(np.float32)
     alive = rng.random(400) > 0.1
-    pairs = recording.links(pos, 1.5, alive)
+    pairs = positions.links(pos, 1.5, alive)
     d2 = ((pos[:, None].astype(np.float64) - pos[None]) ** 2).sum(-1)
     expect = {(i, j) for i, j in zip(*np.nonzero(d2 <= 1.5 ** 2)) if i < j and alive[i] and alive[j]}
     assert {tuple(p) for p in pairs.tolist()} == expect and len(pairs) == len(expect)
-    assert recording.links(pos[:1], 1.5).shape == (0, 2)
+    assert positions.links(pos[:1], 1.5).shape == (0, 2)
 
 
 def test_colour_map_marks_unset_and_infinite_values():
@@ -312,15 +313,15 @@ def test_metrics_from_plain_data(program):
     swarm = swarm_of(program)
     swarm.run(40)
     d = swarm.probe("d")[:, 0].astype(np.float64)
-    assert recording.metric({"count": "output", "equals": 0})(swarm) == 1  # the source
-    assert recording.metric({"mean": "d"})(swarm) == pytest.approx(d[np.isfinite(d)].mean())
+    assert metrics.metric({"count": "output", "equals": 0})(swarm) == 1  # the source
+    assert metrics.metric({"mean": "d"})(swarm) == pytest.approx(d[np.isfinite(d)].mean())
     p = swarm.positions.astype(np.float64)
     true = np.hypot(*(p - p[0]).T)
     ok = np.isfinite(d)
-    err = recording.metric({"error": "d", "distance_to": [0]})(swarm)
+    err = metrics.metric({"error": "d", "distance_to": [0]})(swarm)
     assert err == pytest.approx(np.abs(d[ok] - true[ok]).mean()) and 0 <= err < 1
-    with pytest.raises(recording.RecordingError, match="a metric is"):
-        recording.metric({"median": "d"})
+    with pytest.raises(FieldError, match=r"metric 'metric': must be \{'count': PROBE"):
+        metrics.metric({"median": "d"})
 
 
 def test_psc_sim_rerun_records_the_run_it_reports(tmp_path):

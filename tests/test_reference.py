@@ -8,7 +8,7 @@ import json
 import re
 from pathlib import Path
 
-from protoswarm.compiler import prims, reference
+from protoswarm.compiler import prims, reference, reference_build
 from protoswarm.compiler.expand import library
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -16,10 +16,10 @@ LANGUAGE_MD = ROOT / "docs" / "language.md"
 
 
 def test_reference_json_is_what_language_md_gives() -> None:
-    built = reference.build(LANGUAGE_MD.read_text(encoding="utf-8"), reference.known_names())
+    built = reference_build.build(LANGUAGE_MD.read_text(encoding="utf-8"), reference_build.known_names())
     shipped = json.loads((ROOT / "compiler" / reference.JSON_NAME).read_text(encoding="utf-8"))
     assert shipped == built, ("compiler/reference.json is stale: run "
-                              "python -m protoswarm.compiler.reference docs/language.md")
+                              "python -m protoswarm.compiler.reference_build docs/language.md")
 
 
 def test_every_primitive_special_form_and_library_function_has_documentation() -> None:
@@ -30,7 +30,7 @@ def test_every_primitive_special_form_and_library_function_has_documentation() -
 
 def test_every_form_a_table_documents_is_a_name_the_compiler_knows() -> None:
     # a row `(distance-too src)` would document nothing and say nothing: every head must be known
-    known = reference.known_names()
+    known = reference_build.known_names()
     heads = re.findall(r"^\| `\(([^\s)`]+)", LANGUAGE_MD.read_text(encoding="utf-8"), re.M)
     assert len(heads) > 50
     assert sorted({h for h in heads if h not in known}) == []

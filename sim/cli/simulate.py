@@ -8,7 +8,7 @@ same), so every bad value is a PscError naming the option, which psc reports as 
 status 1. The world is, lowest first: the defaults, the scenario file (--scenario), the options
 given; a repeatable option replaces its whole list.
 
-A scenario's metrics (or --metric's) are the recording.metric functions: the summary, the JSON
+A scenario's metrics (or --metric's) are sim/metrics.py's: the summary, the JSON
 (--json), the CSV time series (--csv) and a rerun recording all report the values they return.
 Those files are opened before the world is built (open_outputs, bindings/outputs.py) and written
 whole or not at all. A round that fails (its budget, its call depth) is in all of them: each
@@ -40,6 +40,10 @@ from ...native import status_word
 from ...outputs import Output
 from .. import layouts, positions, recording
 from .. import scenario as scn
+from ..metrics import check as check_metric
+from ..metrics import live
+from ..metrics import metric as make_metric
+from ..metrics import values as metric_values
 from ..swarm import Swarm
 from ..world import ACTIONS, FieldError, World, cut, from_text, integer, real, show
 from . import progress, record
@@ -50,7 +54,7 @@ DEFAULT_ROUNDS = 100
 
 
 BACKENDS = ("native", "emulated")
-Metrics = dict[str, Callable[[Any], float]]  # name -> recording.metric's fn(swarm)
+Metrics = dict[str, Callable[[Any], float]]  # name -> a metric (sim/metrics.py): fn(swarm)
 
 
 def _add(group: Any, flag: str, metavar: str, help: str, append: bool = False) -> None:
@@ -329,7 +333,7 @@ def metrics_of(args: argparse.Namespace, sc: scn.Scenario | None) -> Metrics:
             raise PscError(f"--metric must be NAME=SPEC, SPEC a JSON object like {{\"mean\": \"output\"}}, "
                            f"got {show(text)}")
         try:
-            out[name] = scn.metric_of(name, scn.parse_json(spec, f"--metric {cut(name)}: SPEC"))
+            out[name] = make_metric(scn.parse_json(spec, f"--metric {cut(name)}: SPEC"), name)
         except json.JSONDecodeError as e:
             raise PscError(f"--metric {cut(name)}: SPEC is not JSON: {e.msg}, got {show(spec)}") from None
         except FieldError as e:
@@ -343,7 +347,7 @@ def check_metrics(metrics: Metrics, swarm: Any, args: argparse.Namespace, sc: sc
     texts = {text.partition("=")[0]: text for text in getattr(args, "metric", None) or ()}
     for name, metric in metrics.items():
         try:
-            scn.check_metric(name, metric, swarm)
+            check_metric(name, metric, swarm)
         except FieldError as e:
             where = f"--metric {cut(texts[name])}" if name in texts else f"{sc.path}: 'metrics'" if sc else "metric"
             raise PscError(f"{where}: metric {name!r}: {e.problem}") from None
@@ -499,7 +503,7 @@ def motion_line(start: np.ndarray, swarm: Any) -> str | None:
     connected groups at the comm range, at the start and now, and how far they moved (None when
     no robot moved)."""
     now = np.asarray(swarm.positions, np.float64)
-    ok = recording.live(swarm)
+    ok = live(swarm)
     step = np.hypot(*(now - start).T)[ok]
     if not step.size or not step.max() > 0:
         return None
@@ -511,7 +515,7 @@ def motion_line(start: np.ndarray, swarm: Any) -> str | None:
 
 
 def _metric_values(swarm: Any, metrics: Metrics) -> dict[str, float]:
-    return recording.metric_values(metrics, swarm)  # RecordingError (a PscError) names the metric
+    return metric_values(metrics, swarm)  # a FieldError (a PscError) names the metric
 
 
 def _metrics_json(swarm: Any, metrics: Metrics) -> dict[str, float]:
@@ -593,13 +597,13 @@ class Series:
             self._write(swarm)
 
     def _write(self, swarm: Any) -> None:
-        live = recording.live(swarm)
+        ok = live(swarm)
         row: list[Any] = [int(swarm.round), round(float(swarm.time), 6), int(swarm.failed),
                           int(np.count_nonzero(swarm.alive)),
                           *_metric_values(swarm, self.metrics).values(),
-                          *recording.summary(np.asarray(swarm.outputs)[live])]
+                          *recording.summary(np.asarray(swarm.outputs)[ok])]
         for p in self.probes:
-            row += recording.summary(np.asarray(swarm.probe(p))[live])
+            row += recording.summary(np.asarray(swarm.probe(p))[ok])
         self._row(row)
         self.last = int(swarm.round)
 
