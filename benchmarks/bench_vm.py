@@ -35,7 +35,7 @@ def psc() -> list[str]:
     found = shutil.which("psc")
     if found:
         return [found]
-    return [sys.executable, "-m", "protoswarm.compiler.psc"]
+    return [sys.executable, "-m", "protoswarm.psc"]
 
 
 def build(tmp: Path) -> Path:

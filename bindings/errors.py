@@ -1,7 +1,7 @@
 """The one error a user meets: what they gave is wrong, or what they ask cannot be done.
 
 Every library error of that kind derives from PscError (a World field, a scenario file, a
-layout, a recording, ...), so `psc` reports them all in one place (compiler/psc.py's main) in
+layout, a recording, ...), so `psc` reports them all in one place (bindings/psc.py's main) in
 one format, `psc: error: MESSAGE` on stderr, with exit status `error.status`: 1, or 2 for a
 UsageError (options that do not go together, as argparse's own usage errors). Compile errors
 keep their own `file:line:col: error:` form (protoswarm.compiler.CompileErrors). Anything else

@@ -1,6 +1,6 @@
 """`psc sim --backend emulated`: the same world on emulated SwarmBots, the same JSON as native.
 
-Runs go through psc's own entry point (protoswarm.compiler.psc.main). In lockstep worlds and in
+Runs go through psc's own entry point (protoswarm.psc.main). In lockstep worlds and in
 asynchronous ones (own clocks, loss, noise, failures) the emulated firmware must equal the
 native VM bit for bit: every robot's position, value and LED.
 """
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from protoswarm.compiler.psc import main as psc_main
+from protoswarm.psc import main as psc_main
 
 pytestmark = pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no ARM cross compiler")
 pytest.importorskip("unicorn")

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import protoswarm
-from protoswarm.compiler.psc import handled
+from protoswarm.psc import handled
 from protoswarm.sim.cli import simulate as cli
 
 EXAMPLES = Path(__file__).parent.parent / "examples"

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import protoswarm
-from protoswarm.compiler.psc import handled
+from protoswarm.psc import handled
 from protoswarm.sim.cli import progress
 from protoswarm.sim.cli import simulate as cli
 
@@ -118,7 +118,7 @@ def test_psc_sim_end_to_end(tmp_path):
     out = tmp_path / "r.json"
     argv = ["sim", "-e", "(distance-to (= (id) 0))", "--robots", "16", "--layout", "grid",
             "--comm-range", "1.01", "--rounds", "30", "--json", str(out)]
-    r = subprocess.run([sys.executable, "-m", "protoswarm.compiler.psc", *argv], capture_output=True,
+    r = subprocess.run([sys.executable, "-m", "protoswarm.psc", *argv], capture_output=True,
                        text=True)
     assert r.returncode == 0, r.stderr
     values = [x["value"] for x in json.loads(out.read_text())["results"]]

@@ -17,7 +17,7 @@ from protoswarm.compiler.opcodes import table
 
 COMPILER = Path(__file__).resolve().parent.parent / "compiler"
 
-PSC = [sys.executable, "-m", "protoswarm.compiler.psc"]
+PSC = [sys.executable, "-m", "protoswarm.psc"]
 
 
 def test_the_papers_distance_to_fits_in_48_bytes_stripped():

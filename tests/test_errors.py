@@ -13,7 +13,7 @@ import pytest
 import protoswarm
 from protoswarm.compiler.bytecode import Bytecode
 
-PSC = [sys.executable, "-m", "protoswarm.compiler.psc"]
+PSC = [sys.executable, "-m", "protoswarm.psc"]
 
 
 def psc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:

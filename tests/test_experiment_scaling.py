@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from test_experiments import num, read
 
-from protoswarm.compiler.psc import main as psc
+from protoswarm.psc import main as psc
 from protoswarm.sim.experiments import scaling
 
 PROGRAMS = ("distance", "gradcast", "leader", "leader-60s")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from protoswarm.compiler.psc import main as psc
+from protoswarm.psc import main as psc
 from protoswarm.sim.experiments import runner
 
 

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from protoswarm.compiler import compile_source
-from protoswarm.compiler.psc import main as psc_main
 from protoswarm.firmware.emulated import encode_packet
 from protoswarm.native import Program
+from protoswarm.psc import main as psc_main
 
 pytestmark = pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no ARM cross compiler")
 

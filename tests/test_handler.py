@@ -21,7 +21,7 @@ LINE = "(please report; PSC_DEBUG=1 shows the traceback)"
 ENV = {k: v for k, v in os.environ.items() if k not in ("PSC_DEBUG", "PYTHONUNBUFFERED")}
 
 
-def psc_with(patch: str, *argv: str, debug: bool = False, module: str = "protoswarm.compiler.psc",
+def psc_with(patch: str, *argv: str, debug: bool = False, module: str = "protoswarm.psc",
              **kw) -> subprocess.CompletedProcess:
     """psc (or another entry point's main) in a fresh interpreter, after `patch` ran there."""
     env = dict(ENV)
@@ -40,7 +40,7 @@ def psb(tmp_path_factory) -> Path:
 
 
 def raising(what: str) -> str:
-    return f"from protoswarm.compiler import psc\ndef boom(*a, **k):\n    raise {what}\npsc.listing = boom\n"
+    return f"from protoswarm import psc\ndef boom(*a, **k):\n    raise {what}\npsc.listing = boom\n"
 
 
 def test_an_exception_left_over_is_one_line_and_status_70(psb):
@@ -73,7 +73,7 @@ def test_an_error_raised_while_the_parser_is_built_is_handled_too():
 def test_out_of_memory_is_a_clear_line(psb):
     done = psc_with(raising("MemoryError()"), "disasm", str(psb))
     assert (done.returncode, done.stderr) == (1, "psc: error: out of memory\n")
-    real = psc_with("from protoswarm.compiler import psc\npsc.listing = lambda bc: bytearray(1 << 62)\n",
+    real = psc_with("from protoswarm import psc\npsc.listing = lambda bc: bytearray(1 << 62)\n",
                     "disasm", str(psb))  # an allocation no machine has
     assert (real.returncode, real.stderr) == (1, "psc: error: out of memory\n")
 
@@ -113,7 +113,7 @@ def piped(command: str) -> subprocess.CompletedProcess:
 def psc_cmd(*argv: str) -> str:
     import shlex
 
-    return " ".join(shlex.quote(a) for a in [sys.executable, "-m", "protoswarm.compiler.psc", *argv])
+    return " ".join(shlex.quote(a) for a in [sys.executable, "-m", "protoswarm.psc", *argv])
 
 
 BIG = "(tup " + " ".join(f"(sin (* (id) {k % 100}.5))" for k in range(800)) + ")"  # a 190 KB listing
@@ -149,7 +149,7 @@ def test_a_pipe_closed_before_psc_writes(argv, psb):
     read, write = os.pipe()
     os.close(read)
     try:
-        done = subprocess.run([sys.executable, "-m", "protoswarm.compiler.psc", *(str(psb) if a == "PSB" else a
+        done = subprocess.run([sys.executable, "-m", "protoswarm.psc", *(str(psb) if a == "PSB" else a
                                                                                  for a in argv)],
                               stdout=write, stderr=subprocess.PIPE, text=True, timeout=300, env=ENV)
     finally:
@@ -160,7 +160,7 @@ def test_a_pipe_closed_before_psc_writes(argv, psb):
 def test_a_progress_bar_and_a_closed_stdout(tmp_path):
     """stderr a terminal (so the bar draws), stdout a pipe closed after the first line."""
     master, slave = pty.openpty()
-    proc = subprocess.Popen([sys.executable, "-m", "protoswarm.compiler.psc", "sim", "-e", "(distance-to (= (id) 0))",
+    proc = subprocess.Popen([sys.executable, "-m", "protoswarm.psc", "sim", "-e", "(distance-to (= (id) 0))",
                              "--robots", "20", "--rounds", "5000", "--every", "1"],
                             stdout=subprocess.PIPE, stderr=slave, stdin=subprocess.DEVNULL, env=ENV)
     os.close(slave)
@@ -186,7 +186,7 @@ def test_a_progress_bar_and_a_closed_stdout(tmp_path):
 def test_a_real_signal_keeps_the_rounds_so_far_whole(tmp_path, sig, status):
     """Ctrl-C, or a kill: the CSV and the recording hold the rounds up to the stop, under their
     names; no temporary file is left and no JSON (that is the run's end)."""
-    proc = subprocess.Popen([sys.executable, "-m", "protoswarm.compiler.psc", "sim", "-e", "(distance-to (= (id) 0))",
+    proc = subprocess.Popen([sys.executable, "-m", "protoswarm.psc", "sim", "-e", "(distance-to (= (id) 0))",
                              "--robots", "20", "--rounds", "10000000", "--csv", "r.csv", "--rerun", "r.rrd",
                              "--rerun-every", "100", "--json", "r.json"],
                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,

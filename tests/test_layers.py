@@ -18,7 +18,7 @@ LAYERS = [
     (2, ("protoswarm.sim.swarm", "protoswarm.sim.world", "protoswarm.sim.layouts", "protoswarm.sim.scenario",
          "protoswarm.sim.recording", "protoswarm.sim.metrics", "protoswarm.sim.positions")),  # the model
     (3, ("protoswarm.firmware.emulated",)),                                      # a Swarm of machines
-    (4, ("protoswarm.sim.cli.", "protoswarm.sim.experiments.", "protoswarm.compiler.psc")),  # command line
+    (4, ("protoswarm.sim.cli.", "protoswarm.sim.experiments.", "protoswarm.psc")),  # command line
 ]
 
 

@@ -16,7 +16,7 @@ from pytest_lsp import ClientServerConfig, LanguageClient
 from protoswarm.compiler import reference
 from protoswarm.compiler.expand import library
 
-SERVER = [sys.executable, "-m", "protoswarm.compiler.psc", "lsp"]
+SERVER = [sys.executable, "-m", "protoswarm.psc", "lsp"]
 URI = "file:///tmp/protoswarm-lsp-test/prog.proto"
 
 

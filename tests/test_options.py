@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import protoswarm
-from protoswarm.compiler.psc import main as psc_main
+from protoswarm.psc import main as psc_main
 from protoswarm.sim import layouts
 from protoswarm.sim import scenario as scn
 from protoswarm.sim import swarm as swarm_module

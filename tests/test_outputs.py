@@ -35,7 +35,7 @@ def sim(argv: list[str], program: bytes) -> int:
 
 
 def psc(*argv: str, env: dict[str, str] | None = None, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "protoswarm.compiler.psc", *argv], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "protoswarm.psc", *argv], capture_output=True, text=True,
                           timeout=300, cwd=kw.pop("cwd", None), env=env, **kw)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import protoswarm
-from protoswarm.compiler.psc import main as psc
+from protoswarm.psc import main as psc
 from protoswarm.sim import positions as ps
 from protoswarm.sim.metrics import metric
 

@@ -273,7 +273,7 @@ def test_the_module_script_writes_a_recording(tmp_path):
 # psc view ------------------------------------------------------------------------------------
 
 def psc(*argv: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "protoswarm.compiler.psc", *argv], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "protoswarm.psc", *argv], capture_output=True,
                           text=True, timeout=60, env=env or quiet_env())
 
 
@@ -327,7 +327,7 @@ def test_metrics_from_plain_data(program):
 def test_psc_sim_rerun_records_the_run_it_reports(tmp_path):
     """psc sim --rerun: the last recorded round holds the positions and LEDs the JSON reports."""
     rrd, js = tmp_path / "run.rrd", tmp_path / "run.json"
-    r = subprocess.run([sys.executable, "-m", "protoswarm.compiler.psc", "sim", "-e", "(green (dilate (= (id) 0) 2))",
+    r = subprocess.run([sys.executable, "-m", "protoswarm.psc", "sim", "-e", "(green (dilate (= (id) 0) 2))",
                         "--robots", "25", "--rounds", "12", "--sync", "--seed", "4", "--json", str(js),
                         "--rerun", str(rrd), "--rerun-every", "4"], capture_output=True, text=True, env=quiet_env())
     assert r.returncode == 0, r.stderr

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from protoswarm.compiler.psc import handled
+from protoswarm.psc import handled
 from protoswarm.sim import scenario as scn
 from protoswarm.sim.cli import simulate as cli
 

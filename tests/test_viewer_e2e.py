@@ -81,7 +81,7 @@ def green_blobs(png: bytes) -> tuple[int, int]:
 
 def _serve(path: Path, port: int) -> tuple[subprocess.Popen, str, list[str]]:
     env = {**os.environ, "CI": "1", "RUST_LOG": "warn"}  # CI: the rerun binary sends no usage data
-    proc = subprocess.Popen([sys.executable, "-m", "protoswarm.compiler.psc", "view", str(path), "--web",
+    proc = subprocess.Popen([sys.executable, "-m", "protoswarm.psc", "view", str(path), "--web",
                              "--port", str(port)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
     lines: list[str] = []

@@ -354,7 +354,7 @@ def test_psc_sim_says_once_that_robots_cannot_move(tmp_path):
     import subprocess
     import sys
 
-    r = subprocess.run([sys.executable, "-m", "protoswarm.compiler.psc", "sim", "-e", "(mov (tup 0.1 0))",
+    r = subprocess.run([sys.executable, "-m", "protoswarm.psc", "sim", "-e", "(mov (tup 0.1 0))",
                         "--robots", "4", "--rounds", "5", "--max-speed", "0", "--quiet"],
                        capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0

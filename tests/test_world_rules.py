@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 import protoswarm
-from protoswarm.compiler.psc import main as psc_main
 from protoswarm.errors import PscError, UsageError
+from protoswarm.psc import main as psc_main
 from protoswarm.sim import layouts, recording
 from protoswarm.sim import scenario as scn
 from protoswarm.sim.cli import simulate as cli

@@ -1,6 +1,6 @@
 """`psc sim`: run a program on a simulated swarm and report each robot's result.
 
-compiler/psc.py owns the parser and the program argument (SRC.proto, OUT.psb or -e EXPR); it
+bindings/psc.py owns the parser and the program argument (SRC.proto, OUT.psb or -e EXPR); it
 calls add_arguments(parser) for the options below and run(args, program_bytes), with
 program_bytes None when only a scenario names the program. Options are read as text, turned into
 values here and checked by World's rule for their field (sim/world.py; scenario files use the
@@ -652,7 +652,7 @@ def _run(swarm: Any, fields: dict[str, Any], period: float, bar: progress.Progre
 
 
 def run(args: argparse.Namespace, program_bytes: bytes | None) -> int:
-    """Run the options' world; what the user got wrong is a PscError (compiler/psc.py's main
+    """Run the options' world; what the user got wrong is a PscError (bindings/psc.py's main
     reports it), a program that does not compile CompileErrors."""
     fields, sc = fields_of(args)
     metrics = metrics_of(args, sc)

@@ -2,7 +2,7 @@
 
 The viewer is the `rerun` program that rerun-sdk installs: natively (a window), or with --web
 its web viewer, served from the installed package (nothing is downloaded) on 127.0.0.1 only,
-together with the gRPC server the page loads the recording from. compiler/psc.py owns the parser
+together with the gRPC server the page loads the recording from. bindings/psc.py owns the parser
 and calls add_arguments(parser) and run(args); a bad file (not a recording, truncated or corrupt:
 the whole file is read first, recording.verify) or a busy port is a PscError (exit 1), a bad
 --port a UsageError (exit 2).

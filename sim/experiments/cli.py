@@ -1,6 +1,6 @@
 """`psc experiment NAME|all`: run the paper's experiments (docs/experiments.md).
 
-compiler/psc.py owns the parser; it calls add_arguments(parser) and run(args). Each experiment
+bindings/psc.py owns the parser; it calls add_arguments(parser) and run(args). Each experiment
 writes DIR/NAME/NAME.{csv,json,png,rrd}; a line per experiment on stdout says where and how many
 of its claims hold, then each that does not. A bad name, sweep or option is a PscError (psc
 reports it: one line on stderr, exit status 1).

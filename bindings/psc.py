@@ -14,16 +14,16 @@ from pathlib import Path
 
 import argcomplete
 
-from .. import __version__
-from ..errors import Parser, PscError, handled
-from ..firmware.build import TARGETS as FIRMWARE_TARGETS
-from ..native import Program
-from ..outputs import Output, check_dir
-from . import Compiled, CompileErrors, compile_source
-from .bytecode import Bytecode, BytecodeError
-from .disasm import listing
-from .limits import MAX_CALL_DEPTH, MAX_DEPTH_DEFAULT
-from .pipeline import decode_source
+from . import __version__
+from .compiler import Compiled, CompileErrors, compile_source
+from .compiler.bytecode import Bytecode, BytecodeError
+from .compiler.disasm import listing
+from .compiler.limits import MAX_CALL_DEPTH, MAX_DEPTH_DEFAULT
+from .compiler.pipeline import decode_source
+from .errors import Parser, PscError, handled
+from .firmware.build import TARGETS as FIRMWARE_TARGETS
+from .native import Program
+from .outputs import Output, check_dir
 
 NBR_CAPACITY_REPORTED = 16  # the neighbour count RAM figures are given for
 
@@ -114,7 +114,7 @@ def cmd_disasm(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from ..sim.cli import simulate as sim_cli
+    from .sim.cli import simulate as sim_cli
 
     if args.expr is not None:
         if args.program is not None:
@@ -133,14 +133,14 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from ..sim.cli import view
+    from .sim.cli import view
 
     return view.run(args)
 
 
 def cmd_firmware(args: argparse.Namespace) -> int:
     """psc firmware build: the program linked into flash images for a target (firmware_port/)."""
-    from ..firmware import BuildError, build_firmware
+    from .firmware import BuildError, build_firmware
 
     path = Path(args.program)
     check_dir(Path(args.output or "."), "-o")  # before anything is compiled
@@ -158,7 +158,7 @@ def cmd_firmware(args: argparse.Namespace) -> int:
 
 
 def cmd_lsp(args: argparse.Namespace) -> int:
-    from .lsp import serve  # imported late: pygls is loaded only by the language server
+    from .compiler.lsp import serve  # imported late: pygls is loaded only by the language server
 
     serve()
     return 0
@@ -187,19 +187,19 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("sim", help="run a program on a simulated swarm")
     s.add_argument("program", nargs="?", metavar="SRC.proto|OUT.psb")
     s.add_argument("-e", dest="expr", metavar="EXPR", help="the program as an expression")
-    from ..sim.cli import simulate as sim_cli
+    from .sim.cli import simulate as sim_cli
 
     sim_cli.add_arguments(s)
     s.set_defaults(run=cmd_sim)
 
     v = sub.add_parser("view", help="open a rerun recording of a run (psc sim --rerun) in the viewer")
-    from ..sim.cli import view
+    from .sim.cli import view
 
     view.add_arguments(v)
     v.set_defaults(run=cmd_view)
 
     e = sub.add_parser("experiment", help="reproduce one of the paper's experiments (docs/experiments.md)")
-    from ..sim.experiments import cli as experiment_cli
+    from .sim.experiments import cli as experiment_cli
 
     experiment_cli.add_arguments(e)
     e.set_defaults(run=experiment_cli.run)
