@@ -200,22 +200,29 @@ class FieldSection:
         return pos
 
     def f_Nbr(self, n: A.Nbr) -> None:
-        gen = self.gen
+        gen, slots = self.gen, self.gen.slots
         w = n.shape.width  # type: ignore[union-attr]
         loc = gen.simple_loc(n.value)
         if loc is not None and loc.kind == "REP":
             # (nbr x) of a rep variable sends x as the round leaves it: its new state, mirrored
-            # into one export slot per state slot however many neighbourhoods read it (in a
-            # process instance, one of its own block)
-            mirrored = gen.slots.mirrored
             for i in range(w):
-                key = (gen.proc, loc.pos + i)
-                if key not in mirrored:
-                    mirrored[key] = gen.slots.alloc("export", 1, n.span)
-                    gen.slots.mirrors.append((mirrored[key], loc.pos + i))
-                self.emit("FNBR", mirrored[key])
+                self.emit("FNBR", slots.mirror(gen.proc, loc.pos + i, n.span))
             return
-        slot = gen.slots.alloc("export", w, n.span)
+        rep_parts = slots.sharing.mirror.get(id(n))
+        if rep_parts is not None:  # a rep's value: what its share export or its mirror sends (exports.py)
+            for rep, i in rep_parts:
+                state, export, proc = slots.reps[rep]
+                self.emit("FNBR", export + i if export >= 0 and proc == gen.proc else
+                          slots.mirror(gen.proc, state + i, n.span))
+            return
+        same = slots.sharing.same.get(id(n))
+        if same is not None and same in slots.shared:  # the same value, exported by an earlier site
+            for i in range(w):
+                self.emit("FNBR", slots.shared[same] + i)
+            return
+        slot = slots.alloc("export", w, n.span)
+        if same is not None:
+            slots.shared[same] = slot
         gen.gen(n.value)
         gen.emit("EXPORT", slot) if w == 1 else gen.emit("EXPORTN", slot, w) if w else None
         for i in range(w):

@@ -18,6 +18,7 @@ from . import prims
 from .asm import Ins, Label
 from .bytecode import ProcEntry
 from .errors import CompileError, Diagnostics, Span
+from .exports import Sharing
 from .fields import lower_hood
 from .infer import Instance, Typed
 from .opcodes import table
@@ -430,6 +431,7 @@ class FnGen:
         shared = isinstance(n, A.Share) and contains_hood(n.update, self.slots.hood_memo)
         slot = self.slots.alloc("state", w, n.span)
         export = self.slots.alloc("export", w, n.span) if shared else -1
+        self.slots.reps[id(n)] = slot, export, self.proc
         skip = self.label("rep")
         self.emit("REPFRESH", slot, skip)
         self.gen(n.init)
@@ -615,10 +617,11 @@ class FnGen:
         lower_hood(self, n)
 
 
-def lower_program(typed: Typed, diag: Diagnostics) -> Lowered | None:
-    """The instructions of main and of each recursive function instance; None after errors."""
+def lower_program(typed: Typed, sharing: Sharing, diag: Diagnostics) -> Lowered | None:
+    """The instructions of main and of each recursive function instance, the nbr sites sending
+    the exports `sharing` says; None after errors."""
     try:
-        slots = Slots(typed)
+        slots = Slots(typed, sharing)
         main = FnGen(slots, diag)
         main.gen(typed.main)
         main.at(typed.main)

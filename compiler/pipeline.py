@@ -17,6 +17,7 @@ from .emit import emit_program
 from .errors import LIBRARY, CompileError, CompileErrors, Diagnostics, Span
 from .expand import expand_program
 from .expand import library as expand_library
+from .exports import share_exports
 from .infer import infer_program
 from .inline import inline_program
 from .limits import FRAMES_PER_LEVEL, MAX_CALL_DEPTH, MAX_DEPTH, MAX_DEPTH_DEFAULT
@@ -93,7 +94,7 @@ def _compile(text: str, file: str, max_depth: int) -> Compiled:
     for inst in typed.instances:
         inst.body = simplify(inst.body)  # type: ignore[arg-type]
     shallow([typed.main, *(inst.body for inst in typed.instances)])
-    lowered = checked(lower_program(typed, diag))
+    lowered = checked(lower_program(typed, share_exports(typed.main), diag))
     return Compiled(checked(emit_program(lowered, file, diag, max_depth)), text, file)
 
 

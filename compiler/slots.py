@@ -1,7 +1,8 @@
 """Part of pass 6, lower: where values live. A `Loc` says where one value is (a stack slot, a
 state slot, a field of a neighbourhood section, or constants known at compile time); `Slots`
 hands out what all the functions of one program share: constants, state slots, export slots
-(domain flags first), mirrors, probe and symbol ids. The VM addresses each with one byte."""
+(domain flags first), mirrors and the exports nbr sites share (exports.py), probe and symbol ids.
+The VM addresses each with one byte."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 from . import ast as A
 from .bytecode import ProcEntry
 from .errors import CompileError, Span
+from .exports import Sharing
 from .infer import Typed
 from .walk import children, contains_hood
 
@@ -60,7 +62,7 @@ def domain_branches(n: A.Node, memo: dict[int, bool], out: list[A.Node]) -> list
 class Slots:
     """What all functions of one program share: constants, slots, probes, symbols."""
 
-    def __init__(self, typed: Typed):
+    def __init__(self, typed: Typed, sharing: Sharing):
         self.consts: list[float] = []
         self.const_ids: dict[bytes, int] = {}  # by the float32's bits
         self.nstate = 0
@@ -77,6 +79,9 @@ class Slots:
         self.hood_uid = 0
         self.mirrors: list[tuple[int, int]] = []
         self.mirrored: dict[tuple, int] = {}  # (process instance or None, state slot): its mirror's export slot
+        self.sharing = sharing
+        self.shared: dict[int, int] = {}  # a class of nbr sites (exports.py): the export slot its first site wrote
+        self.reps: dict[int, tuple] = {}  # a rep's id: its state slot, export slot (a share's, else -1), process
         self.procs: list[ProcEntry] = []  # one per spawn, filled once its instances are laid out
 
     def const(self, x: float, span: Span | None) -> int:
@@ -100,6 +105,15 @@ class Slots:
         if total > MAX_SLOT:
             raise TooMany(span, f"the program needs more than {MAX_SLOT} {what} slots")
         return pos
+
+    def mirror(self, proc: tuple | None, state: int, span: Span | None) -> int:
+        """The export slot that sends state slot `state` as the round leaves it (in a process
+        instance, one of its own block): one per state slot however many neighbourhoods read it."""
+        key = (proc, state)
+        if key not in self.mirrored:
+            self.mirrored[key] = self.alloc("export", 1, span)
+            self.mirrors.append((self.mirrored[key], state))
+        return self.mirrored[key]
 
     def domain(self) -> int:
         d = self.next_domain
