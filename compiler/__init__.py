@@ -5,9 +5,10 @@
     3 inline   (inline.py)    calls replaced by bodies; recursive functions kept apart
     4 infer    (infer.py)     every expression gets its static shape
     5 simplify (simplify.py)  single-use pure lets substituted, constants folded
-    6 lower    (lower.py)     typed tree -> instructions, tuples flattened (fields.py: neighbourhood
+    6 exports  (exports.py)   which nbr sites provably send the same value, to send it once
+    7 lower    (lower.py)     typed tree -> instructions, tuples flattened (fields.py: neighbourhood
                               operations; slots.py: where values live)
-    7 emit     (emit.py)      instructions -> .psb bytes
+    8 emit     (emit.py)      instructions -> .psb bytes
 
 pipeline.py runs them in order. The compiler loads lark and the passes only when something
 compiles (compile_source, compile_file, Compiled are loaded on first use), so tools that only

@@ -1,4 +1,4 @@
-"""Pass 7, emit: instructions to a .psb container: code laid out, depths measured, debug info."""
+"""Pass 8, emit: instructions to a .psb container: code laid out, depths measured, debug info."""
 
 from __future__ import annotations
 

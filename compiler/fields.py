@@ -1,4 +1,4 @@
-"""Part of pass 6, lower: a neighbourhood operation becomes a field section.
+"""Part of pass 7, lower: a neighbourhood operation becomes a field section.
 
 Everything in its body that does not depend on a neighbour is evaluated first, on S, by the
 scalar code generator ("hoisted"), and so are the values `nbr` exports; then the section,

@@ -1,4 +1,4 @@
-"""Pass 6, lower: typed tree to VM instructions (asm.Ins), tuples flattened to scalars.
+"""Pass 7, lower: typed tree to VM instructions (asm.Ins), tuples flattened to scalars.
 
 Scalar code keeps every value on S: a let is a stack slot, a tuple is its components side by
 side. This file is the driver and the scalar code; a neighbourhood operation becomes a field

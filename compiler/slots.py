@@ -1,4 +1,4 @@
-"""Part of pass 6, lower: where values live. A `Loc` says where one value is (a stack slot, a
+"""Part of pass 7, lower: where values live. A `Loc` says where one value is (a stack slot, a
 state slot, a field of a neighbourhood section, or constants known at compile time); `Slots`
 hands out what all the functions of one program share: constants, state slots, export slots
 (domain flags first), mirrors and the exports nbr sites share (exports.py), probe and symbol ids.
