@@ -122,6 +122,11 @@ PROGRAMS = {  # each shares exports, and each shared export is read by robots wh
                                                           (rep y (min-hood (nbr d)) y))
                            (tup (max-hood (nbr (* d 2))) (sum-hood (nbr (* d 2))) -1))
                        (max-hood (nbr d))))""",
+    # a share's value through its own export, a rep's tuple elements through their mirrors
+    "share": """(let ((s (share x (id) (min x (+ 1 (min-hood x)))))
+                      (t (rep (tup a b) (tup 0 (id)) (tup (+ a (dt)) (max b (max-hood (nbr b)))))))
+                  (tup s (min-hood (+ (nbr s) (nbr-range))) (sum-hood (nbr (2nd t))) (max-hood (nbr (1st t)))))""",
+    "spawn": SPAWN,
 }
 
 
