@@ -1,27 +1,12 @@
-"""Pass 6, exports: which `nbr` sites can send one export between them (docs/sizes.md, "Shared
-exports"). Lowering gives every `(nbr e)` an export slot of its own, and every `(nbr x)` of a rep
-variable its rep's mirror; this pass finds the sites whose values are provably the same and
-tells lowering (by the Nbr node's id) to send them once:
+"""Pass 6, exports: which `nbr` sites send one export between them, because their values are
+provably the same (the rules, and why they hold, are docs/sizes.md's "Shared exports"). The
+result is data keyed by the Nbr nodes' ids, for lowering:
 
-- **the same expression**: `(nbr e)` sites whose e is the same expression over the same
-  bindings, in the same region, form one class: the first site lowering meets computes and
-  exports e, the others read its slot. A region is code that runs as one: a branch of an `if`,
-  a stage of a loop, a rep's init (which runs only in the rep's first round) and a process
-  instance each start a region of their own, so the first site runs whenever the others do,
-  before them, and exports in different branches or processes stay apart (each branch's
-  neighbourhoods read only the neighbours whose domain flag says they ran it). e must be
-  deterministic: constants, variables (each bound by exactly one binder in the tree, so one value
-  a round), pointwise operations, tuples, `let`, `if`, `mux`, streams, and the sensors whose value
-  the VM fixes for the round, `(id)` and `(dt)`. Not `rnd`, actuators, probes, state, a
-  neighbourhood operation, a recursive function, nor a sensor the HAL reads again at each use (the
-  SwarmBot's registers can change within a round).
-- **a rep's value**: `(nbr x)` where x is (components of) what a rep or share gave, outside its
-  body, sends the rep's new state, which is what the rep's mirror (or the share's export) carries
-  at the end of the round: the state is written by that rep alone, once a round (code is a DAG),
-  and the rep ran before x was bound. So the site reads the mirror. Not when a rep's init lies
-  between the rep and the site: the init's neighbourhoods read every neighbour, also those that did
-  not run the init this round, whose export of x is last written when they did, while the mirror
-  is this round's.
+- `same`: sites of one deterministic expression over the same bindings, in one region (code that
+  runs as a whole: a branch of an `if`, a loop stage, a rep's init and a process instance each
+  start their own). The first site lowering meets exports the value, the others read its slot.
+- `mirror`: sites of what a rep or share gave, read outside its body and not through another
+  rep's init: its new state, which its mirror (or the share's export) sends.
 """
 
 from __future__ import annotations
@@ -41,6 +26,8 @@ _FIXED_SENSORS = {"id", "dt"}  # the VM's own values for the round, not read thr
 
 @dataclass
 class Sharing:
+    """What lowering needs to know; empty, every site gets an export of its own."""
+
     same: dict[int, int] = field(default_factory=dict)  # Nbr id: its class; one export for each class
     mirror: dict[int, tuple[tuple[int, int], ...]] = field(default_factory=dict)  # Nbr id: per component,
     # (rep id, component of the rep's state)
