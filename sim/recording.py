@@ -222,8 +222,66 @@ def metric(spec: dict[str, Any]) -> Callable[[Any], float]:
                 d = np.minimum(d, np.hypot(*(p - p[i]).T))
             return float(np.abs(v[ok] - d[ok]).mean())
         return error
-    raise RecordingError(f"a metric is {{'count': PROBE, 'equals': V}}, {{'mean': PROBE}} or "
-                         f"{{'error': PROBE, 'distance_to': [ids]}}, got {spec!r}")
+    if "position" in keys:
+        return position_metric(spec)
+    raise RecordingError(f"a metric is {{'count': PROBE, 'equals': V}}, {{'mean': PROBE}}, "
+                         f"{{'error': PROBE, 'distance_to': [ids]}} or {{'position': KIND, ...}} "
+                         f"({', '.join(POSITION_KINDS)}), got {spec!r}")
+
+
+# The position metrics: KIND -> the keys it takes besides "position" (docs/scenarios.md, Metrics).
+POSITION_KINDS: dict[str, frozenset[str]] = {
+    "spread": frozenset(), "nearest-mean": frozenset(), "nearest-min": frozenset(),
+    "groups": frozenset({"range"}), "polarisation": frozenset(), "distance": frozenset({"between"}),
+    "light": frozenset({"above"}), "inside": frozenset({"shape"}),
+}
+
+
+def position_metric(spec: dict[str, Any]) -> Callable[[Any], float]:
+    """{"position": KIND, ...}: a number about where the live robots are (sim/positions.py):
+    spread (radius of gyration, m), nearest-mean and nearest-min (nearest-neighbour distance, m),
+    groups (connected groups at the comm range, or "range": R), polarisation (length of the mean
+    unit heading), distance ("between": [a, b], m), light (mean distance to the nearest region
+    lit above "above", default 0.5, m) and inside (the fraction inside "shape": [x, y, r] or
+    [x0, y0, x1, y1]). The values are checked by sim/scenario.py's metric_of first."""
+    from . import positions as ps
+
+    kind = spec["position"]
+    if kind not in POSITION_KINDS:
+        raise RecordingError(f"'position' must be one of {', '.join(POSITION_KINDS)}, got {kind!r}")
+    extra = set(spec) - {"position"} - POSITION_KINDS[kind]
+    if extra:
+        raise RecordingError(f"a {kind!r} metric takes no {', '.join(sorted(map(repr, extra)))}")
+    if kind == "spread":
+        return lambda s: ps.spread(s.positions, live(s))
+    if kind in ("nearest-mean", "nearest-min"):
+        pick = np.mean if kind == "nearest-mean" else np.min
+
+        def near(s: Any) -> float:
+            d = ps.nearest(s.positions, live(s))
+            return float(pick(d)) if len(d) else math.nan
+        return near
+    if kind == "groups":
+        reach = spec.get("range")
+        return lambda s: float(ps.groups(s.positions, s.world.comm_range if reach is None else reach, live(s)))
+    if kind == "polarisation":
+        return lambda s: ps.polarisation(s.heading, live(s))
+    if kind == "distance":
+        a, b = spec["between"]
+        return lambda s: ps.distance(s.positions, a, b)
+    if kind == "light":
+        above = float(spec.get("above", ps.LIT))
+
+        def light(s: Any) -> float:
+            d = ps.to_lit(s.positions, ps.lit_disks(s.world.lights, above), live(s))
+            return float(d.mean()) if len(d) else math.nan
+        return light
+    shape = tuple(spec["shape"])
+
+    def share(s: Any) -> float:
+        inn = ps.inside(s.positions, shape, live(s))
+        return float(inn.mean()) if len(inn) else math.nan
+    return share
 
 
 def metric_values(metrics: dict[str, Callable[[Any], float]], swarm: Any) -> dict[str, float]:
@@ -246,7 +304,8 @@ def live(swarm: Any) -> np.ndarray:
 
 
 class Recorder:
-    """Log `swarm` to a rerun recording: a file at `path`, a viewer it spawns (`spawn=True`), or both.
+    """Log `swarm` to a rerun recording: a file at `path`, a viewer it spawns (`spawn=True`), or both;
+    or, in a Jupyter notebook, rerun's notebook viewer (`notebook=True`: show `recorder.viewer`).
 
     every: record a round only when at least `every` rounds have passed since the last recorded one.
     links: also log the pairs of robots within comm_range (costs O(links) per recorded round).
@@ -258,10 +317,13 @@ class Recorder:
 
     def __init__(self, swarm: Any, path: str | Path | Output | None = None, spawn: bool = False, every: int = 1,
                  links: bool = False, labels: bool = False, metrics: dict[str, Callable[[Any], float]] | None = None,
-                 probes: bool = True, world: Any = None, recording_id: str | None = None) -> None:
+                 probes: bool = True, world: Any = None, recording_id: str | None = None,
+                 notebook: bool = False, height: int = 480) -> None:
         rr = _rr()
-        if path is None and not spawn:
-            raise RecordingError("a Recorder needs a path to write, spawn=True, or both")
+        if notebook and (path is not None or spawn):
+            raise RecordingError("a notebook Recorder sends to its notebook viewer only: give no path and no spawn")
+        if path is None and not spawn and not notebook:
+            raise RecordingError("a Recorder needs a path to write, spawn=True, both, or notebook=True")
         if int(every) < 1:
             raise RecordingError(f"every must be at least 1, got {every}")
         self.every, self.links, self.labels, self.probes = int(every), bool(links), bool(labels), bool(probes)
@@ -278,12 +340,19 @@ class Recorder:
         # the file: written under a temporary name beside it, renamed over it by close()
         self.out = path if isinstance(path, Output) or path is None else _output(Path(path))
         self.path = None if self.out is None else self.out.path
+        self.viewer: Any = None  # notebook=True: rerun's notebook widget, which the recording streams to
         try:
             self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-            sinks = [rr.GrpcSink(_spawn_viewer())] if spawn else []
-            if self.out is not None:
-                sinks.append(rr.FileSink(str(self.out.temp)))
-            self._connect(sinks)
+            if notebook:
+                from rerun.notebook import Viewer  # rerun-notebook, the notebook extra (docs/notebooks/)
+
+                self.viewer = Viewer(height=int(height))
+                self.viewer.add_recording(self.rec, blueprint=self.blueprint())
+            else:
+                sinks = [rr.GrpcSink(_spawn_viewer())] if spawn else []
+                if self.out is not None:
+                    sinks.append(rr.FileSink(str(self.out.temp)))
+                self._connect(sinks)
             self._log_static(swarm)
         except BaseException as e:
             self.discard()

@@ -40,19 +40,22 @@ def test_json_results_for_a_grid(tmp_path, distance):
     assert doc["results"][4]["position"] == [1.5, 1.5] and doc["results"][0]["rgb"] == [0, 0, 0]
 
 
-def test_json_to_stdout_writes_inf_as_a_string(capsys, distance):
+def test_json_to_stdout_writes_inf_as_a_json_number(capsys, distance):
     # two robots out of range of each other: robot 1 never hears the leader
     assert sim(["--robots", "2", "--layout", "random", "--comm-range", "0", "--rounds", "3", "--json", "-"],
                distance) == 0
-    doc = json.loads(capsys.readouterr().out)
-    assert [r["value"] for r in doc["results"]] == [0, "inf"]
+    text = capsys.readouterr().out
+    assert '"value":Infinity' in text and '"inf"' not in text
+    values = np.array([r["value"] for r in json.loads(text)["results"]])
+    assert values.dtype == np.float64 and values[0] == 0 and np.isposinf(values[1])
 
 
 def test_tuple_outputs_nest_as_the_debug_shape_says(capsys):
     prog = protoswarm.compile("(tup (id) (tup (- 0 (inf)) (/ 0 0)) 'here)").to_bytes()
     assert sim(["--robots", "2", "--rounds", "1", "--json", "-"], prog) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["results"][1]["value"] == [1, ["-inf", "nan"], "here"]
+    one, (minus_inf, nan), here = doc["results"][1]["value"]
+    assert (one, here) == (1, "here") and minus_inf == -math.inf and math.isnan(nan)
 
 
 def test_flat_list_without_debug_info(capsys):
@@ -204,8 +207,8 @@ def test_every_writes_snapshots_into_the_json(capsys):
     assert sim(["--robots", "2", "--sync", "--rounds", "9", "--every", "3", "--json", "-"], prog) == 0
     doc = json.loads(capsys.readouterr().out)
     assert {"robots", "rounds", "seed", "results"} <= set(doc) and doc["rounds"] == 9
-    assert [s["round"] for s in doc["snapshots"]] == [3, 6, 9]
-    assert [s["results"][0]["value"] for s in doc["snapshots"]] == [3, 6, 9]
+    assert [s["round"] for s in doc["snapshots"]] == [0, 3, 6, 9]  # round 0: the state before the first
+    assert [s["results"][0]["value"] for s in doc["snapshots"]] == [0, 3, 6, 9]
     assert sim(["--robots", "2", "--sync", "--rounds", "4", "--every", "2"], prog) == 0
     out = capsys.readouterr().out
     assert "round 2: finite outputs: 2; min 2" in out and "round 4:" in out
@@ -224,7 +227,7 @@ def test_progress_bar_only_on_a_tty_and_not_with_quiet(monkeypatch, capsys, dist
     monkeypatch.setattr(sys, "stderr", tty)
     assert sim(argv, distance) == 0
     drawn = tty.getvalue()
-    assert drawn.startswith("\r[") and "120/120 rounds 100%" in drawn and drawn.endswith("\n")
+    assert drawn.startswith("\r") and "100% |" in drawn and "| 120/120 rounds [" in drawn and drawn.endswith("\n")
     for extra in (["--quiet"], ["--json", "-"]):
         tty.seek(0)
         tty.truncate()
@@ -233,11 +236,18 @@ def test_progress_bar_only_on_a_tty_and_not_with_quiet(monkeypatch, capsys, dist
     capsys.readouterr()
 
 
-def test_progress_line_and_short_runs():
+def test_progress_says_done_of_total_and_time_left_and_skips_short_runs():
     tty = Tty()
-    bar = progress.Progress(200, stream=tty)
-    assert bar.enabled and bar.line(50, 2.0).startswith("[#######-") and "50/200 rounds  25%, 25/s" in bar.line(50, 2.0)
+    with progress.Progress(200, stream=tty) as bar:
+        assert bar.enabled
+        bar.update(50)
+        bar.write("round 50: a line", tty)  # the bar is cleared, the line printed, the bar drawn again
+        bar.update(200)
+    drawn = tty.getvalue()
+    assert "| 50/200 rounds [" in drawn and " left, " in drawn and "round 50: a line\n" in drawn
+    assert drawn.endswith("\n") and "| 200/200 rounds [" in drawn.splitlines()[-1]
     assert not progress.Progress(10, stream=tty).enabled  # too short to be worth a bar
+    assert progress.Progress(3, stream=tty, at_least=1).enabled  # an experiment's three runs
     assert not progress.Progress(200, stream=io.StringIO()).enabled
     assert progress.every(10) == 1 and progress.every(10_000) == 50
 
@@ -368,3 +378,35 @@ def test_order_spatial_renumbers_and_the_summary_says_the_memory(capsys, distanc
     bytes_line = capsys.readouterr().out.splitlines()[1]
     per_robot = protoswarm.Swarm(distance, protoswarm.World(robots=400)).nbytes / 400
     assert bytes_line.startswith(f"memory: {per_robot:.0f} bytes a robot, ")
+
+
+def test_each_output_file_is_named_on_stderr_once_written(tmp_path, capsys, distance):
+    js, cs = tmp_path / "out" / "run.json", tmp_path / "run.csv"
+    assert sim(["--robots", "3", "--rounds", "2", "--json", str(js), "--csv", str(cs)], distance) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err == [f"wrote {js} ({js.stat().st_size:,} bytes)", f"wrote {cs} ({cs.stat().st_size:,} bytes)"]
+    assert sim(["--robots", "3", "--rounds", "2", "--json", str(js), "--quiet"], distance) == 0
+    assert capsys.readouterr().err == ""
+    assert sim(["--robots", "3", "--rounds", "2", "--json", "-"], distance) == 0
+    assert "wrote" not in capsys.readouterr().err   # the document is the output
+
+
+def test_the_first_snapshot_is_the_state_before_the_first_round(capsys):
+    prog = protoswarm.compile("(rep t 5 (+ t 1))").to_bytes()
+    assert sim(["--robots", "2", "--sync", "--rounds", "2", "--every", "1", "--json", "-"], prog) == 0
+    snaps = json.loads(capsys.readouterr().out)["snapshots"]
+    assert [[r["value"] for r in s["results"]] for s in snaps] == [[0, 0], [6, 6], [7, 7]]
+
+
+def test_an_experiments_bar_counts_its_runs(monkeypatch):
+    from protoswarm.sim.experiments import runner
+
+    class Pool:  # runs in order, as an executor's map returns them
+        def map(self, fn, todo):
+            return ([{"run": r}] for r in todo)
+
+    tty = Tty()
+    with progress.Progress(4, stream=tty, label="fig2 runs", at_least=1) as bar:
+        rows = runner.run_all(["a", "b", "c", "d"], Pool(), bar)
+    assert [r["run"] for r in rows] == ["a", "b", "c", "d"]
+    assert "| 4/4 fig2 runs [" in tty.getvalue()

@@ -112,7 +112,7 @@ SRC = "(> (light) 0.5)"
 PROGRAMS = {  # each shares exports, and each shared export is read by robots whose values differ
     "collect": f"(tup (collect-count {SRC}) (collect-multi-count {SRC}))",
     "average": f"(average {SRC} (mod (* (id) 37) 101))",
-    "sparse": "(sparse-choice 1.5)",
+    "broadcast": f"(broadcast-along (distance-to {SRC}) {SRC} (mod (* (id) 37) 101))",
     "swarm-average": "(swarm-average (mod (* (id) 37) 101))",
     # the sites of one value, a rep's value in and beside a branch, and a rep's value through the
     # init of a rep restarted by a branch every third round, phased by id (a site that must export)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -32,6 +33,14 @@ def test_psc_help_runs():
     assert r.returncode == 0 and "usage: psc" in r.stdout
     r = subprocess.run([psc, "sim", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "--comm-range" in r.stdout and "--sync" in r.stdout
+
+
+def test_the_version_is_the_packages_metadata():
+    want = re.search(r'^version = "([^"]+)"$', (ROOT / "pyproject.toml").read_text(), re.M).group(1)
+    assert protoswarm.__version__ == want
+    psc = shutil.which("psc", path=os.path.dirname(sys.executable)) or shutil.which("psc")
+    r = subprocess.run([psc, "--version"], capture_output=True, text=True)
+    assert (r.returncode, r.stdout, r.stderr) == (0, f"psc (protoswarm) {want}\n", "")
 
 
 def test_cdef_comes_from_the_headers():
@@ -65,8 +74,25 @@ def test_wheel_contains_the_data_files(tmp_path):
     expected = {"protoswarm/vm/opcodes.def", "protoswarm/vm/ps_vm.h", "protoswarm/hal/hal.h",
                 "protoswarm/sim/engine/world.h", "protoswarm/compiler/protoswarm.lark", "protoswarm/__init__.py",
                 "protoswarm/sim/cli/simulate.py", "protoswarm/firmware/emulated.py",
-                "protoswarm/firmware/emulator/emulator.c", "protoswarm/firmware/stats.h"}
+                "protoswarm/firmware/emulator/emulator.c", "protoswarm/firmware/stats.h",
+                "protoswarm/compiler/library.proto", "protoswarm/compiler/reference.json"}  # reference.py, hover
     expected |= {f"protoswarm/vm/{p.name}" for p in (ROOT / "vm").glob("*.c")}
     expected |= {f"protoswarm/sim/engine/{p.name}" for p in (ROOT / "sim" / "engine").glob("*.c")}
     assert expected <= names, expected - names
     assert any(n.startswith("protoswarm/_native") and n.endswith(".so") for n in names)
+
+
+def test_the_shell_completes_psc_options(tmp_path):
+    """What bash's completion hook (argcomplete's) asks psc, and what psc answers."""
+    psc = shutil.which("psc", path=os.path.dirname(sys.executable)) or shutil.which("psc")
+    answers = {}
+    for line in ("psc sim --comm", "psc exp", "psc experiment fig2 --qu"):
+        out = tmp_path / "completions"
+        env = {**os.environ, "_ARGCOMPLETE": "1", "COMP_LINE": line, "COMP_POINT": str(len(line)),
+               "_ARGCOMPLETE_STDOUT_FILENAME": str(out)}
+        r = subprocess.run([psc], env=env, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        answers[line] = out.read_text().split("\v")
+    assert [a.strip() for a in answers["psc sim --comm"]] == ["--comm-range"]
+    assert [a.strip() for a in answers["psc exp"]] == ["experiment"]
+    assert [a.strip() for a in answers["psc experiment fig2 --qu"]] == ["--quick", "--quiet"]
