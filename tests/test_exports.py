@@ -61,6 +61,8 @@ APART = [  # (program, values sent): nothing here may share
     ("(let ((x (rnd 0 1))) (tup (min-hood (nbr x)) (let ((x (rnd 0 1))) (max-hood (nbr x)))))", 2),  # shadowed
     ("(def f (x) (min-hood (nbr x))) (tup (f (rnd 0 1)) (f (rnd 0 1)))", 2),  # two calls, two values
     ("(tup (min-hood (nbr (rnd 0 1))) (max-hood (nbr (rnd 0 1))))", 2),  # two draws
+    # a closure's captured argument is bound again, and drawn again, at each call
+    ("(def mk (x) (fun () (min-hood (nbr x)))) (let ((f (mk (rnd 0 1)))) (tup (f) (f)))", 2),
     ("(tup (min-hood (nbr (light))) (max-hood (nbr (light))))", 2),  # the HAL reads a sensor each time
     ("(tup (min-hood (nbr (id))) (max-hood (nbr (+ (id) 1))))", 2),
     ("(if (= (id) 0) (min-hood (nbr (id))) (max-hood (nbr (id))))", 2),  # two branches
