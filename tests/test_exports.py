@@ -179,7 +179,7 @@ def test_shared_exports_give_the_unshared_outputs(name: str, setting: str) -> No
 @pytest.mark.parametrize("name", ["collect", "average", "mixed"])
 def test_shared_exports_on_swarmbots_give_the_unshared_native_outputs(name: str) -> None:
     """The shared program on 30 emulated SwarmBots in the paper's setting equals the unshared one
-    run natively, every 0.5 s. `average` fits the robot's packet only shared (17 exports of 22)."""
+    run natively, every 0.5 s."""
     emulated = pytest.importorskip("protoswarm.firmware.emulated")
     src = PROGRAMS[name]
     new, old = shared(src), unshared(src)
