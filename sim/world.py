@@ -55,18 +55,30 @@ ORDERS = ("layout", "spatial")  # how robots are numbered: as the layout numbers
 
 class FieldError(PscError, ValueError):
     """A bad value for one field: `field` names it (a World field, or a scenario's run key),
-    `problem` says what is wrong ("must be ..., got ..."); str(e) is both."""
+    `problem` says what is wrong ("must be ..., got ..."); str(e) is both. For a list's item,
+    `item` is its index and `detail` the problem of that item alone (psc names the option that
+    gave it: simulate.blame)."""
 
-    def __init__(self, field: str, problem: str) -> None:
+    def __init__(self, field: str, problem: str, item: int | None = None, detail: str | None = None) -> None:
         super().__init__(field, problem)
         self.field, self.problem = field, problem
+        self.item, self.detail = item, problem if detail is None else detail
 
     def __str__(self) -> str:
         return f"{self.field} {self.problem}"
 
 
 class Bad(Exception):
-    """A rule's refusal: the problem, without the field (checked() names the field)."""
+    """A rule's refusal: the problem, without the field (checked() names the field); of a list's
+    item, its index and that item's own problem as data (Bad.of_item)."""
+
+    def __init__(self, problem: str, item: int | None = None, detail: str | None = None) -> None:
+        super().__init__(problem)
+        self.item, self.detail = item, problem if detail is None else detail
+
+    @classmethod
+    def of_item(cls, k: int, problem: Any) -> Bad:
+        return cls(f"item {k} {problem}", k, str(problem))
 
 
 Rule = Callable[[Any], Any]
@@ -77,7 +89,7 @@ def checked(field: str, rule: Rule, value: Any) -> Any:
     try:
         return rule(value)
     except Bad as e:
-        raise FieldError(field, str(e)) from None
+        raise FieldError(field, str(e), e.item, e.detail) from None
 
 
 # values: each rule takes a value (Python's, a scenario's JSON or a parsed option) and returns it
@@ -335,7 +347,7 @@ def listof(rule: Rule) -> Rule:
             try:
                 out.append(rule(x))
             except Bad as e:
-                raise Bad(f"item {i} {e}") from None
+                raise Bad.of_item(i, e) from None
         return tuple(out)
     return check
 
@@ -352,7 +364,7 @@ def per_robot(one: Rule, each: Number) -> Rule:
             raise Bad(f"must be one value or a list of one number per robot, got {show(v)}")
         bad = np.flatnonzero(~each.ok(a))
         if len(bad):
-            raise Bad(f"item {bad[0]} must be {each.what}, got {show(v[bad[0]])}")
+            raise Bad.of_item(int(bad[0]), f"must be {each.what}, got {show(v[bad[0]])}")
         return a
     return rule
 
@@ -555,7 +567,7 @@ def scripts(v: Any) -> tuple[tuple[int, np.ndarray], ...]:
     seen: set[int] = set()
     for k, robot in enumerate(ids):
         if robot in seen:
-            raise Bad(f"item {k} gives robot {robot} two scripts")
+            raise Bad.of_item(k, f"gives robot {robot} two scripts")
         seen.add(robot)
     return out
 
@@ -699,7 +711,7 @@ class World:
                 try:
                     select(who, n)
                 except Bad as e:
-                    raise FieldError(name, f"item {k} {e}") from None
+                    raise FieldError(name, f"item {k} {e}", k, str(e)) from None
 
     def per_robot(self, name: str, n: int) -> np.ndarray:
         """A per-robot field's values for n robots (one value repeated, or the array)."""

@@ -26,7 +26,6 @@ import argparse
 import csv
 import json
 import math
-import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -371,12 +370,11 @@ def blame(e: FieldError, args: argparse.Namespace, sc: scn.Scenario | None, cls:
         return cls(f"{e}{then}")
     if sc is not None and not _given(args, e.field):
         return cls(f"{sc.path}: {e.field!r} {e.problem}{then}")
-    item = re.match(r"item (\d+) (.*)", e.problem)
     texts = [(_flag(dest), text) for dest, (field, _) in OPTIONS.items() if field == e.field
              for text in (getattr(args, dest, None) if isinstance(getattr(args, dest, None), list) else ())]
-    if item and int(item[1]) < len(texts):  # the option's own text, as fields_of's messages name it
-        flag, text = texts[int(item[1])]
-        return cls(f"{flag} {cut(text)}: {item[2]}{then}")
+    if e.item is not None and e.item < len(texts):  # the option's own text, as fields_of's messages name it
+        flag, text = texts[e.item]
+        return cls(f"{flag} {cut(text)}: {e.detail}{then}")
     return cls(f"{field_flag(e.field)} {e.problem}{then}")
 
 
