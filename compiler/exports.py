@@ -161,6 +161,18 @@ def _above(region: _Region, top: _Region) -> bool:
     return r is top
 
 
+def _within(n: A.Node, reps: set[int]) -> bool:
+    """Whether any of the reps is inside n: `(nbr (rep ...))` runs its rep as it exports it, so
+    there is no mirror yet to read (lowering meets the site before the rep)."""
+    todo = [n]
+    while todo:
+        m = todo.pop()
+        if id(m) in reps:
+            return True
+        todo.extend(children(m))
+    return False
+
+
 def share_exports(main: A.Node) -> Sharing:
     """Which nbr sites of the program (after simplify) send one export between them."""
     w = _Walk(main)
@@ -169,7 +181,8 @@ def share_exports(main: A.Node) -> Sharing:
     classes: dict[tuple, list[A.Nbr]] = {}
     for n, region in w.sites:
         src = w.components(n.value)
-        if src is not None and all(_above(region, w.rep_region[id(rep)]) for rep, _ in src):
+        if src is not None and not _within(n.value, {id(rep) for rep, _ in src}) and all(
+                _above(region, w.rep_region[id(rep)]) for rep, _ in src):
             out.mirror[id(n)] = tuple((id(rep), i) for rep, i in src)
             continue
         k = w.key(n.value, {})

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..compiler.bytecode import Bytecode
 from ..native import ffi, lib, status_name
+from ..sim.binding import Binding
 from ..sim.swarm import Swarm
 from ..sim.world import FieldError
 from .build import TARGETS, cache_build
@@ -57,7 +58,10 @@ class EmulatedSwarm(Swarm):
                    count: bool = False) -> EmulatedSwarm:
         return cls(program, world, seed=seed, target=target, count=count)
 
-    def _attach(self, w: Any) -> None:
+    def _attach(self, binding: Binding) -> None:
+        """The machines, on the binding's struct and workers (its subclass interface), before the
+        world starts."""
+        w = self._struct = binding.struct
         cap = int(w.nbr_capacity)
         if not 1 <= cap <= R["RX_SLOTS"]:
             raise FieldError("nbr_capacity", f"must be 1 to {R['RX_SLOTS']} on the {self.target} (its radio reports "
@@ -65,21 +69,21 @@ class EmulatedSwarm(Swarm):
         flash = Bytecode.from_bytes(bytes(self.program.data)).stripped().to_bytes()  # no debug section on a robot
         self.image = cache_build(flash, self.target, cap)
         self.machines = m = Machines(Image(self.image.elf, self.target), self.n, self.counting)
-        host = self._host = ffi.new("ps_emu_swarm *")
+        host = self._host = ffi.new("ps_emu_swarm *")  # kept alive with the swarm: the world points at it
         host.robots = m.c
         host.n = self.n
-        host.period_us = self._period_us
+        host.period_us = binding.concrete.period_us
         host.comm_range = w.comm_range
         if self.world.budget is None:  # the board's own: what fits its round (firmware_port/main.c)
             w.budget = 0
         host.budget = w.budget
         host.stats_offset = m.image.stats_offset
         size, nexport = int(lib.ps_packet_size(self.program.c)), max(self.program.nexport, 1)
-        for k, arrays in enumerate(self._worker_arrays):
+        for k, arrays in enumerate(binding.worker_arrays):
             arrays["packets"] = np.zeros(cap * size, np.uint8)
             arrays["decoded"] = np.zeros(nexport, np.float32)
-            self._workers[k].packets = ffi.cast("uint8_t *", arrays["packets"].ctypes.data)
-            self._workers[k].decoded = ffi.cast("float *", arrays["decoded"].ctypes.data)
+            binding.workers[k].packets = ffi.cast("uint8_t *", arrays["packets"].ctypes.data)
+            binding.workers[k].decoded = ffi.cast("float *", arrays["decoded"].ctypes.data)
         w.machine = lib.ps_emu_machines()
         w.machine_host = host
 
@@ -141,12 +145,12 @@ class EmulatedSwarm(Swarm):
     @property
     def period_us(self) -> int:
         """The world's mean round period, microseconds (what the boards' TICK_PERIOD_US says)."""
-        return self._period_us
+        return self.concrete.period_us
 
     @property
     def refused(self) -> int:
         """Packets robots transmitted that the world's radio could not decode as their own."""
-        return int(self._w.refused)
+        return int(self._struct.refused)
 
     def _robot(self, i: int) -> int:
         if not 0 <= int(i) < self.n:

@@ -12,8 +12,6 @@ between ticks (they take effect in the next one).
 
 from __future__ import annotations
 
-import math
-import os
 import warnings
 import weakref
 from collections.abc import Callable
@@ -22,16 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from ..compiler.opcodes import table
 from ..errors import ProtoswarmWarning
 from ..native import ALIGN, DEFAULT_BUDGET, Program, ffi, lib, ptr, status_name
-from ..native import aligned_zeros as _aligned
+from .binding import Binding
 from .recording import Recorder
-from .world import MAX_NBR_CAPACITY, MAX_TIME, MAX_TIME_US, RUN, FieldError, Number, World, checked, show
+from .world import MAX_TIME, MAX_TIME_US, RUN, U32_MAX, FieldError, Number, World, checked, show
 from .world import select_robots as _robots
 
-U32_MAX = 0xFFFFFFFF
-MIN_ROBOTS_PER_THREAD = 32
 TRACE_DTYPE = np.dtype([("time_us", "<u8"), ("seq", "<u4"), ("sender", "<u4"), ("receiver", "<u4"),
                         ("lost", "<u4")])
 
@@ -152,24 +147,6 @@ class Trace:
         return self.receiver < 0
 
 
-def _us(seconds: float) -> int:
-    """Seconds as whole microseconds (World's rules keep the C's 32-bit ones in range)."""
-    return int(round(float(seconds) * 1e6))
-
-
-def _uses(prog: Program) -> int:
-    """Which neighbour columns (PS_USES_*) the program's code reads."""
-    ops = table().opcodes
-    code, pc, uses = prog.code, 0, 0
-    flags = {"FRANGE": lib.PS_USES_RANGE, "FVEC": lib.PS_USES_VEC, "FLAG": lib.PS_USES_LAG,
-             "FHEADING": lib.PS_USES_HEADING}
-    while pc < len(code):  # verified code is a run of whole instructions
-        op = ops[code[pc]]
-        uses |= flags.get(op.name, 0)
-        pc += op.size
-    return uses
-
-
 # run()'s lengths: any number of rounds or seconds (fractions too), ending by world.MAX_TIME
 LENGTH = Number("a non-negative finite number", lambda x: np.isfinite(x) & (x >= 0))
 EVERY = Number("a positive finite number", lambda x: np.isfinite(x) & (x > 0))
@@ -224,261 +201,28 @@ class Swarm:
         return np.random.default_rng([self.seed, purpose])
 
     def _build(self, world: World) -> None:
-        prog = self.program
-        pos = world.positions(self.seed)
-        n = pos.shape[0]
-        world.validate(n)  # each field is checked as it is set; these join fields, for this count
-        self.n = n
-        sync = world.sync
-        period = world.per_robot("period", n)
-        self._period_us = max(1, int(round(float(period.mean()) * 1e6)))
-        tick = (float(period[0]) if sync else
-                world.tick if world.tick is not None else float(period.min()) / 4)
-        tick_us = max(1, _us(tick))
-        if sync:
-            phase = np.zeros(n)
-            jitter = np.zeros(n)
-            drift = np.zeros(n)
-            loss = growth = noise = 0.0
-            delay_us = 0
-        else:
-            if isinstance(world.phase, str):
-                phase = self._rng(1).uniform(0, 1, n) * period if world.phase == "random" else np.zeros(n)
-            else:
-                phase = world.per_robot("phase", n)
-            jitter = world.per_robot("jitter", n)
-            if np.ndim(world.drift) == 0:
-                d = float(world.drift)
-                drift = self._rng(2).uniform(-d, d, n) if d else np.zeros(n)
-            else:
-                drift = world.per_robot("drift", n)
-            loss, growth, noise = world.loss, world.loss_growth, world.noise
-            delay_us = _us(world.delay)
-        timeout = world.timeout if world.timeout is not None else float(period.max()) * (1 if sync else 3)
-        timeout_us = min(_us(timeout), U32_MAX)
-        if world.history is not None:
-            history = world.history
-        else:  # enough messages to cover the timeout and the delay at the fastest rate
-            shortest = float((period * (1 - jitter) / (1 + drift)).min()) * 1e6
-            history = 1 if sync else min(64, max(2, math.ceil((timeout_us + delay_us) / max(shortest, 1.0)) + 1))
-        budget = DEFAULT_BUDGET if world.budget is None else world.budget
-        radius, max_speed = world.radius, world.max_speed
-        threads = world.threads if world.threads is not None else (os.cpu_count() or 1)
-        threads = max(1, min(threads, n // MIN_ROBOTS_PER_THREAD))
-
-        a: dict[str, np.ndarray] = {}  # every array C sees, kept alive here
-        a["pos"] = pos
-        a["grid_pos"] = np.zeros_like(pos)
-        if isinstance(world.heading, str):
-            a["heading"] = (self._rng(3).uniform(-np.pi, np.pi, n) if world.heading == "random"
-                            else np.zeros(n)).astype(np.float32)
-        else:
-            a["heading"] = world.per_robot("heading", n).astype(np.float32)
-        for name in ("light", "button", "bump"):
-            a[name] = np.zeros(n, np.float32)
-        a["alive"] = np.ones(n, np.uint8)
-        a["period"] = period.astype(np.float32)
-        a["jitter"] = jitter.astype(np.float32)
-        a["drift"] = drift.astype(np.float32)
-        a["next_us"] = np.round(phase * 1e6).astype(np.uint64)
-        a["outputs"] = np.zeros((n, prog.out_width), np.float32)
-        a["rgb"] = np.zeros((n, 3), np.float32)
-        a["velocity"] = np.zeros((n, 2), np.float32)
-        widths = prog.probe_widths()
-        self._probe_widths = widths
-        a["probe_width"] = np.array(widths or [0], np.uint32)
-        a["probe_offset"] = np.array(np.cumsum([0, *widths])[:-1] if widths else [0], np.uint32)
-        self._probe_stride = int(sum(widths))
-        a["probes"] = np.full((n, max(self._probe_stride, 1)), np.nan, np.float32)
-        a["status"] = np.zeros(n, np.int32)
-        a["pc"] = np.zeros(n, np.uint32)
-        a["drops"] = np.zeros(n, np.uint32)
-        msg_stride = int(lib.ps_world_msg_stride(history, prog.nexport))
-        a["msg"] = _aligned(n * msg_stride)
-        a["pub"] = np.zeros((n, max(prog.nexport, 1)), np.float32)
-        a["pub_sent"] = np.zeros(n, np.int64)
-        cap_cells = min(max(2 * n, 16), U32_MAX - 1)
-        a["cell_start"] = np.zeros(cap_cells + 1, np.uint32)
-        a["order"] = np.zeros(n, np.uint32)
-        a["cell_of"] = np.zeros(n, np.uint32)
-        a["csr_start"] = np.zeros(n + 1, np.uint32)
-        self._vm_stride = -(-prog.vm_size() // ALIGN) * ALIGN
-        if n * (self._vm_stride + msg_stride) >= 1 << 62:
-            raise MemoryError("too many robots")
-        a["vm_mem"] = _aligned(n * self._vm_stride)
-        arena = world.arena_rect()
-        a["circles"] = np.array(world.circles() or [(0, 0, 0)], np.float32)
-        a["rects"] = np.array(world.rectangles() or [(0, 0, 0, 0)], np.float32)
-        a["lights"] = np.array(world.light_sources() or [(0, 0, 0, 1, 0)], np.float32)
-        scripts = world.scripts(n)
-        for robot, path in scripts:  # a scripted robot starts at its first waypoint
-            pos[robot] = path[0, 1:]
-        if scripts:
-            a["drive_robot"] = np.array([robot for robot, _ in scripts], np.uint32)
-            a["drive_start"] = np.cumsum([0] + [len(path) for _, path in scripts]).astype(np.uint32)
-            a["drive_path"] = np.ascontiguousarray(np.concatenate([path for _, path in scripts]), np.float32)
-            a["driven"] = np.zeros(n, np.uint8)
-            a["driven"][a["drive_robot"]] = 1
-        moving = max_speed > 0 or bool(scripts)
-        if moving:  # motion.c's proposed moves, and how far each turns aside
-            a["goal"] = np.zeros((n, 2), np.float32)
-            a["avoid"] = np.zeros((n, 2), np.float32)
-        if moving and radius > 0:  # contact's own grid, of cells as wide as a contact reaches
-            for name in ("cell_start", "order", "cell_of"):
-                a[f"contact_{name}"] = np.zeros_like(a[name])
-        skin = (world.comm_range / 5 if world.skin is None else float(world.skin)) if moving else 0.0
-        if skin > 0:  # the moving world's lists (Verlet lists): where the robots were, binned
-            a["list_pos"] = np.zeros((n, 2), np.float32)
-            for name in ("cell_start", "order", "cell_of"):
-                a[f"list_{name}"] = np.zeros_like(a[name])
-        self._a = a
-
-        w = ffi.new("ps_world *")
-        w.prog = prog.c
-        w.n = n
-        w.vm_stride = self._vm_stride
-        w.budget = budget
-        w.seed = self.seed
-        w.tick_us = tick_us
-        w.comm_range = world.comm_range
-        w.loss, w.loss_growth, w.noise = loss, growth, noise
-        w.delay_us, w.timeout_us = delay_us, timeout_us
-        w.history, w.msg_stride = history, msg_stride
-        w.radius, w.max_speed, w.turn_rate = radius, max_speed, world.turn_rate
-        if arena is not None:
-            w.has_arena = 1
-            for k in range(4):
-                w.arena[k] = arena[k]
-        w.ncircles, w.nrects, w.nlights = len(world.circles()), len(world.rectangles()), len(world.light_sources())
-        if "goal" in a:
-            w.goal = ptr("float *", a["goal"])
-            w.avoid = ptr("float *", a["avoid"])
-        if scripts:
-            w.ndriven = len(scripts)
-            w.drive_robot = ptr("uint32_t *", a["drive_robot"])
-            w.drive_start = ptr("uint32_t *", a["drive_start"])
-            w.drive_path = ptr("float *", a["drive_path"])
-            w.driven = ptr("uint8_t *", a["driven"])
-        for name in ("vm_mem", "msg", "alive"):
-            setattr(w, name, ptr("uint8_t *", a[name]))
-        for name in ("pos", "grid_pos", "heading", "light", "button", "bump", "outputs", "rgb", "velocity",
-                     "probes", "period", "jitter", "drift", "circles", "rects", "lights"):
-            setattr(w, name, ptr("float *", a[name]))
-        for name in ("probe_offset", "probe_width", "pc", "drops", "csr_start"):
-            setattr(w, name, ptr("uint32_t *", a[name]))
-        w.next_us = ptr("uint64_t *", a["next_us"])
-        w.pub = ptr("float *", a["pub"])
-        w.pub_sent = ptr("int64_t *", a["pub_sent"])
-        w.uses = _uses(prog)
-        w.status = ptr("int32_t *", a["status"])
-        w.probe_stride = self._probe_stride
-        w.grid.cap_cells = cap_cells
-        for name in ("cell_start", "order", "cell_of"):
-            setattr(w.grid, name, ptr("uint32_t *", a[name]))
-        a["grid_at"] = np.zeros((n, 2), np.float32)  # positions in the grid's order: queries read them in a row
-        w.grid.at = ptr("float *", a["grid_at"])
-        if "contact_cell_start" in a:
-            w.contact_grid.cap_cells = cap_cells
-            for name in ("cell_start", "order", "cell_of"):
-                setattr(w.contact_grid, name, ptr("uint32_t *", a[f"contact_{name}"]))
-        w.skin = skin
-        if skin > 0:
-            w.list_pos = ptr("float *", a["list_pos"])
-            w.list_grid.cap_cells = cap_cells
-            for name in ("cell_start", "order", "cell_of"):
-                setattr(w.list_grid, name, ptr("uint32_t *", a[f"list_{name}"]))
-            a["list_at"] = np.zeros((n, 2), np.float32)
-            w.list_grid.at = ptr("float *", a["list_at"])
-        self._w = w
-
-        pool = ffi.NULL  # first: the neighbour count runs on its threads
-        if threads > 1:
-            pool = lib.ps_pool_create(threads)
-            if pool == ffi.NULL:
-                threads = 1
-            else:
-                weakref.finalize(self, lib.ps_pool_destroy, pool)
-        w.pool = pool
-        most = int(lib.ps_world_max_degree(w, total := ffi.new("uint64_t *")))
-        r = world.comm_range
-        reach = ((r + skin) / r) ** 2 if skin > 0 and r > 0 and math.isfinite((r + skin) / r) else 1
-        self._grow_csr(int(total[0] * reach))  # a moving world's lists reach comm_range + skin
-        nbr_capacity = world.nbr_capacity if world.nbr_capacity is not None else min(max(1, most), MAX_NBR_CAPACITY)
-        w.nbr_capacity = nbr_capacity
-
-        self.threads = threads
-        self._workers = ffi.new("ps_worker[]", threads)
-        self._worker_arrays = [self._make_worker(self._workers[k], nbr_capacity) for k in range(threads)]
-        w.workers = self._workers
-        w.nworkers = threads
+        self.concrete = c = world.resolve(self.seed, DEFAULT_BUDGET)
+        self.n = c.n
+        self._period_us = c.period_us
         self._trace: Trace | None = None
         self._traced: np.ndarray | None = None
         self.stopped: Stopped | None = None
         self._breakpoint: Callable[[Swarm], Any] | None = None
-        self._timeline = self._events(world)
-        self._attach(w)
-        st = lib.ps_world_init(w)
-        if st != lib.PS_OK:
-            raise self._refused(st)
-        lib.ps_world_lists(w)  # the first round reads lists, not the grid
-        self._apply_due()  # events at time 0, and the absent arrivals
+        self._timeline = list(c.timeline)
+        self._presses = np.zeros(self.n, np.int32) if c.buttons else None
+        self._binding = b = Binding(self.program, c, self, self._attach, self._refused)
+        self._a, self._w = b.arrays, b.struct
+        self._probe_widths, self._probe_stride, self._vm_stride = b.probe_widths, b.probe_stride, b.vm_stride
+        self.threads = b.threads
+        self._apply_due()  # events at time 0
 
-    def _attach(self, w: Any) -> None:
-        """The robots' machines, for a swarm whose robots are not native VMs (EmulatedSwarm):
-        set on the world (and its workers) before it starts. A native swarm has none."""
+    def _attach(self, binding: Binding) -> None:
+        """The robots' machines, for a swarm whose robots are not native VMs (EmulatedSwarm): set
+        on the binding's struct and workers before the world starts. A native swarm has none."""
 
     def _refused(self, status: int) -> Exception:
         """The error for a world that did not start (ps_world_init's status)."""
         return MemoryError(f"the VM refused the swarm's memory: {status_name(status)}")
-
-    def _make_worker(self, wk: Any, cap: int) -> dict[str, np.ndarray]:
-        size = self.program.scratch_size(cap)
-        mem = _aligned(size)
-        wk.scratch = lib.ps_scratch_init(ptr("void *", mem), size, self.program.c, cap)
-        if wk.scratch == ffi.NULL:
-            raise MemoryError("the VM refused the scratch memory")
-        k = max(cap, 1)
-        arrays = {"scratch": mem, "nbr_index": np.zeros(k, np.uint32), "nbr_exports": np.zeros(k, np.uintp)}
-        wk.nbr_index = ptr("uint32_t *", arrays["nbr_index"])
-        wk.nbr_exports = ptr("const float **", arrays["nbr_exports"])
-        for name in ("nbr_range", "nbr_vec_x", "nbr_vec_y", "nbr_lag", "nbr_heading", "nbr_d2"):
-            arrays[name] = np.zeros(k, np.float32)
-            setattr(wk, name, ptr("float *", arrays[name]))
-        return arrays
-
-    def _grow_csr(self, needed: int) -> None:
-        cap = min(needed + needed // 8 + 16, U32_MAX)
-        if needed > U32_MAX:
-            cap = 16  # lists that do not fit in 32-bit offsets: the grid path only
-        self._a["csr_list"] = np.zeros(cap, np.uint32)
-        self._a["csr_range"] = np.zeros(cap, np.float32)
-        self._w.csr_list = ptr("uint32_t *", self._a["csr_list"])
-        self._w.csr_range = ptr("float *", self._a["csr_range"])
-        if self._w.uses & lib.PS_USES_VEC:  # still robots' vectors, turned once at the lists' build
-            for name in ("csr_vec_x", "csr_vec_y"):
-                self._a[name] = np.zeros(cap, np.float32)
-                setattr(self._w, name, ptr("float *", self._a[name]))
-            if "list_heading" not in self._a:
-                self._a["list_heading"] = np.zeros(self.n, np.float32)
-                self._w.list_heading = ptr("float *", self._a["list_heading"])
-        self._w.csr_cap = cap
-        self._w.csr_needed = 0 if needed <= U32_MAX else needed
-
-    def _events(self, world: World) -> list[tuple[int, int, str, np.ndarray]]:
-        """The schedule, sorted: (time_us, order, action, robots); arrivals start absent."""
-        out: list[tuple[int, int, str, np.ndarray]] = []
-        for k, (t, action, spec) in enumerate(world.events):
-            robots = _robots(spec, self.n, self._rng(100 + k), f"event {k}")
-            if action == "arrive":
-                self._a["alive"][robots] = 0
-            out.append((_us(t), len(out), action, robots))
-        for k, (t, duration, spec) in enumerate(world.buttons):
-            robots = _robots(spec, self.n, self._rng(200 + k), f"button press {k}")
-            start = _us(t)
-            out.append((start, len(out), "press", robots))
-            out.append((start + _us(duration), len(out), "release", robots))
-        self._presses = np.zeros(self.n, np.int32) if world.buttons else None
-        return sorted(out, key=lambda e: (e[0], e[1]))
 
     def _apply_due(self) -> None:
         now = int(self._w.now_us)
@@ -530,7 +274,7 @@ class Swarm:
                 k = min(k, LIST_TICKS)  # lists that outgrow their arrays wait at most this long
             lib.ps_world_run(w, min(k, U32_MAX))  # ps_world_run counts its ticks in 32 bits
             if w.csr_needed > w.csr_cap:
-                self._grow_csr(int(w.csr_needed))
+                self._binding.grow_lists(int(w.csr_needed))
             if self._trace is not None:
                 self._drain_trace()
             if next_call is not None and int(w.now_us) >= next_call:
@@ -634,10 +378,10 @@ class Swarm:
         cap = 2 * (self.nbr_capacity + 2) * (int(self._w.history) + 1) * max(len(ids), 1) + 64
         cap = min(cap, 1 << 22)
         nexport = max(self.program.nexport, 1)
-        for k, arrays in enumerate(self._worker_arrays):
+        for k, arrays in enumerate(self._binding.worker_arrays):
             arrays["trace"] = np.zeros(cap, TRACE_DTYPE)
             arrays["trace_values"] = np.zeros((cap, nexport), np.float32)
-            wk = self._workers[k]
+            wk = self._binding.workers[k]
             wk.trace = ptr("ps_trace_rec *", arrays["trace"])
             wk.trace_values = ptr("float *", arrays["trace_values"])
             wk.trace_cap, wk.trace_len, wk.trace_dropped = cap, 0, 0
@@ -647,8 +391,8 @@ class Swarm:
 
     def _drain_trace(self) -> None:
         assert self._trace is not None
-        for k, arrays in enumerate(self._worker_arrays):
-            wk = self._workers[k]
+        for k, arrays in enumerate(self._binding.worker_arrays):
+            wk = self._binding.workers[k]
             m = int(wk.trace_len)
             if m:
                 self._trace._add(arrays["trace"][:m].copy(), arrays["trace_values"][:m].copy())
@@ -659,7 +403,7 @@ class Swarm:
         self._drain_trace()
         self._w.traced = ffi.NULL
         for k in range(self.threads):
-            self._workers[k].trace = ffi.NULL
+            self._binding.workers[k].trace = ffi.NULL
         self._trace.active = False  # type: ignore[union-attr]
         self._trace = None
 
@@ -813,7 +557,7 @@ class Swarm:
         parts = {"vm": a["vm_mem"].nbytes, "radio": a["msg"].nbytes + a["pub"].nbytes + a["pub_sent"].nbytes,
                  "neighbours": sum(a[k].nbytes for k in ("cell_start", "order", "cell_of", "csr_start", "csr_list",
                                                          "csr_range", "grid_pos")),
-                 "threads": sum(x.nbytes for arrays in self._worker_arrays for x in arrays.values())}
+                 "threads": sum(x.nbytes for arrays in self._binding.worker_arrays for x in arrays.values())}
         parts["world"] = sum(x.nbytes for x in a.values()) - sum(parts[k] for k in ("vm", "radio", "neighbours"))
         out = {k: v / n for k, v in parts.items()}
         out["total"] = self.nbytes / n
@@ -822,5 +566,5 @@ class Swarm:
     @property
     def nbytes(self) -> int:
         """All the host memory of the swarm: VM states, rings, neighbour lists, every array."""
-        arrays = [*self._a.values(), *(x for arrays in self._worker_arrays for x in arrays.values())]
+        arrays = [*self._a.values(), *(x for arrays in self._binding.worker_arrays for x in arrays.values())]
         return int(sum(a.nbytes for a in arrays))

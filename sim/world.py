@@ -35,9 +35,17 @@ from typing import Any
 import numpy as np
 
 from ..errors import PscError
+from ..native import DEFAULT_BUDGET
 from . import layouts
+from .concrete import Concrete
 
 U32_MAX = 0xFFFFFFFF
+MIN_ROBOTS_PER_THREAD = 32  # fewer robots a thread than this, and threads cost more than they give
+
+
+def _us(seconds: float) -> int:
+    """Seconds as whole microseconds (the rules keep the C's 32-bit ones in range)."""
+    return int(round(float(seconds) * 1e6))
 MAX_SECONDS = U32_MAX / 1e6     # periods, ticks, delays and timeouts are 32-bit microseconds in C
 MAX_TIME_US = 1 << 53           # world time is uint64 microseconds, which sim/engine/clock.c computes in
 MAX_TIME = MAX_TIME_US / 1e6    # doubles, exact below 2^53: 9.007e9 s (285 years) ends every run
@@ -757,6 +765,83 @@ class World:
         if self.arena is None or isinstance(self.arena, tuple):
             return self.arena
         return (0.0, 0.0, self.arena, self.arena)
+
+    def resolve(self, seed: int = 0, budget: int = DEFAULT_BUDGET) -> Concrete:
+        """This world for a seed, concrete: the robots' positions and every per-robot value (the
+        random ones drawn from the seed, each from a generator of its own), every default worked
+        out (the tick, the timeout, the history, the skin, the threads), the events' robots
+        chosen. budget: the instructions a round may run when the world does not say."""
+        pos = self.positions(seed)
+        n = pos.shape[0]
+        self.validate(n)  # each field is checked as it is set; these join fields, for this count
+
+        def rng(purpose: int) -> np.random.Generator:
+            return np.random.default_rng([seed, purpose])
+
+        period = self.per_robot("period", n)
+        tick = float(period[0]) if self.sync else self.tick if self.tick is not None else float(period.min()) / 4
+        if self.sync:
+            phase, jitter, drift = np.zeros(n), np.zeros(n), np.zeros(n)
+            loss = growth = noise = 0.0
+            delay_us = 0
+        else:
+            if isinstance(self.phase, str):
+                phase = rng(1).uniform(0, 1, n) * period if self.phase == "random" else np.zeros(n)
+            else:
+                phase = self.per_robot("phase", n)
+            jitter = self.per_robot("jitter", n)
+            if np.ndim(self.drift) == 0:
+                d = float(self.drift)
+                drift = rng(2).uniform(-d, d, n) if d else np.zeros(n)
+            else:
+                drift = self.per_robot("drift", n)
+            loss, growth, noise = self.loss, self.loss_growth, self.noise
+            delay_us = _us(self.delay)
+        timeout = self.timeout if self.timeout is not None else float(period.max()) * (1 if self.sync else 3)
+        timeout_us = min(_us(timeout), U32_MAX)
+        if self.history is not None:
+            history = self.history
+        else:  # enough messages to cover the timeout and the delay at the fastest rate
+            shortest = float((period * (1 - jitter) / (1 + drift)).min()) * 1e6
+            history = 1 if self.sync else min(64, max(2, math.ceil((timeout_us + delay_us) / max(shortest, 1.0)) + 1))
+        if isinstance(self.heading, str):
+            heading = rng(3).uniform(-np.pi, np.pi, n) if self.heading == "random" else np.zeros(n)
+        else:
+            heading = self.per_robot("heading", n)
+        scripts = self.scripts(n)
+        for robot, path in scripts:  # a scripted robot starts at its first waypoint
+            pos[robot] = path[0, 1:]
+        moving = self.max_speed > 0 or bool(scripts)
+        skin = (self.comm_range / 5 if self.skin is None else float(self.skin)) if moving else 0.0
+        threads = self.threads if self.threads is not None else (os.cpu_count() or 1)
+        timeline, absent = self._timeline(n, rng)
+        return Concrete(
+            n=n, seed=seed, positions=pos, heading=heading.astype(np.float32), sync=self.sync, period=period,
+            period_us=max(1, int(round(float(period.mean()) * 1e6))), tick_us=max(1, _us(tick)), phase=phase,
+            jitter=jitter, drift=drift, loss=loss, loss_growth=growth, noise=noise, delay_us=delay_us,
+            timeout_us=timeout_us, history=history, budget=budget if self.budget is None else self.budget,
+            comm_range=self.comm_range, radius=self.radius, max_speed=self.max_speed, turn_rate=self.turn_rate,
+            arena=self.arena_rect(), circles=self.circles(), rects=self.rectangles(), lights=self.light_sources(),
+            scripts=scripts, moving=moving, skin=skin, threads=max(1, min(threads, n // MIN_ROBOTS_PER_THREAD)),
+            nbr_capacity=self.nbr_capacity, timeline=timeline, absent=absent, buttons=bool(self.buttons))
+
+    def _timeline(self, n: int, rng: Callable[[int], np.random.Generator]) -> tuple[list[Any], np.ndarray]:
+        """The schedule, sorted: (time_us, order, action, robots); and the robots that arrive
+        later (absent at the start)."""
+        out: list[tuple[int, int, str, np.ndarray]] = []
+        absent: list[np.ndarray] = []
+        for k, (t, action, spec) in enumerate(self.events):
+            who = select_robots(spec, n, rng(100 + k), f"event {k}")
+            if action == "arrive":
+                absent.append(who)
+            out.append((_us(t), len(out), action, who))
+        for k, (t, duration, spec) in enumerate(self.buttons):
+            who = select_robots(spec, n, rng(200 + k), f"button press {k}")
+            start = _us(t)
+            out.append((start, len(out), "press", who))
+            out.append((start + _us(duration), len(out), "release", who))
+        gone = np.unique(np.concatenate(absent)) if absent else np.zeros(0, np.int64)
+        return sorted(out, key=lambda e: (e[0], e[1])), gone
 
 
 def select(spec: Any, n: int, rng: np.random.Generator | None = None) -> np.ndarray:

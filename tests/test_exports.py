@@ -69,6 +69,9 @@ APART = [  # (program, values sent): nothing here may share
     ("(tup (min-hood (nbr (id))) (if (= (id) 0) (max-hood (nbr (id))) 0))", 2),  # outside and inside a branch
     ("(rep x (min-hood (nbr (id))) (max-hood (nbr (id))))", 2),  # a rep's init runs in its first round only
     ("(let ((d (rep x 0 (+ x 1)))) (rep y (min-hood (nbr d)) (+ y 1)))", 1),  # d through a rep's init: no mirror
+    # a rep inside the site runs as the site exports it: no mirror before it (it compiled to a crash)
+    ("(max-hood (nbr (rep c 0 (+ c 1))))", 1),
+    ("(max-hood (nbr (let ((x (rep c 0 (+ c 1)))) (* x 2))))", 1),
 ]
 
 
