@@ -29,8 +29,8 @@ import numpy as np
 from ..compiler.bytecode import Bytecode
 from ..native import ffi, lib, status_name
 from ..sim.binding import Binding
+from ..sim.rules import FieldError
 from ..sim.swarm import Swarm
-from ..sim.world import FieldError
 from .build import TARGETS, cache_build
 from .machine import FirmwareHalted, Image, Machines, R
 

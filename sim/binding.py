@@ -21,7 +21,8 @@ from ..compiler.opcodes import table
 from ..native import ALIGN, Program, ffi, lib, ptr
 from ..native import aligned_zeros as _aligned
 from .concrete import Concrete
-from .world import MAX_NBR_CAPACITY, U32_MAX
+from .rules import U32_MAX
+from .world import MAX_NBR_CAPACITY
 
 
 def uses(prog: Program) -> int:

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from . import positions as ps
-from .world import RULES, Bad, FieldError, Number, checked, obstacle, robots, show
+from .rules import Bad, FieldError, Number, checked, show
+from .world import RULES, obstacle, robots
 
 EQUALS = Number("a finite number", np.isfinite)
 

@@ -23,18 +23,8 @@ import numpy as np
 
 from ..errors import PscError
 from . import layouts, metrics
-from .world import (
-    RUN,
-    Bad,
-    FieldError,
-    World,
-    checked,
-    integer,
-    is_number,
-    listof,
-    real,
-    show,
-)
+from .rules import Bad, FieldError, checked, integer, is_number, listof, real, show
+from .world import RUN, World
 
 
 class ScenarioError(PscError, ValueError):

@@ -24,7 +24,8 @@ from ..errors import ProtoswarmWarning
 from ..native import ALIGN, DEFAULT_BUDGET, Program, ffi, lib, ptr, status_name
 from .binding import Binding
 from .recording import Recorder
-from .world import MAX_TIME, MAX_TIME_US, RUN, U32_MAX, FieldError, Number, World, checked, show
+from .rules import MAX_TIME, MAX_TIME_US, U32_MAX, FieldError, Number, checked, show
+from .world import RUN, World
 from .world import select_robots as _robots
 
 TRACE_DTYPE = np.dtype([("time_us", "<u8"), ("seq", "<u4"), ("sender", "<u4"), ("receiver", "<u4"),

@@ -17,7 +17,7 @@ LAYERS = [
     (1, ("protoswarm.firmware.build", "protoswarm.firmware.machine")),          # the engine's machines
     (2, ("protoswarm.sim.swarm", "protoswarm.sim.world", "protoswarm.sim.layouts", "protoswarm.sim.scenario",
          "protoswarm.sim.recording", "protoswarm.sim.metrics", "protoswarm.sim.positions", "protoswarm.sim.concrete",
-         "protoswarm.sim.binding")),                                             # the model
+         "protoswarm.sim.binding", "protoswarm.sim.rules")),                                             # the model
     (3, ("protoswarm.firmware.emulated",)),                                      # a Swarm of machines
     (4, ("protoswarm.sim.cli.", "protoswarm.sim.experiments.", "protoswarm.psc")),  # command line
 ]

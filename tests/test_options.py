@@ -15,11 +15,13 @@ import pytest
 
 import protoswarm
 from protoswarm.psc import main as psc_main
+from protoswarm.sim import binding as binding_module
 from protoswarm.sim import layouts
 from protoswarm.sim import scenario as scn
 from protoswarm.sim import swarm as swarm_module
 from protoswarm.sim.cli import simulate as cli
-from protoswarm.sim.world import MAX_TIME, RULES, RUN, FieldError, World, show
+from protoswarm.sim.rules import MAX_TIME, FieldError, show
+from protoswarm.sim.world import RULES, RUN, World
 
 BIG = "1" + "0" * 400          # a 401-digit integer
 HUGE = "1" + "0" * 5000        # beyond Python's 4300 digits for int <-> str
@@ -242,7 +244,7 @@ def test_no_memory_names_the_robots_and_what_they_need(capsys, monkeypatch):
     def refuse(size):
         raise MemoryError(f"Unable to allocate {size} bytes")
 
-    monkeypatch.setattr(swarm_module, "_aligned", refuse)
+    monkeypatch.setattr(binding_module, "_aligned", refuse)  # the binding allocates the swarm's arrays
     rc, _, err = psc_sim(capsys, [], robots="1000")
     assert rc == 1 and err.startswith("psc: error: no memory for 1,000 robots (their VM states alone take ")
     assert "bytes a robot; docs/simulator.md has the memory a robot needs): Unable to allocate" in err
@@ -400,7 +402,7 @@ def test_a_scenarios_per_robot_values_checked_against_its_csv_layout_name_the_fi
 
 
 def test_integers_of_any_length_are_read_fast_and_shown_by_their_digits():
-    from protoswarm.sim.world import integer
+    from protoswarm.sim.rules import integer
 
     assert show(integer("9" * 999_999)) == "a 999999-digit number"
     assert show(integer("-" + "1" * 5000)) == "a negative 5000-digit number"
@@ -440,7 +442,8 @@ def _values(rng: np.random.Generator, depth: int = 0):
 def test_no_value_of_any_kind_makes_a_rule_fail_other_than_by_refusing():
     """A deterministic fuzz of every World rule, every run rule, World() and select(): a value is
     normalised or refused (Bad, FieldError); nothing else is raised, and every message is short."""
-    from protoswarm.sim.world import Bad, select
+    from protoswarm.sim.rules import Bad
+    from protoswarm.sim.world import select
 
     rng = np.random.default_rng(11)
     for name, rule in {**RULES, **RUN}.items():
@@ -465,7 +468,7 @@ def test_what_the_fuzzing_above_found(capsys):
     """Regressions: a range (or a list holding one) where positions are meant was filled in by numpy
     (MemoryError); a 0-d array where a list is meant; --seed=-- (argparse gives an empty list) was
     ignored; a percentage of a huge integer overflowed; '--100' read as -100."""
-    from protoswarm.sim.world import integer
+    from protoswarm.sim.rules import integer
 
     for v in (range(0, 10 ** 15), [range(0, 10 ** 12)]):
         with pytest.raises(FieldError, match=r"^layout must be a list of \[x, y\] positions, got "):

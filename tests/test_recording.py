@@ -20,7 +20,7 @@ import protoswarm
 from protoswarm import World
 from protoswarm.sim import metrics, positions, recording
 from protoswarm.sim.cli import record, view
-from protoswarm.sim.world import FieldError
+from protoswarm.sim.rules import FieldError
 
 rr = pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402

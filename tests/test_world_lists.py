@@ -12,7 +12,7 @@ import pytest
 
 import protoswarm
 from protoswarm.sim import Swarm, World, layouts
-from protoswarm.sim.world import FieldError
+from protoswarm.sim.rules import FieldError
 
 BROWNIAN = "(2nd (tup (mov (brownian 1)) (tup (distance-to (= (id) 0)) (sum-hood (1st (nbr-vec))) "\
            "(max-hood (nbr-lag)) (min-hood (nbr-range)))))"

@@ -19,7 +19,8 @@ from protoswarm.sim import layouts, recording
 from protoswarm.sim import scenario as scn
 from protoswarm.sim.cli import simulate as cli
 from protoswarm.sim.cli import view
-from protoswarm.sim.world import ACTIONS, FieldError, World
+from protoswarm.sim.rules import FieldError
+from protoswarm.sim.world import ACTIONS, World
 
 TWO = [[0.0, 0.0], [1.0, 0.0]]  # two robots, so robot ids and per-robot lists can be checked
 

@@ -43,8 +43,9 @@ from ..metrics import check as check_metric
 from ..metrics import live
 from ..metrics import metric as make_metric
 from ..metrics import values as metric_values
+from ..rules import FieldError, cut, from_text, integer, real, show
 from ..swarm import Swarm
-from ..world import ACTIONS, FieldError, World, cut, from_text, integer, real, show
+from ..world import ACTIONS, World
 from . import progress, record
 
 _DEFAULT = World()  # the world's defaults are the command line's

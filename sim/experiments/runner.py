@@ -39,7 +39,8 @@ from typing import Any
 
 from ...outputs import Output, check_dir
 from ..cli.progress import Progress
-from ..world import Bad, FieldError, World, cut, from_text, show, whole
+from ..rules import Bad, FieldError, cut, from_text, show, whole
+from ..world import World
 from . import setting
 
 NAMES = ("fig2", "fig3", "fig5", "fig6", "fig7", "disperse", "gradcast", "scaling", "flock", "heal")
