@@ -187,9 +187,9 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("sim", help="run a program on a simulated swarm")
     s.add_argument("program", nargs="?", metavar="SRC.proto|OUT.psb")
     s.add_argument("-e", dest="expr", metavar="EXPR", help="the program as an expression")
-    from .sim.cli import simulate as sim_cli
+    from .sim.cli import options as sim_options
 
-    sim_cli.add_arguments(s)
+    sim_options.add_arguments(s)
     s.set_defaults(run=cmd_sim)
 
     v = sub.add_parser("view", help="open a rerun recording of a run (psc sim --rerun) in the viewer")

@@ -13,6 +13,7 @@ import pytest
 
 import protoswarm
 from protoswarm.psc import handled
+from protoswarm.sim.cli import options
 from protoswarm.sim.cli import simulate as cli
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
@@ -27,7 +28,7 @@ HOPS = [0, 1, 2, 1, 2, 3, 2, 3, 4]
 
 def sim(argv: list[str], program: bytes | None = None) -> int:
     parser = argparse.ArgumentParser()
-    cli.add_arguments(parser)
+    options.add_arguments(parser)
     return handled(cli.run, parser.parse_args(argv), program)  # as psc sim reports errors
 
 

@@ -14,13 +14,13 @@ import pytest
 
 import protoswarm
 from protoswarm.psc import handled
-from protoswarm.sim.cli import progress
+from protoswarm.sim.cli import options, progress
 from protoswarm.sim.cli import simulate as cli
 
 
 def sim(argv: list[str], program: bytes) -> int:
     parser = argparse.ArgumentParser()
-    cli.add_arguments(parser)
+    options.add_arguments(parser)
     return handled(cli.run, parser.parse_args(argv), program)  # as psc sim reports errors
 
 
@@ -128,9 +128,9 @@ def test_psc_sim_end_to_end(tmp_path):
 
 def world(argv: list[str]) -> protoswarm.World:
     parser = argparse.ArgumentParser()
-    cli.add_arguments(parser)
-    fields, _ = cli.fields_of(parser.parse_args(argv))
-    return cli.world_of(fields)
+    options.add_arguments(parser)
+    fields, _ = options.fields_of(parser.parse_args(argv))
+    return options.world_of(fields)
 
 
 def test_every_option_reaches_the_world():

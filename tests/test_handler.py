@@ -64,8 +64,8 @@ def test_an_internal_error_is_one_short_line_whatever_its_message(psb):
 
 
 def test_an_error_raised_while_the_parser_is_built_is_handled_too():
-    patch = ("from protoswarm.sim.cli import simulate\ndef boom(parser):\n    raise KeyError('sim options')\n"
-             "simulate.add_arguments = boom\n")
+    patch = ("from protoswarm.sim.cli import options\ndef boom(parser):\n    raise KeyError('sim options')\n"
+             "options.add_arguments = boom\n")
     done = psc_with(patch, "disasm", "x.psb")
     assert done.returncode == 70 and done.stderr == f"psc: internal error: KeyError: 'sim options' {LINE}\n"
 

@@ -74,8 +74,9 @@ def graph() -> dict[str, set[str]]:
 def test_the_graph_sees_imports_of_every_kind():
     """Relative imports of modules and of names, absolute ones, and imports inside functions."""
     g = graph()
-    assert {"protoswarm.sim.swarm", "protoswarm.sim.cli.record", "protoswarm.sim.layouts",
+    assert {"protoswarm.sim.swarm", "protoswarm.sim.cli.record", "protoswarm.sim.cli.options",
             "protoswarm.firmware.emulated", "protoswarm.errors"} <= g["protoswarm.sim.cli.simulate"]
+    assert "protoswarm.sim.layouts" in g["protoswarm.sim.cli.options"]
     assert {"protoswarm.sim.swarm", "protoswarm.firmware.machine"} <= g["protoswarm.firmware.emulated"]
     assert "protoswarm.compiler.lower" not in g["protoswarm.compiler.fields"]   # TYPE_CHECKING only
 

@@ -19,7 +19,7 @@ from protoswarm.sim import binding as binding_module
 from protoswarm.sim import layouts
 from protoswarm.sim import scenario as scn
 from protoswarm.sim import swarm as swarm_module
-from protoswarm.sim.cli import simulate as cli
+from protoswarm.sim.cli import options
 from protoswarm.sim.rules import MAX_TIME, FieldError, show
 from protoswarm.sim.world import RULES, RUN, World
 
@@ -69,7 +69,7 @@ NUMERIC = {**{k: f"a whole number from {lo} to {hi}" for k, (lo, hi) in WHOLE.it
 
 def test_every_plain_option_of_psc_sim_is_in_the_table():
     """A new numeric option must say its rule here (and in docs/simulator.md)."""
-    plain = {cli._flag(dest) for dest, (_, parse) in cli.OPTIONS.items() if parse is cli._plain}
+    plain = {options._flag(dest) for dest, (_, parse) in options.OPTIONS.items() if parse is options._plain}
     assert plain - {"--layout", "--order"} == set(NUMERIC)
     assert set(RUN) == {"seed", "rounds", "seconds", "every"}
 

@@ -18,6 +18,7 @@ import pytest
 import protoswarm
 from protoswarm.errors import handled
 from protoswarm.outputs import Output, OutputError, check_dir
+from protoswarm.sim.cli import options
 from protoswarm.sim.cli import simulate as cli
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -30,7 +31,7 @@ ONCE = "(def f (n) (if (> n 0) (+ (f (- n 1)) (f (- n 1))) 0)) (f (rep r 15 (max
 
 def sim(argv: list[str], program: bytes) -> int:
     parser = argparse.ArgumentParser()
-    cli.add_arguments(parser)
+    options.add_arguments(parser)
     return handled(cli.run, parser.parse_args(argv), program)
 
 

@@ -12,6 +12,7 @@ import pytest
 
 from protoswarm.psc import handled
 from protoswarm.sim import scenario as scn
+from protoswarm.sim.cli import options
 from protoswarm.sim.cli import simulate as cli
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
@@ -109,7 +110,7 @@ def test_missing_files(tmp_path):
 
 def sim(argv: list[str], program: bytes | None = None) -> int:
     parser = argparse.ArgumentParser()
-    cli.add_arguments(parser)
+    options.add_arguments(parser)
     return handled(cli.run, parser.parse_args(argv), program)  # as psc sim reports errors
 
 

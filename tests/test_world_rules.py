@@ -17,8 +17,8 @@ from protoswarm.errors import PscError, UsageError
 from protoswarm.psc import main as psc_main
 from protoswarm.sim import layouts, recording
 from protoswarm.sim import scenario as scn
+from protoswarm.sim.cli import options, view
 from protoswarm.sim.cli import simulate as cli
-from protoswarm.sim.cli import view
 from protoswarm.sim.rules import FieldError
 from protoswarm.sim.world import ACTIONS, World
 
@@ -145,7 +145,7 @@ def test_a_per_robot_value_from_a_scenario(tmp_path):
 def test_the_actions_are_one_list():
     assert ACTIONS == ("fail", "revive", "arrive")
     parser = cli.argparse.ArgumentParser()
-    cli.add_arguments(parser)
+    options.add_arguments(parser)
     for action in ACTIONS:  # an option per action, none besides
         assert parser.parse_args([f"--{action}", "1:0"]).__dict__[action] == ["1:0"]
     assert {o.dest for o in parser._actions} & {"fail", "revive", "arrive", "explode"} == set(ACTIONS)
