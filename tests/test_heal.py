@@ -192,3 +192,27 @@ def test_with_no_source_left_distance_rises_half_a_range_a_round() -> None:
     s.run(1)
     np.testing.assert_allclose(s.outputs[1:, 0] - prev, 0.5 * R, rtol=1e-4)
     assert np.all(s.outputs[1:, 0] > before[1:] + 0.5 * R * (AFTER - 25))
+
+
+def test_elect_leader_has_no_false_leaders_under_heavy_noise() -> None:
+    """1,000 robots in the SwarmBot setting with 5 cm of noise: once exactly the least id leads, no
+    follower takes itself for the leader in the 100 rounds after. Before supported robots carried
+    the youngest news of their root and any neighbour could support them, 46% and 30% of such
+    rounds had one (seeds 1, 2: docs/language.md section 11)."""
+    n = 1000
+    side = (n / DENSITY) ** 0.5
+    r = setting.SWARMBOT["radius"]
+    pos = protoswarm.layouts.random(n, seed=1, arena=(0, 0, side, side), margin=r, clearance=2 * r)
+    w = protoswarm.World(layout=pos, **{**setting.SWARMBOT, "comm_range": R, "max_speed": 0.0, "noise": 0.05})
+    s = protoswarm.Swarm(protoswarm.compile("(elect-leader (id))"), w, seed=1)
+    leaders = components(neighbour_graph(pos, R, np.ones(n, bool))) == np.arange(n)
+    for _ in range(60):
+        s.run(1)
+        if np.array_equal(s.outputs[:, 0] != 0, leaders):
+            break
+    assert np.array_equal(s.outputs[:, 0] != 0, leaders), "the first election never came right"
+    false = []
+    for _ in range(100):
+        s.run(1)
+        false.append(int(((s.outputs[:, 0] != 0) & ~leaders).sum()))
+    assert sum(false) == 0, f"false leaders in {sum(f > 0 for f in false)} of 100 rounds"
