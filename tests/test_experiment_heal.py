@@ -57,7 +57,7 @@ def test_heal_quick_rounds_follow_the_truth_and_the_claims_follow_the_rows(tmp_p
         hops = bfs_hops(neighbour_graph(pos, heal.RANGE, alive), owner == 1)
         assert r["heal_gradcast"] >= hops[alive & (owner == 0)].max() >= 3
     # each claim is what its rows say
-    assert len(doc["claims"]) == 2 * 6 + 2
+    assert len(doc["claims"]) == 2 * 6 + 4
     for c in doc["claims"]:
         variant, mode = c["variant"].split()
         rs = [r for r in rows if r["variant"] == variant and r["mode"] == mode]
@@ -67,6 +67,9 @@ def test_heal_quick_rounds_follow_the_truth_and_the_claims_follow_the_rows(tmp_p
             assert c["holds"] == all(r["heal_paper"] >= 2 * r["heal_distance"] for r in rs if r["robots"] >= 300)
     lockstep = [c for c in doc["claims"] if c["variant"] == "swarmbot sync"]
     assert len(lockstep) == 4 and all(c["holds"] for c in lockstep)
+    # and gradcast and elect-leader in the SwarmBot setting (its false leaders made the latter fail)
+    setting_claims = [c for c in doc["claims"] if c["variant"] == "swarmbot async" and "elect-leader" in c["claim"]]
+    assert len(setting_claims) == 1 and setting_claims[0]["holds"]
     assert all(c["holds"] for c in doc["checks"]) and len(doc["checks"]) == 2
 
 

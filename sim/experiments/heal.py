@@ -341,9 +341,9 @@ def _claims(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                                         f"rounds from {FAR_FROM} robots up",
                                "variant": f"{variant} {mode}", "holds": _far_slower(rs),
                                "ours": f"{_slower_text(rs)} ({where})"})
-            if variant == "swarmbot" and mode == "sync":
+            if variant == "swarmbot":
                 for p in ("gradcast", "leader"):
-                    claims.append({"claim": f"{LABEL[p]} heals within 2x its first convergence, lockstep "
+                    claims.append({"claim": f"{LABEL[p]} heals within 2x its first convergence, {what} "
                                             "(docs/language.md section 11)",
                                    "variant": f"{variant} {mode}", "holds": _within(rs, p, 2.0),
                                    "ours": f"{_ratio_text(rs, p)} ({where})"})
@@ -394,9 +394,7 @@ def plot(rows: list[dict[str, Any]], summary: dict[str, Any], path: Path) -> Non
     ax = axes[2]
     for mode, style in (("sync", "-"), ("async", "--")):
         rs = _group(rows, "swarmbot", mode)
-        # elect-leader asynchronously: not drawn, its first convergence waits on false leaders at
-        # 3,000 robots (docs/experiments.md), so the ratio says nothing of healing there
-        for p in ("distance", "gradcast", "leader") if mode == "sync" else ("distance", "gradcast"):
+        for p in ("distance", "gradcast", "leader"):
             _line(ax, rs, "path_hops_after", f"ratio_{p}", COLOUR[p], "o" if mode == "sync" else "s", style,
                   f"{LABEL[p]}, {'lockstep' if mode == 'sync' else 'SwarmBot'}")
     ax.axhline(2.0, color="black", linewidth=0.8, linestyle=":")
