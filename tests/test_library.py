@@ -347,7 +347,7 @@ def test_dilate_of_the_lit_region_paper_figure_2() -> None:
 
 LIBRARY_CALLS = [
     "(distance-to (= (id) 0))", "(paper-distance-to (= (id) 0))", "(heal-gradient (= (id) 0) (tup) (id))",
-    "(dilate (= (id) 0) 1)", "(gradcast (= (id) 0) (id))", "(elect-leader (id))",
+    "(dilate (= (id) 0) 1)", "(gradcast (= (id) 0) (id))", "(elect-leader (id))", "(2nd (leader-gradient (id)))",
     "(time)", "(brownian)", "(brownian 0.5)", "(cluster)", "(disperse)", "(disperse 1)", "(grad (id))",
     "(disperse-from (= (id) 0))", "(cluster-to (= (id) 0))", "(contour-field (id) 1)", "(is-light)",
     "(cover-light)", "(tup (internal) (border) (external))",
