@@ -23,13 +23,11 @@
 
 #include "../../vm/ps_vm.h"
 
+#define CHECK_NAME "psvm_check"
+#include "check.h"
+
 /* ---- small helpers ---- */
 
-static void die(const char *what)
-{
-    fprintf(stderr, "psvm_check: %s\n", what);
-    exit(2);
-}
 
 /* Every allocation stays reachable from here until exit (freed at exit), so LeakSanitizer
  * sees a driver that allocates once at start-up, not a leak. */
@@ -51,20 +49,6 @@ static void *xmalloc(size_t n)
     return p;
 }
 
-static uint8_t *read_file(const char *path, uint32_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    uint8_t *buf;
-    long n;
-    if (!f) die("cannot open the program");
-    if (fseek(f, 0, SEEK_END) != 0 || (n = ftell(f)) < 0) die("cannot size the program");
-    rewind(f);
-    buf = (uint8_t *)xmalloc((size_t)n + 1);
-    if (n && fread(buf, 1, (size_t)n, f) != (size_t)n) die("cannot read the program");
-    fclose(f);
-    *len = (uint32_t)n;
-    return buf;
-}
 
 /* xorshift32, the driver's own randomness (not the VM's) */
 static uint32_t rng_state = 1;
@@ -297,7 +281,7 @@ static int mode_run(int argc, char **argv)
     arena a;
 
     if (argc < 7) die("usage: run PROG.psb POSITIONS.csv ROUNDS RANGE SEED [BUDGET]");
-    bytes = read_file(argv[2], &len);
+    bytes = read_file(argv[2], &len, xmalloc);
     if (!load(&prog, bytes, len, 0)) return 1;
     rounds = (uint32_t)strtoul(argv[4], NULL, 10);
     range = strtof(argv[5], NULL);
@@ -351,7 +335,7 @@ static int mode_verify(int argc, char **argv)
     uint32_t len;
     uint8_t *bytes;
     if (argc < 3) die("usage: verify PROG.psb");
-    bytes = read_file(argv[2], &len);
+    bytes = read_file(argv[2], &len, xmalloc);
     st = ps_program_load(&prog, bytes, len, &err);
     if (st == PS_OK) {
         printf("ok\n");
@@ -368,7 +352,7 @@ static int mode_disasm(int argc, char **argv)
     uint8_t *bytes;
     char text[64];
     if (argc < 3) die("usage: disasm PROG.psb");
-    bytes = read_file(argv[2], &len);
+    bytes = read_file(argv[2], &len, xmalloc);
     if (!load(&prog, bytes, len, 0)) return 1;
     while (pc < prog.code_len) {
         uint32_t next = ps_disasm(&prog, pc, text, sizeof text);
@@ -433,7 +417,7 @@ static int mode_fuzz(int argc, char **argv)
     static const float line_x[4] = { 0.0f, 1.0f, 2.0f, 3.0f };
 
     if (argc < 5) die("usage: fuzz PROG.psb SEED COUNT");
-    orig = read_file(argv[2], &len);
+    orig = read_file(argv[2], &len, xmalloc);
     seed_rng((uint32_t)strtoul(argv[3], NULL, 10));
     count = (uint32_t)strtoul(argv[4], NULL, 10);
     cap = len + 64;
@@ -486,7 +470,7 @@ static int mode_packets(int argc, char **argv)
     float *ex, *back;
 
     if (argc < 5) die("usage: packets PROG.psb SEED COUNT");
-    bytes = read_file(argv[2], &len);
+    bytes = read_file(argv[2], &len, xmalloc);
     if (!load(&prog, bytes, len, 0)) return 1;
     seed_rng((uint32_t)strtoul(argv[3], NULL, 10));
     count = (uint32_t)strtoul(argv[4], NULL, 10);
@@ -573,7 +557,7 @@ static int mode_api(int argc, char **argv)
     robot r;
 
     if (argc < 3) die("usage: api PROG.psb");
-    bytes = read_file(argv[2], &len);
+    bytes = read_file(argv[2], &len, xmalloc);
     if (!load(&prog, bytes, len, 0)) return 1;
     CHECK(ps_program_load(&other, bytes, len, NULL) == PS_OK);
     vm_size = ps_vm_size(&prog);

@@ -22,7 +22,7 @@
  *       nor trip a sanitizer, and what the world promises for such robots still holds (finite
  *       stays finite, overlapping never closer).
  *
- * The host's part is Swarm._build's (sim/swarm.py), array for array and size for size, so an
+ * The host's part is the binding's (sim/binding.py), array for array and size for size, so an
  * overrun of any of them lands in AddressSanitizer's redzone: each array is its own malloc,
  * made once when a world is built. The one exception is Swarm's: neighbour lists that outgrow
  * csr_cap are made anew between ps_world_run calls, exactly as large as Swarm.run makes them.
@@ -39,18 +39,16 @@
 #include "opcodes.h"
 #include "world.h"
 
+#define CHECK_NAME "world_check"
+#include "check.h"
+
 #define U32_MAX 0xFFFFFFFFu
-#define MIN_ROBOTS_PER_THREAD 32u  /* sim/swarm.py: at most one thread per 32 robots */
+#define MIN_ROBOTS_PER_THREAD 32u  /* sim/world.py: at most one thread per 32 robots */
 #define EPS 1e-5                   /* metres of rounding allowed in the geometric checks */
 #define PI 3.14159265358979323846
 
 /* ---- small helpers ---- */
 
-static void die(const char *what)
-{
-    fprintf(stderr, "world_check: %s\n", what);
-    exit(2);
-}
 
 /* xorshift32: the driver's own randomness (layouts, pokes), never the world's */
 typedef struct rng {
@@ -84,21 +82,6 @@ static uint64_t fnv(uint64_t h, const void *p, size_t n)
     return h;
 }
 
-static uint8_t *read_file(const char *path, uint32_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    uint8_t *buf;
-    long n;
-    if (!f) die("cannot open the program");
-    if (fseek(f, 0, SEEK_END) != 0 || (n = ftell(f)) < 0) die("cannot size the program");
-    rewind(f);
-    buf = (uint8_t *)malloc((size_t)n + 1);
-    if (!buf) die("out of memory");
-    if (n && fread(buf, 1, (size_t)n, f) != (size_t)n) die("cannot read the program");
-    fclose(f);
-    *len = (uint32_t)n;
-    return buf;
-}
 
 static uint32_t micros(double seconds) { return (uint32_t)floor(seconds * 1e6 + 0.5); }
 
@@ -174,7 +157,7 @@ static void *take(host *h, size_t count, size_t size)
     return p;
 }
 
-/* Swarm._grow_csr: lists for `needed` entries and an eighth more. */
+/* Binding.grow_lists (sim/binding.py): lists for `needed` entries and an eighth more. */
 static void grow_csr(host *h, uint64_t needed)
 {
     ps_world *w = &h->w;
@@ -208,7 +191,7 @@ static void release(host *h)
     free(h->bytes);
 }
 
-/* What the program's code reads (Swarm's _uses) and each probe's widest PROBE (probe_widths). */
+/* What the program's code reads (sim/binding.py's uses) and each probe's widest PROBE (probe_widths). */
 static uint32_t scan_code(const ps_program *p, uint32_t *widths)
 {
     uint32_t pc = 0, uses = 0;
@@ -358,7 +341,7 @@ static double nearest(const buckets *b, const float *pos, uint32_t self, double 
     return best;
 }
 
-/* ---- building a world, as Swarm._build does ---- */
+/* ---- building a world, as World.resolve and the binding do ---- */
 
 /* Random non-overlapping disks clear of the walls and obstacles (layouts.py's random layout
  * does the same with a margin of the radius), with a little room so float rounding cannot
@@ -396,7 +379,7 @@ static void random_layout(host *h, const config *c, float *pos, const obstacle_s
     }
 }
 
-/* Sets up h->w for configuration c: what Swarm._build does with a World, in its order. */
+/* Sets up h->w for configuration c: what World.resolve and sim/binding.py do with a World, in their order. */
 static void build(host *h, const config *c, const char *path)
 {
     ps_world *w = &h->w;
@@ -411,7 +394,7 @@ static void build(host *h, const config *c, const char *path)
 
     memset(h, 0, sizeof *h);
     if (n < 1) die("a world needs a robot");
-    h->bytes = read_file(path, &len);
+    h->bytes = read_file(path, &len, malloc);
     if (ps_program_load(&h->prog, h->bytes, len, &err) != PS_OK) {
         fprintf(stderr, "%s %u %s\n", ps_status_name(err.status), err.offset, err.message);
         die("the program does not load");
