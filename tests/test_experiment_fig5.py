@@ -1,7 +1,8 @@
 """psc experiment fig5 in --quick form: distance-to the elected leader against the straight line
 (an overestimate, below it only by what the position noise allows), against Dijkstra over the
-neighbour graph (bit for bit on a perfect radio, and the emulated SwarmBots bit for bit the
-native simulator), and the longest path in hops; and the ground truth itself on a hand layout."""
+neighbour graph (bit for bit on a perfect radio), the emulated SwarmBots in the SwarmBot setting
+bit for bit the native simulator, and the longest path in hops; and the ground truth itself on a
+hand layout."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from test_experiments import num, run_quick
 from protoswarm.sim.experiments import fig5, setting
 from protoswarm.sim.experiments.runner import Run
 
-SIGMA = {"swarmbot": 0.02, "loss": 0.02, "failures": 0.02, "noise": 0.05, "emulated": 0.0}
+SIGMA = {"swarmbot": 0.02, "loss": 0.02, "failures": 0.02, "noise": 0.05, "emulated": 0.02}
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +48,7 @@ def test_fig5_never_underestimates_beyond_the_noise_and_overestimates_a_little(q
     for v, s in doc["variants_summary"].items():
         assert 1.0 < s["graph_ratio_mean"] < 1.1 and 1.0 < s["ratio_mean"] < 1.1, v
         assert abs(s["vs_graph_mean"]) < 0.03 and s["under_within_bound"], v
-        assert math.isnan(s["k_max"]) if v == "emulated" else 1.0 < s["k_max"] < 5.0, v
+        assert 1.0 < s["k_max"] < 5.0, v
         assert all(4 <= h <= 7 for h in s["longest_tree_hops"]), v
         assert all(3 <= b <= t for b, t in zip(s["longest_bfs_hops"], s["longest_tree_hops"])), v
         assert s["moved_max"] == 0.0  # nobody moves: the positions are the ground truth's
@@ -57,13 +58,15 @@ def test_fig5_never_underestimates_beyond_the_noise_and_overestimates_a_little(q
     assert len(names) == 3 and len(doc["claims"]) == 3 * len(SIGMA)
 
 
-def test_fig5_emulated_is_dijkstra_bit_for_bit_and_the_native_simulator(quick):
+def test_fig5_emulated_equals_native_and_a_perfect_radio_is_dijkstra_bit_for_bit(quick):
     _, rows, doc = quick
     emulated = [r for r in rows if r["variant"] == "emulated"]
-    assert all(r["exact"] == "1" and r["native_equal"] == "1" for r in emulated)
-    assert all(num(r, "est_min") == num(r, "est_max") for r in emulated)      # settled: one value
-    assert all(abs(num(r, "est_mean") - num(r, "graph")) < 1e-5 for r in emulated)
-    assert all(0.5 <= num(r, "converged_at") <= 2.0 for r in emulated)
+    # the emulated SwarmBots run the SwarmBot setting: their estimates move with the noise, every
+    # round equal to the native simulator's on the same world and seed
+    assert all(r["native_equal"] == "1" for r in emulated)
+    assert sum(num(r, "est_min") < num(r, "est_max") for r in emulated) > len(emulated) / 2
+    # beside them, native robots in lockstep over a perfect radio settle to Dijkstra's float32 sum
+    assert all(r["exact"] == "1" and 0.5 <= num(r, "converged_at") <= 2.0 for r in emulated)
     assert all(c["holds"] for c in doc["checks"])
     assert all(r["exact"] == "" for r in rows if r["variant"] != "emulated")
 

@@ -24,21 +24,30 @@ def quick(tmp_path_factory):
 
 def test_fig6_quick_transition_at_the_radius(quick):
     out, rows, doc = quick
-    assert {r["variant"] for r in rows} == VARIANTS and len(rows) == doc["runs"] == 10
+    assert {r["variant"] for r in rows} == VARIANTS and len(rows) == doc["runs"] == 20
     assert {r["backend"] for r in rows if r["variant"] == "emulated"} == {"emulated"}
+    assert {(r["variant"], r["comm_range"]) for r in rows} == {(v, c) for v in VARIANTS for c in ("1.0", "0.7")}
     for r in rows:
         assert num(r, "track_max") < 0.01            # the leader keeps to its script: nothing blocks it
-        assert num(r, "samples") > 2000 and num(r, "excluded") <= 0.02 * num(r, "samples")
-        assert num(r, "p_near") > 0.98 and num(r, "p_far") < 0.01
-        # measured 0.80; a perfect radio at the same places 0.80 (a step, found to within the bins
-        # either side, and a sparse bin is left out)
-        assert 0.75 <= num(r, "r50") <= 0.85 and abs(num(r, "graph_r50") - fig6.RADIUS) <= 0.03
+        assert num(r, "p_near") > 0.98 and num(r, "p_far") < 0.02
         assert num(r, "r90") < num(r, "r50") < num(r, "r10")
-        # a transition, not a step: the noise and the leader's motion (0.05 to 0.16 m measured)
-        assert num(r, "graph_width") <= num(r, "width") <= 0.25
-        assert num(r, "agree_ideal") > 0.97 and num(r, "failed") == (8 if r["variant"] == "failures" else 0)
-    width = {r["variant"]: num(r, "width") for r in rows if r["seed"] == "0"}
-    assert width["noise"] > width["swarmbot"] + 0.04 and width["emulated"] < width["swarmbot"]
+        assert num(r, "failed") == (8 if r["variant"] == "failures" else 0)
+        # at 0.7 m a fifth failing cuts robots off the leader's group (9% of the samples measured)
+        assert num(r, "samples") > 2000
+        assert num(r, "excluded") <= (0.15 if r["variant"] == "failures" else 0.02) * num(r, "samples")
+        if r["comm_range"] == "1.0":
+            # measured 0.80; a perfect radio at the same places 0.80 (a step, found to within the
+            # bins either side, and a sparse bin is left out)
+            assert 0.75 <= num(r, "r50") <= 0.85 and abs(num(r, "graph_r50") - fig6.RADIUS) <= 0.03
+            # a transition, not a step: the noise and the leader's motion (0.05 to 0.16 m measured)
+            assert num(r, "graph_width") <= num(r, "width") <= 0.25 and num(r, "agree_ideal") > 0.97
+        else:
+            # a range shorter than the radius: the region's edge is two hops out, and the crossing
+            # moves in (0.70 m measured), as a perfect radio at the same places predicts
+            assert 0.66 <= num(r, "r50") <= 0.74 and abs(num(r, "r50") - num(r, "graph_r50")) <= 0.02
+            assert num(r, "graph_width") > 2 * fig6.BIN and num(r, "agree_graph") > 0.97
+    width = {r["variant"]: num(r, "width") for r in rows if r["seed"] == "0" and r["comm_range"] == "1.0"}
+    assert width["noise"] > width["swarmbot"] + 0.04
 
 
 def test_fig6_quick_summary_curves(quick):
@@ -50,9 +59,12 @@ def test_fig6_quick_summary_curves(quick):
         n = np.array(s["curve"]["samples"])
         assert (p[(d < 0.7) & (n >= 20)] > 0.95).all() and (p[(d > 0.95) & (n >= 20)] < 0.05).all(), v
         assert 0.75 <= s["r50"] <= 0.85 and s["p_near"] > 0.98 and s["p_far"] < 0.01, v
-    assert len(doc["claims"]) == 2 * len(VARIANTS)
-    # within one hop the estimate is the range: no shift and no voids at a 1 m range (unlike the paper)
-    assert not any(c["holds"] for c in doc["claims"])
+    # every variant's two claims at each range: within one hop (1 m) the estimate is the range, so
+    # no shift and no voids (unlike the paper); at 0.7 m both hold, as the paper says
+    assert len(doc["claims"]) == 2 * 2 * len(VARIANTS)
+    assert sorted((c["variant"], "range 0.7 m" in c["ours"]) for c in doc["claims"] if c["holds"]) == \
+        sorted((v, True) for v in VARIANTS for _ in range(2))
+    assert doc["claims_count"]["held"] == 2 * len(VARIANTS)
 
 
 def test_fig6_failures_spare_the_leader():

@@ -7,6 +7,7 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from protoswarm.compiler.psc import main as psc
@@ -40,18 +41,6 @@ def test_fig7_quick_converges_in_every_run_of_every_variant(tmp_path, capsys):
     assert all(0.4 < float(r["efficiency"]) <= 1.0 for r in rows)
     assert all(c["holds"] for c in doc["claims"]) and doc["runs"] == len(rows) == 15
     assert doc["setting"]["radius"] == 0.065
-
-
-def test_a_sweep_is_one_table_and_its_points_differ(tmp_path):
-    res = runner.experiment("fig7", tmp_path, seeds=2, quick=True, workers=2, record=False,
-                            sweep=runner.parse_sweep(["max_speed=0.15,0.3"]))
-    rows, _ = read(tmp_path, "fig7")
-    assert len(rows) == 2 * 2 * 5 and {r["max_speed"] for r in rows} == {"0.15", "0.3"}
-    slow = [r for r in res.rows if r["max_speed"] == 0.15 and r["variant"] == "swarmbot"]
-    fast = [r for r in res.rows if r["max_speed"] == 0.3 and r["variant"] == "swarmbot"]
-    # the same seeds, twice as fast: there sooner
-    assert all(f["seconds"] < s["seconds"] for f, s in zip(fast, slow))
-    assert not (tmp_path / "fig7" / "fig7.rrd").exists()
 
 
 def test_the_same_runs_on_a_dask_cluster_give_the_same_table(tmp_path):
@@ -93,3 +82,52 @@ def test_a_swept_value_the_simulator_refuses_names_the_run(tmp_path, capsys):
     assert psc([*argv, "--sweep", "fail_at=-1", "--workers", "2"]) == 1
     err = capsys.readouterr().err
     assert "fig7, failures, seed 0" in err and "fail_at=-1" in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_fig7_draws_each_path_over_its_own_seeds_robots(tmp_path, monkeypatch):
+    from protoswarm.sim.experiments import fig7, plots
+
+    figures = []
+    monkeypatch.setattr(plots, "save", lambda fig, path, title: figures.append(fig))
+    rng = np.random.default_rng(0)
+    rows = [{"variant": "swarmbot", "seed": s, "converged": True, "seconds": 5.0, "efficiency": 0.9, "leader": 0,
+             "_start": rng.uniform(0, 3.5, (40, 2)), "_path": rng.uniform(0, 3.5, (7, 2))} for s in range(3)]
+    summary = {"variants_summary": {"swarmbot": {"converged": 3, "runs": 3}}}
+    fig7.plot(rows, summary, tmp_path / "fig7.png")
+    (fig,) = figures
+    for ax, r in zip(fig.axes, rows):  # panel k: seed k's robots, and seed k's path
+        assert np.allclose(ax.collections[0].get_offsets(), r["_start"])
+        assert np.allclose(np.c_[ax.lines[0].get_xdata(), ax.lines[0].get_ydata()], r["_path"])
+        assert f"seed {r['seed']}" in ax.get_title()
+
+
+def test_a_sweep_is_one_table_its_points_differ_and_every_points_claims_count(tmp_path, capsys):
+    argv = ["experiment", "fig7", "--quick", "--seeds", "2", "--no-record", "--out", str(tmp_path), "--workers", "2",
+            "--sweep", "max_speed=0.15,0.3"]
+    assert psc(argv) == 0
+    out = capsys.readouterr().out
+    rows, doc = read(tmp_path, "fig7")
+    assert len(rows) == 2 * 2 * 5 and {r["max_speed"] for r in rows} == {"0.15", "0.3"}
+    slow = [r for r in rows if r["max_speed"] == "0.15" and r["variant"] == "swarmbot"]
+    fast = [r for r in rows if r["max_speed"] == "0.3" and r["variant"] == "swarmbot"]
+    # the same seeds, twice as fast: there sooner
+    assert all(num(f, "seconds") < num(s, "seconds") for f, s in zip(fast, slow))
+    assert not (tmp_path / "fig7" / "fig7.rrd").exists()
+    # one claim per variant per sweep point (not one per variant over both), each tagged with its point
+    variants = ["swarmbot", "loss", "noise", "failures", "emulated"]
+    assert sorted((c["sweep"]["max_speed"], c["variant"]) for c in doc["claims"]) == \
+        sorted((s, v) for s in (0.15, 0.3) for v in variants)
+    assert all(c["ours"].startswith(f"max_speed={c['sweep']['max_speed']}: ") for c in doc["claims"])
+    assert all(c["holds"] == all(r["converged"] == "1" for r in rows if r["variant"] == c["variant"]
+                                 and num(r, "max_speed") == c["sweep"]["max_speed"]) for c in doc["claims"])
+    count = doc["claims_count"]
+    assert count == {"held": sum(c["holds"] for c in doc["claims"]), "total": 10, "variants": variants,
+                     "sweep_points": 2}
+    assert f"{count['held']} of 10 claims hold (5 variants, 2 sweep points)" in out
+
+
+def test_without_a_sweep_the_count_is_of_the_variants():
+    claims = [{"variant": "a", "holds": True}, {"variant": "b", "holds": False}, {"variant": "b", "holds": True}]
+    count = runner.count_claims(claims, {})
+    assert count == {"held": 2, "total": 3, "variants": ["a", "b"], "sweep_points": 1}
+    assert runner.claims_line(count) == "2 of 3 claims hold (2 variants)"

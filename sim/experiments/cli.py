@@ -43,11 +43,9 @@ def run(args: argparse.Namespace) -> int:
             res = runner.experiment(name, Path(args.out), seeds=args.seeds, quick=args.quick, workers=args.workers,
                                     scheduler=args.scheduler, sweep=sweep, record=args.record,
                                     progress=False if args.quiet else None)
-            claims = res.summary.get("claims", [])
-            held = sum(bool(c["holds"]) for c in claims)
             print(f"{name}: {len(res.rows)} rows in {res.seconds:.1f} s -> {res.files[0].parent}/: "
-                  f"{held} of {len(claims)} claims hold (the JSON has each)")
-            for c in claims:
+                  f"{runner.claims_line(res.summary['claims_count'])}; the JSON has each")
+            for c in res.summary.get("claims", []):
                 if not c["holds"]:
                     print(f"  does not hold: {c['ours']}")
         return 0

@@ -34,7 +34,7 @@ VARIANTS = ("swarmbot", "loss", "noise", "failures", "emulated")
 SEEDS, QUICK_SEEDS = 10, 2
 # settle: seconds before measuring (failures fail at fail_at; a failed leader is replaced after
 # elect-leader's 5 s timeout and distance-to has settled by about fail_at + 6 s); window: seconds
-# measured, every round. The emulated swarm is sync (it settles in about 1.2 s) and slow.
+# measured, every round (emulated_settle and emulated_window on the slow emulated SwarmBots).
 PARAMS: dict[str, Any] = {"settle": 12.0, "window": 10.0, "fail_at": 4.0,
                           "emulated_settle": 2.0, "emulated_window": 1.0}
 BOUND_K = 5.0     # the underestimate allowed: BOUND_K * noise * sqrt(tree hops), plus float32 rounding
@@ -76,21 +76,28 @@ def run(run: Run) -> list[dict[str, Any]]:
     emulated = run.backend == "emulated"
     world = setting.world_40(run.seed, **run.overrides(p["fail_at"]))
     swarm = setting.swarm(PROGRAM, world, run.seed, run.backend)
-    # the emulated swarm beside a native one on the same sync world, compared every round
-    twin = setting.swarm(PROGRAM, world.replace(sync=True), run.seed) if emulated else None
+    # the emulated swarm beside a native one on the same world and seed, compared every round; and
+    # (what no radio of the setting can show) native robots in lockstep over a perfect radio, which
+    # settle to the float32 Dijkstra distance
+    twin = setting.swarm(PROGRAM, world, run.seed) if emulated else None
+    perfect = setting.swarm(PROGRAM, world.replace(sync=True), run.seed) if emulated else None
     period = float(world.period)
     settle, window = (p["emulated_settle"], p["emulated_window"]) if emulated else (p["settle"], p["window"])
     start = np.array(swarm.positions, np.float64)
     gt0 = truth(start, np.ones(len(start), bool), world.comm_range)
     samples: list[np.ndarray] = []
+    exact_samples: list[np.ndarray] = []
     native_equal, converged_at = True, float("nan")
     while swarm.time < settle + window - 1e-9:
         swarm.run(rounds=1) if emulated else swarm.run(seconds=period)
-        if twin is not None:
+        if twin is not None and perfect is not None:
             twin.run(rounds=1)
+            perfect.run(rounds=1)
             native_equal &= bool(np.array_equal(_bits(swarm.outputs), _bits(twin.outputs)))
-            if np.isnan(converged_at) and np.array_equal(_bits(swarm.outputs[:, 0]), _bits(gt0["graph32"])):
-                converged_at = swarm.time
+            if np.isnan(converged_at) and np.array_equal(_bits(perfect.outputs[:, 0]), _bits(gt0["graph32"])):
+                converged_at = perfect.time
+        if perfect is not None and perfect.time >= settle - 1e-9:
+            exact_samples.append(np.array(perfect.outputs[:, 0], np.float32))
         if swarm.time >= settle - 1e-9:
             samples.append(np.array(swarm.outputs[:, 0], np.float32))
     est32 = np.array(samples)
@@ -116,7 +123,7 @@ def run(run: Run) -> list[dict[str, Any]]:
             "k": (true - float(e.min())) / (sigma * math.sqrt(h)) if sigma > 0 else float("nan"),
             "moved": moved, "_pos": pos, "_pred": gt["pred"], "_alive": alive}
         if emulated:
-            row["exact"] = bool((_bits(est32[:, i]) == _bits(gt["graph32"][i])).all())
+            row["exact"] = bool((_bits(np.array(exact_samples)[:, i]) == _bits(gt["graph32"][i])).all())
             row["native_equal"] = native_equal
             row["converged_at"] = converged_at
         rows.append(row)
@@ -190,7 +197,8 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     if "emulated" in by:
         e = by["emulated"]
         checks.append({"check": "on a perfect radio (sync) the estimate is the float32 Dijkstra distance bit for bit, "
-                                "and the emulated SwarmBots equal the native simulator bit for bit",
+                                "and the emulated SwarmBots equal the native simulator bit for bit in the SwarmBot "
+                                "setting",
                        "ours": f"exact {e['exact']}, native_equal {e['native_equal']}, settled by "
                                f"{e['converged_at_max']:.1f} s", "holds": e["exact"] and e["native_equal"]})
     return {"variants_summary": by, "claims": claims, "checks": checks}

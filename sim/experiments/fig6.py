@@ -52,8 +52,8 @@ NEAR, FAR = 0.6, 1.0         # P(inside) closer than NEAR, P(inside) beyond FAR
 
 
 def points(quick: bool) -> list[dict[str, Any]]:
-    if quick:
-        return [{"drive": 10.0, "emulated_drive": 6.0}]
+    if quick:  # the 1 m range, and the 0.7 m one, where the paper's shift and voids show
+        return [{"drive": 10.0, "emulated_drive": 6.0}, {"comm_range": 0.7, "drive": 10.0, "emulated_drive": 6.0}]
     return [{}, {"speed": 0.1}, {"speed": 0.3}, {"comm_range": 0.7}]
 
 
@@ -229,8 +229,6 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     claims = []
     for v, points_ in by.items():
         for label, s in points_.items():
-            if not _default(s) and v != "swarmbot":
-                continue
             claims.append({"claim": "The transition point is shifted to smaller radii because distance-to is an "
                                     "overestimate of the actual distance.", "variant": v,
                            "ours": f"P(inside) crosses 0.5 at {s['r50']:.3f} m (a perfect radio at the same places: "

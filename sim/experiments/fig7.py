@@ -79,18 +79,23 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def plot(rows: list[dict[str, Any]], summary: dict[str, Any], path: Path) -> None:
-    fig, (left, right) = plots.figure(2)
-    base = [r for r in rows if r["variant"] == "swarmbot"]
-    plots.world(left, setting.arena_40())
-    if base:
-        left.scatter(*base[0]["_start"].T, s=12, color="lightgrey", label="robots (seed 0)")
-    for r in base[:PATHS]:
-        trail = r["_path"]
-        line = left.plot(*trail.T, linewidth=1.2, label=f"seed {r['seed']}")[0]
-        left.plot(*trail[0], "o", color=line.get_color(), markersize=4)
-        left.plot(*r["_start"][r["leader"]], "*", color=line.get_color(), markersize=10)
-    left.set_title("anti-leader paths (o start, * leader)", fontsize=9)
-    left.legend(fontsize=7, loc="upper right")
+    """Small multiples: each of the first PATHS swarmbot paths over its own seed's robots (each seed
+    places them anew), and the efficiency of every run."""
+    base = [r for r in rows if r["variant"] == "swarmbot"][:PATHS] or rows[:PATHS]
+    cols = 3
+    fig, axes = plots.figure(cols, -(-(len(base) + 1) // cols), width=3.8, height=3.9)
+    for ax in axes[len(base) + 1:]:
+        ax.axis("off")
+    for k, (ax, r) in enumerate(zip(axes, base)):
+        start, trail = r["_start"], r["_path"]
+        plots.world(ax, setting.arena_40())
+        ax.scatter(*start.T, s=10, color="lightgrey", edgecolor="grey", linewidth=0.4)
+        ax.plot(*trail.T, linewidth=1.2, color=f"C{k}")
+        ax.plot(*trail[0], "o", color=f"C{k}", markersize=4)
+        ax.plot(*start[r["leader"]], "*", color="red", markersize=10)
+        took = f"{r['seconds']:.1f} s, efficiency {r['efficiency']:.2f}" if r["converged"] else "did not converge"
+        ax.set_title(f"{r['variant']}, seed {r['seed']}: {took}", fontsize=8)
+    right = axes[len(base)]
     variants = [v for v in VARIANTS if any(r["variant"] == v for r in rows)]
     for k, v in enumerate(variants):
         rs = [r for r in rows if r["variant"] == v]
@@ -98,11 +103,11 @@ def plot(rows: list[dict[str, Any]], summary: dict[str, Any], path: Path) -> Non
         right.scatter(np.full(len(eff), k) + np.linspace(-0.25, 0.25, len(eff)), eff, s=14,
                       color=["tab:blue" if r["converged"] else "tab:red" for r in rs])
     right.set_xticks(range(len(variants)), [f"{v}\n{summary['variants_summary'][v]['converged']}/"
-                                            f"{summary['variants_summary'][v]['runs']}" for v in variants], fontsize=8)
+                                            f"{summary['variants_summary'][v]['runs']}" for v in variants], fontsize=7)
     right.set_ylim(0, 1.05)
     right.set_ylabel("path efficiency (shortest / actual)")
-    right.set_title("efficiency per run; converged / runs (red: did not converge)", fontsize=9)
-    plots.save(fig, path, TITLE)
+    right.set_title("efficiency per run; converged / runs\n(red: did not converge)", fontsize=8)
+    plots.save(fig, path, TITLE + " (each path over its own seed's robots: o start, * leader)")
 
 
 def record(path: Path, quick: bool) -> None:

@@ -242,6 +242,38 @@ def jsonable(v: Any) -> Any:
     return v
 
 
+def swept_claims(mod: ModuleType, rows: list[dict[str, Any]], sweep: dict[str, list[Any]]) -> list[dict[str, Any]]:
+    """Every sweep point's claims: the experiment's summary of that point's rows alone (its own
+    grid and every variant), each claim tagged with the point ("sweep") and led by it in "ours".
+    One summary of the whole table would pool the points and count each claim once."""
+    out: list[dict[str, Any]] = []
+    points = list(dict.fromkeys(tuple(row[k] for k in sweep) for row in rows))
+    for point in points:
+        part = [row for row in rows if tuple(row[k] for k in sweep) == point]
+        where = dict(zip(sweep, point))
+        label = ", ".join(f"{k}={v}" for k, v in where.items())
+        claims = mod.summarise(part).get("claims", [])
+        out.extend({**c, "sweep": where, "ours": f"{label}: {c['ours']}"} for c in claims)
+    return out
+
+
+def count_claims(claims: list[dict[str, Any]], sweep: dict[str, list[Any]]) -> dict[str, Any]:
+    """How many claims hold, of how many, over which variants and sweep points: the printed line's
+    numbers, in the JSON too."""
+    points = {repr(sorted(c.get("sweep", {}).items())) for c in claims}
+    return {"held": sum(bool(c["holds"]) for c in claims), "total": len(claims),
+            "variants": list(dict.fromkeys(c["variant"] for c in claims if "variant" in c)),
+            "sweep_points": len(points) if sweep else 1}
+
+
+def claims_line(count: dict[str, Any]) -> str:
+    """'3 of 4 claims hold (2 variants, 2 sweep points)'."""
+    where = [f"{len(count['variants'])} variant{'s' * (len(count['variants']) != 1)}"] if count["variants"] else []
+    if count["sweep_points"] > 1:
+        where.append(f"{count['sweep_points']} sweep points")
+    return f"{count['held']} of {count['total']} claims hold" + (f" ({', '.join(where)})" if where else "")
+
+
 @dataclass
 class Result:
     name: str
@@ -266,6 +298,9 @@ def experiment(name: str, out: Path, seeds: int | None = None, quick: bool = Fal
                                                         at_least=1) as bar:
         rows = run_all(todo, pool, bar)
     summary = mod.summarise(rows)
+    if sweep:
+        summary["claims"] = swept_claims(mod, rows, sweep)
+    summary["claims_count"] = count_claims(summary.get("claims", []), sweep or {})
     paths = {kind: where / f"{name}.{kind}" for kind in ("csv", "json", "png", "rrd")}
     write_csv(rows, paths["csv"])
     mod.plot(rows, summary, paths["png"])

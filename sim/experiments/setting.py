@@ -33,14 +33,15 @@ ARENA_40 = 3.5
 CLEARANCE = 0.35
 
 # How each experiment is also run (the CSV's `variant` column): the setting above, and with
-# more loss, more noise, a fifth of the robots failing mid-run, and (the 40-robot experiments)
-# on emulated SwarmBots, which run lockstep rounds over a perfect radio.
+# more loss, more noise, a fifth of the robots failing mid-run, and (the 40-robot experiments and
+# flocking) on emulated SwarmBots, the firmware image under unicorn, in the setting above (their
+# own clocks, loss, noise: the world's C runs every option for them as for native robots).
 VARIANTS: dict[str, dict[str, Any]] = {
     "swarmbot": {},
     "loss": {"loss": 0.10},
     "noise": {"noise": 0.05},
     "failures": {},      # the experiment says when: events=[(t, "fail", 0.2)]
-    "emulated": {"sync": True},
+    "emulated": {},
 }
 FAIL_FRACTION = 0.2
 
