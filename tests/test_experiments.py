@@ -40,6 +40,10 @@ def test_fig7_quick_converges_in_every_run_of_every_variant(tmp_path, capsys):
     assert all(r["converged"] == "1" for r in rows)
     assert all(0.4 < float(r["efficiency"]) <= 1.0 for r in rows)
     assert all(c["holds"] for c in doc["claims"]) and doc["runs"] == len(rows) == 15
+    # emulated SwarmBots in the SwarmBot setting: the native runs of the same seeds, bit for bit
+    native = {r["seed"]: r for r in rows if r["variant"] == "swarmbot"}
+    for r in (r for r in rows if r["variant"] == "emulated"):
+        assert (r["seconds"], r["path_length"]) == (native[r["seed"]]["seconds"], native[r["seed"]]["path_length"])
     assert doc["setting"]["radius"] == 0.065
 
 
@@ -127,7 +131,8 @@ def test_a_sweep_is_one_table_its_points_differ_and_every_points_claims_count(tm
 
 
 def test_without_a_sweep_the_count_is_of_the_variants():
-    claims = [{"variant": "a", "holds": True}, {"variant": "b", "holds": False}, {"variant": "b", "holds": True}]
-    count = runner.count_claims(claims, {})
+    claims = [{"variant": "a", "holds": True}, {"variant": "b n=40", "holds": False}, {"variant": "b", "holds": True}]
+    todo = [runner.Run("fig7", v, seed, True) for v in ("a", "b") for seed in range(2)]
+    count = runner.count_claims(claims, todo, {})
     assert count == {"held": 2, "total": 3, "variants": ["a", "b"], "sweep_points": 1}
     assert runner.claims_line(count) == "2 of 3 claims hold (2 variants)"

@@ -11,6 +11,8 @@ Each experiment is a module of this package (NAMES) with:
     run(run: Run)       one run -> a list of rows (dicts of numbers and strings; keys starting
                         with "_" carry data for the plot and stay out of the CSV and JSON)
     summarise(rows)     the numbers of the JSON, by variant, and "claims": [{claim, ours, holds}]
+                        (with --sweep, also called on each sweep point's rows alone: the JSON's
+                        claims are every point's, each tagged with its point)
     plot(rows, summary, path)   the PNG
     record(path, quick)         a rerun recording of one representative run
 
@@ -257,13 +259,12 @@ def swept_claims(mod: ModuleType, rows: list[dict[str, Any]], sweep: dict[str, l
     return out
 
 
-def count_claims(claims: list[dict[str, Any]], sweep: dict[str, list[Any]]) -> dict[str, Any]:
-    """How many claims hold, of how many, over which variants and sweep points: the printed line's
-    numbers, in the JSON too."""
-    points = {repr(sorted(c.get("sweep", {}).items())) for c in claims}
+def count_claims(claims: list[dict[str, Any]], todo: list[Run], sweep: dict[str, list[Any]]) -> dict[str, Any]:
+    """How many claims hold, of how many, over which variants and sweep points (those run): the
+    printed line's numbers, in the JSON too."""
+    points = {tuple({**r.params, **r.world}[k] for k in sweep) for r in todo}
     return {"held": sum(bool(c["holds"]) for c in claims), "total": len(claims),
-            "variants": list(dict.fromkeys(c["variant"] for c in claims if "variant" in c)),
-            "sweep_points": len(points) if sweep else 1}
+            "variants": list(dict.fromkeys(r.variant for r in todo)), "sweep_points": len(points)}
 
 
 def claims_line(count: dict[str, Any]) -> str:
@@ -300,7 +301,7 @@ def experiment(name: str, out: Path, seeds: int | None = None, quick: bool = Fal
     summary = mod.summarise(rows)
     if sweep:
         summary["claims"] = swept_claims(mod, rows, sweep)
-    summary["claims_count"] = count_claims(summary.get("claims", []), sweep or {})
+    summary["claims_count"] = count_claims(summary.get("claims", []), todo, sweep or {})
     paths = {kind: where / f"{name}.{kind}" for kind in ("csv", "json", "png", "rrd")}
     write_csv(rows, paths["csv"])
     mod.plot(rows, summary, paths["png"])
