@@ -112,10 +112,10 @@ class Program:
     def probe_widths(self) -> list[int]:
         """How many values each probe id shows: the widest PROBE instruction naming it."""
         widths = [0] * self.nprobe
-        ops = table().opcodes
+        t = table()
         code, pc = self.code, 0
-        while pc < len(code):  # verified code is a run of whole instructions
-            op = ops[code[pc]]
+        while pc < len(code):  # verified code is a run of whole instructions, fused ones by their parts
+            op = t.first(code[pc])
             if op.name == "PROBE" and code[pc + 1] < self.nprobe:
                 widths[code[pc + 1]] = max(widths[code[pc + 1]], code[pc + 2])
             pc += op.size

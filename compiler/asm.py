@@ -68,6 +68,16 @@ def assemble(items: list[Ins | Label], base: int = 0) -> tuple[bytes, list[tuple
         nxt = pc + op.size
         if it.pos is not None:
             lines.append((pc, *it.pos))
+        if op.parts:  # a fused instruction: its parts' bytes, its operands where they are free
+            try:
+                free = iter([encode_operand(k, a) for k, a in zip(op.operands, it.args)])
+            except AsmError as e:
+                raise AsmError(f"{op.name} {' '.join(map(str, it.args))}: {e}", it) from None
+            out.append(op.code)
+            for v in op.template:
+                out += next(free) if v is None else bytes([v])
+            pc = nxt
+            continue
         out.append(op.code)
         for kind, arg in zip(op.operands, it.args):
             if kind == "j":
@@ -129,6 +139,18 @@ def read_listing(text: str) -> list[Ins | Label]:
     return items
 
 
+def _parts(items: list[Ins | Label]) -> list[Ins | Label]:
+    """Each fused instruction as the instructions it stands for (as long, byte for byte)."""
+    t = table()
+    out: list[Ins | Label] = []
+    for it in items:
+        if isinstance(it, Ins) and it.opcode.parts:
+            out += [Ins(name, args, it.pos) for name, args in t.expand(it.opcode, it.args)]
+        else:
+            out.append(it)
+    return out
+
+
 def stack_depths(items: list[Ins | Label], start: int = 0,
                  calls: dict[int, tuple[int, int]] | None = None) -> tuple[int, int]:
     """The maximum S and F depth of code with forward jumps (as the verifier sees it).
@@ -149,7 +171,7 @@ def stack_depths(items: list[Ins | Label], start: int = 0,
     fdepth = 0
     max_s, max_f = start, 0
     pc = 0
-    for it in items:
+    for it in _parts(items):
         if isinstance(it, Label):
             if it in at_label:
                 if depth is not None and depth != at_label[it]:

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 MAGIC = b"PS"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 FLAG_DEBUG = 0x01
 FLAG_PROCS = 0x02  # the header has nproc and the body a process table (programs with a spawn)
 HEADER_FIELDS = ("code_len", "nconst", "nstate", "nexport", "ndomain", "out_width", "max_stack",

@@ -29,18 +29,17 @@ def decode(code: bytes, pc: int) -> Decoded:
     if code[pc] >= len(t.opcodes):
         raise DecodeError(f"unknown opcode {code[pc]} at pc {pc}")
     op = t.opcodes[code[pc]]
-    pos = pc + 1
     args = []
     if pc + op.size > len(code):
         raise DecodeError(f"{op.name} at pc {pc} runs past the end of the code")
-    for kind in op.operands:
+    for kind, at in zip(op.operands, op.operand_at):
+        pos = pc + at
         if kind == "c":
             v = struct.unpack_from("<b", code, pos)[0]
         elif OPERAND_SIZE[kind] == 1:
             v = code[pos]
         else:
             v = struct.unpack_from("<H", code, pos)[0]
-        pos += OPERAND_SIZE[kind]
         args.append(v)
     end = pc + op.size
     args = [end + a if k == "j" else a for k, a in zip(op.operands, args)]

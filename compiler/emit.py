@@ -5,6 +5,7 @@ from __future__ import annotations
 from .asm import AsmError, Ins, assemble, stack_depths
 from .bytecode import MAX_OUTPUT_NESTING, Bytecode, Debug, FunctionEntry
 from .errors import Diagnostics, Span
+from .fuse import fuse
 from .limits import MAX_DEPTH_DEFAULT
 from .lower import Lowered
 from .shapes import shape_depth, to_json
@@ -71,6 +72,7 @@ def emit_program(low: Lowered, file: str, diag: Diagnostics, max_depth: int = MA
                    "(this is where it passes that)")
     if diag:
         return None
+    code = fuse(code, tuple(e.offset for e in entries))
     files = [file] + sorted({f for _, f, _, _ in lines} - {file})
     index = {f: i for i, f in enumerate(files)}
     output = to_json(low.out_shape) if shape_depth(low.out_shape) <= MAX_OUTPUT_NESTING else None

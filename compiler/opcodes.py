@@ -1,7 +1,9 @@
 """The instruction set, read from vm/opcodes.def: the one table the C VM also expands.
 
-Nothing here lists an opcode by hand. Opcodes are numbered OP, FN1 and FN2 entries together in
-file order; function ids count FN1 and FN2 entries together; fold kinds count HOOD entries.
+Nothing here lists an opcode by hand. Opcodes are numbered OP, FUSE, FN1 and FN2 entries
+together in file order; function ids count FN1 and FN2 entries together; fold kinds count HOOD
+entries. A FUSE entry (a fused instruction) is an Opcode with parts: the instructions it stands
+for, encoded byte for byte as they are but for the first, its own opcode.
 """
 
 from __future__ import annotations
@@ -18,19 +20,43 @@ OPERAND_SIZE = {"b": 1, "c": 1, "f": 1, "k": 1, "j": 2}
 
 
 @dataclass(frozen=True)
+class Part:
+    """One instruction of a fused one: its opcode name and its operand bytes, each a fixed value
+    or None (an operand of the fused instruction)."""
+
+    op: str
+    operands: tuple[int | None, ...]
+
+
+@dataclass(frozen=True)
 class Opcode:
     name: str
     code: int
     operands: str  # operand kinds, one letter each (see OPERAND_SIZE)
-    pop: str  # stack effects as expressions over A, B, C; "-1" = special
+    pop: str  # stack effects as expressions over A, B, C; "-1" = special ("" for a fused one)
     push: str
     fpop: str
     fpush: str
     meaning: str
+    parts: tuple[Part, ...] = ()  # a fused instruction's; () for any other
+    template: tuple[int | None, ...] = ()  # a fused one's bytes after its opcode: fixed, or None (an operand)
 
     @property
     def size(self) -> int:
+        if self.parts:
+            return 1 + len(self.template)
         return 1 + sum(OPERAND_SIZE[k] for k in self.operands)
+
+    @property
+    def operand_at(self) -> tuple[int, ...]:
+        """Where each operand starts, in bytes from the opcode."""
+        if self.parts:
+            return tuple(i + 1 for i, v in enumerate(self.template) if v is None)
+        at, out = 1, []
+        for k in self.operands:
+            out.append(at)
+            at += OPERAND_SIZE[k]
+        return tuple(out)
 
     def effect(self, which: str, args: tuple[int, ...]) -> int:
         return _eval_effect(getattr(self, which), args)
@@ -72,8 +98,29 @@ class Table:
     def hood(self, name: str) -> Hood:
         return self._hoods[name]  # type: ignore[attr-defined]
 
+    def expand(self, op: Opcode, args: tuple) -> list[tuple[str, tuple]]:
+        """The instructions (name, operands) a fused instruction with operands args stands for;
+        any other instruction is itself."""
+        if not op.parts:
+            return [(op.name, tuple(args))]
+        free = iter(args)
+        return [(p.op, tuple(next(free) if v is None else v for v in p.operands)) for p in op.parts]
 
-_LINE = re.compile(r"^\s*(OP|FN1|FN2|HOOD)\((.*)\)\s*(/\*.*\*/)?\s*$")
+    def first(self, code: int) -> Opcode:
+        """The opcode of the first part of the instruction whose opcode byte is code: a fused
+        instruction's first part, any other itself. Walking code by first parts (pc += size)
+        visits every part of every instruction, since the parts after the first are their own
+        bytes."""
+        op = self.opcodes[code]
+        return self.op(op.parts[0].op) if op.parts else op
+
+    @property
+    def fused(self) -> tuple[Opcode, ...]:
+        return tuple(o for o in self.opcodes if o.parts)
+
+
+_LINE = re.compile(r"^\s*(OP|FN1|FN2|HOOD|FUSE)\((.*)\)\s*(/\*.*\*/)?\s*$")
+_PART = re.compile(r"O([0-3])\(([^()]*(?:\([^()]*\)[^()]*)*)\)")
 
 
 def _split_args(text: str) -> list[str]:
@@ -101,10 +148,48 @@ def _unquote(s: str) -> str:
     return s[1:-1]
 
 
+def _fused(name: str, code: int, parts_text: str, meaning: str, ops: dict[str, Opcode],
+           functions: list[Function], hoods: list[Hood]) -> Opcode:
+    """A FUSE entry: its parts (instructions already defined above it), template and operand kinds."""
+    fids = {f.name: f.fid for f in functions}
+    kinds = {h.name: h.kind for h in hoods}
+    parts: list[Part] = []
+    template: list[int | None] = []
+    operands = ""
+    matches = list(_PART.finditer(parts_text))
+    if not matches or _PART.sub("", parts_text).strip():
+        raise ValueError(f"opcodes.def: cannot read the parts of {name}: {parts_text!r}")
+    for m in matches:
+        args = _split_args(m.group(2))
+        pname, vals = args[0], args[1:]
+        if pname not in ops or ops[pname].parts or len(vals) != int(m.group(1)):
+            raise ValueError(f"opcodes.def: {name}: {m.group(0)} is not an instruction above it")
+        part = ops[pname]
+        if len(vals) != len(part.operands) or "j" in part.operands or part.pop == "-1":
+            raise ValueError(f"opcodes.def: {name}: {pname} cannot be a part (operands, jump, call or return)")
+        if parts:
+            template.append(part.code)
+        fixed: list[int | None] = []
+        for kind, v in zip(part.operands, vals):
+            if v == "ANY":
+                fixed.append(None)
+                operands += kind
+            elif v.startswith("FN("):
+                fixed.append(fids[v[3:-1]])
+            elif v.startswith("KIND("):
+                fixed.append(kinds[v[5:-1]])
+            else:
+                fixed.append(int(v))
+        template += fixed
+        parts.append(Part(pname, tuple(fixed)))
+    return Opcode(name, code, operands, "", "", "", "", meaning, tuple(parts), tuple(template))
+
+
 def parse(text: str) -> Table:
     opcodes: list[Opcode] = []
     functions: list[Function] = []
     hoods: list[Hood] = []
+    pending: list[tuple[int, list[str], dict[str, Opcode]]] = []
     in_comment = False
     for line in text.splitlines():
         stripped = line.strip()
@@ -113,6 +198,8 @@ def parse(text: str) -> Table:
             continue
         if stripped.startswith("/*"):
             in_comment = "*/" not in stripped
+            continue
+        if stripped.startswith("#"):  # the FUSE default for C files that define none
             continue
         m = _LINE.match(line)
         if not m:
@@ -125,6 +212,9 @@ def parse(text: str) -> Table:
             opcodes.append(
                 Opcode(name, len(opcodes), _unquote(operands), pop, push, fpop, fpush, _unquote(meaning))
             )
+        elif kind == "FUSE":  # read once the functions and fold kinds it may name are known
+            pending.append((len(opcodes), args, {o.name: o for o in opcodes}))
+            opcodes.append(Opcode(args[0], len(opcodes), "", "", "", "", "", ""))
         elif kind in ("FN1", "FN2"):
             name, spelling, expr = args
             arity = 1 if kind == "FN1" else 2
@@ -135,6 +225,8 @@ def parse(text: str) -> Table:
         else:
             name, spelling = args
             hoods.append(Hood(name, _unquote(spelling), len(hoods)))
+    for code, (name, parts_text, meaning), ops in pending:
+        opcodes[code] = _fused(name, code, parts_text, _unquote(meaning), ops, functions, hoods)
     if len(opcodes) > 256:
         raise ValueError("opcodes.def: more than 256 opcodes")
     return Table(tuple(opcodes), tuple(functions), tuple(hoods))

@@ -159,12 +159,12 @@ def _us(seconds: float) -> int:
 
 def _uses(prog: Program) -> int:
     """Which neighbour columns (PS_USES_*) the program's code reads."""
-    ops = table().opcodes
+    t = table()
     code, pc, uses = prog.code, 0, 0
     flags = {"FRANGE": lib.PS_USES_RANGE, "FVEC": lib.PS_USES_VEC, "FLAG": lib.PS_USES_LAG,
              "FHEADING": lib.PS_USES_HEADING}
-    while pc < len(code):  # verified code is a run of whole instructions
-        op = ops[code[pc]]
+    while pc < len(code):  # verified code is a run of whole instructions, fused ones by their parts
+        op = t.first(code[pc])
         uses |= flags.get(op.name, 0)
         pc += op.size
     return uses

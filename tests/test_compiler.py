@@ -25,7 +25,10 @@ def test_the_papers_distance_to_fits_in_48_bytes_stripped():
     data = compile_source("(paper-distance-to (= (id) 0))").to_bytes(strip=True)
     assert len(data) <= 48
     names = [d.op.name for d in instructions(Bytecode.from_bytes(data).code)]
-    assert names == ["REPFRESH", "INF", "PUTREP", "ID", "ZERO", "EQ", "ZERO", "FBEGIN",
+    # the gradient's step and the rep's end are fused (compiler/fuse.py), each standing for its parts
+    assert names == ["REPFRESH", "INF", "PUTREP", "ID", "ZERO", "EQ", "ZERO", "GRADMIN", "MUXSETREP", "RET"]
+    parts = [name for d in instructions(Bytecode.from_bytes(data).code) for name, _ in table().expand(d.op, d.args)]
+    assert parts == ["REPFRESH", "INF", "PUTREP", "ID", "ZERO", "EQ", "ZERO", "FBEGIN",
                      "FNBR", "FRANGE", "FBIN", "FOLD", "MUX", "SETREP", "RET"]
     assert Bytecode.from_bytes(data).mirrors == ((0, 0),)  # (nbr d) sends d's new state
 
@@ -97,7 +100,7 @@ def test_psc_compile_writes_output_and_reports_sizes(tmp_path):
     assert out.stat().st_size <= 48
     assert "45 bytes" in r.stderr and "RAM per robot" in r.stderr and "export 4 bytes per round" in r.stderr
     r = run_psc("compile", str(src), "-o", str(tmp_path / "x.psb"), "--listing")
-    assert r.returncode == 0 and "FOLD" in r.stdout and (tmp_path / "x.psb").exists()
+    assert r.returncode == 0 and "GRADMIN" in r.stdout and (tmp_path / "x.psb").exists()
     r = run_psc("disasm", str(out))
     assert r.returncode == 0 and "REPFRESH 0 @7" in r.stdout
 

@@ -6,6 +6,7 @@ protoswarm.compiler.bytecode; the driver runs them on a lockstep swarm and print
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import os
@@ -833,3 +834,106 @@ def test_tracer_prints_each_executed_instruction(psvm_trace, tmp_path):
     listing = SMOKE_LISTING.splitlines()
     assert trace[:len(listing)] == listing          # round 1 runs the init
     assert trace[len(listing):] == listing[:1] + listing[3:]   # round 2 skips it
+
+
+# ---- fused instructions (opcodes.def FUSE, compiler/fuse.py) ----
+
+# programs whose code holds every fused instruction at least once
+FUSED_PROGRAMS = {
+    "paper-distance-to": "(paper-distance-to (= (id) 0))",
+    "max-gradient": "(max-hood (+ (nbr (id)) (nbr-range)))",
+    "slide-fold": "(min-hood (let ((x (nbr (id)))) (* x x)))",
+    "disperse": "(mov (disperse))",
+    "distance-to": "(distance-to (= (id) 0))",
+    **{name: (ROOT / "tests" / "golden" / f"{name}.proto").read_text()
+       for name in ("share-gradient", "hood-keyed", "lib-time", "share-let-is-own")},
+}
+
+
+def defused(data: bytes) -> bytes:
+    """The program with each fused instruction written as its parts: its first byte its first
+    part's opcode (compiler/fuse.py's rewrite undone)."""
+    from protoswarm.compiler.disasm import instructions
+
+    bc = Bytecode.from_bytes(data)
+    code = bytearray(bc.code)
+    for d in instructions(bc.code):
+        code[d.pc] = T.first(bc.code[d.pc]).code
+    return dataclasses.replace(bc, code=bytes(code)).to_bytes()
+
+
+@pytest.fixture(scope="module")
+def fused_programs() -> dict[str, tuple[bytes, bytes]]:
+    from protoswarm.compiler.disasm import instructions
+    from protoswarm.compiler.pipeline import compile_source
+
+    out, seen = {}, set()
+    for name, src in FUSED_PROGRAMS.items():
+        data = compile_source(src).to_bytes(strip=True)
+        seen |= {d.op.name for d in instructions(Bytecode.from_bytes(data).code) if d.op.parts}
+        out[name] = (data, defused(data))
+        assert out[name][0] != out[name][1]
+    assert seen == {o.name for o in T.fused}, "a fused instruction no program here holds"
+    return out
+
+
+def bits(run: tuple) -> tuple:
+    """A run's outputs as their bytes (bit for bit, NaNs too) and its stderr."""
+    outs, err = run
+    return [o.tobytes() for o in outs], err
+
+
+@pytest.fixture(scope="module")
+def psvm_switch(tmp_path_factory) -> Path:
+    """The VM with the switch for dispatch and no fused code of its own: each fused instruction
+    runs as its parts."""
+    return build_driver(tmp_path_factory.mktemp("psvm_switch") / "psvm_check",
+                        ["-DPS_COMPUTED_GOTO=0", "-DPS_FUSE=0"])
+
+
+def test_a_fused_program_runs_as_its_parts_bit_for_bit_at_every_budget(vm, fused_programs):
+    """Outputs, actuations, budget errors and their pcs and instruction counts: the fused program
+    and the same one written as plain instructions agree at every budget up to a whole round
+    (the small programs: they hold every fused instruction too)."""
+    from protoswarm.compiler.disasm import instructions
+
+    line = [(float(i), 0.0) for i in range(5)]
+    small = {k: v for k, v in fused_programs.items() if len(Bytecode.from_bytes(v[0]).code) < 200}
+    assert {d.op.name for data, _ in small.values() for d in instructions(Bytecode.from_bytes(data).code)
+            if d.op.parts} == {o.name for o in T.fused}
+    for name, (data, plain) in small.items():
+        full = None
+        for budget in range(1, 2000):
+            got = bits(vm.run(data, line, rounds=3, budget=budget))
+            assert got == bits(vm.run(plain, line, rounds=3, budget=budget)), (name, budget)
+            if "PS_ERR_BUDGET" not in got[1]:
+                full = budget
+                break
+        assert full is not None and full > 1, name   # some budget ran out, and then one sufficed
+
+
+def test_the_switch_and_unfused_vm_agrees_with_the_fused_one(psvm, psvm_switch, tmp_path, fused_programs):
+    line = [(float(i), 0.0) for i in range(5)]
+    fast, plain = Runner(psvm, tmp_path), Runner(psvm_switch, tmp_path)
+    for name, (data, _) in fused_programs.items():
+        for budget in (None, 3, 7, 20, 60, 150):
+            got = bits(fast.run(data, line, rounds=3, budget=budget))
+            assert got == bits(plain.run(data, line, rounds=3, budget=budget)), (name, budget)
+
+
+def test_the_verifier_refuses_a_fused_instruction_whose_parts_differ(vm, fused_programs):
+    data = fused_programs["paper-distance-to"][0]
+    bc = Bytecode.from_bytes(data)
+    gm = bc.code.index(T.op("GRADMIN").code)
+    assert vm.status(data) == "ok"
+    for at, byte in ((gm + 3, T.op("FVEC").code), (gm + 5, T.function("SUB").fid), (gm + 7, T.hood("SUM").kind)):
+        code = bytearray(bc.code)
+        code[at] = byte
+        assert vm.verify(dataclasses.replace(bc, code=bytes(code)).to_bytes()).startswith(f"PS_ERR_OPCODE {at} ")
+    # a jump into a fused instruction's middle, even onto one of its parts, is a jump into an instruction
+    skip = label()
+    items = [I("ZERO"), I("ONE"), I("JZ", skip), I("ZERO"), I("ZERO"), I("MUX"), skip, I("SETREP", 0), I("RET")]
+    code = bytearray(assemble(items)[0])
+    assert code[7] == T.op("MUX").code and vm.status(raw_program(bytes(code), nstate=1)) == "ok"
+    code[7] = T.op("MUXSETREP").code
+    assert vm.verify(raw_program(bytes(code), nstate=1)).startswith("PS_ERR_JUMP 8 ")

@@ -36,7 +36,8 @@ static void put_uint(out *o, uint32_t v)
 uint32_t ps_disasm(const ps_program *prog, uint32_t pc, char *buf, uint32_t size)
 {
     out o;
-    uint32_t op, len, at, next;
+    uint32_t op, len, at, next, part, n = 0, first = 1;
+    const uint16_t *tmpl;
     const char *kinds;
 
     if (!prog || pc >= prog->code_len) return 0;
@@ -50,33 +51,36 @@ uint32_t ps_disasm(const ps_program *prog, uint32_t pc, char *buf, uint32_t size
     o.size = buf ? size : 0;
     o.n = 0;
     put_str(&o, ps_op_name(op));
-    kinds = ps_op_operands(op);
-    if (*kinds)
-        do put_char(&o, ' '); while (o.n < 9);   /* a name of 9 or more letters: one space */
-    for (at = pc + 1; *kinds; kinds++) {
-        const uint8_t *p = prog->code + at;
-        if (at != pc + 1) put_char(&o, ' ');
-        switch (*kinds) {
-        case 'c':
-            if (p[0] >= 128u) {
-                put_char(&o, '-');
-                put_uint(&o, 256u - p[0]);
-            } else {
-                put_uint(&o, p[0]);
+    tmpl = ps_fuse_template(op, &n);
+    for (part = pc; part < next; part += ps_op_size(op)) {   /* each part; one for most */
+        if (tmpl) op = tmpl[part - pc];   /* the part's opcode, as the template has it */
+        for (kinds = ps_op_operands(op), at = part + 1; *kinds; at += ps_operand_size(*kinds), kinds++) {
+            const uint8_t *p = prog->code + at;
+            if (tmpl && tmpl[at - pc] != PS_FUSE_ANY) continue;
+            if (first) do put_char(&o, ' '); while (o.n < 9);   /* a name of 9 or more letters: one space */
+            else put_char(&o, ' ');
+            first = 0;
+            switch (*kinds) {
+            case 'c':
+                if (p[0] >= 128u) {
+                    put_char(&o, '-');
+                    put_uint(&o, 256u - p[0]);
+                } else {
+                    put_uint(&o, p[0]);
+                }
+                break;
+            case 'j': put_char(&o, '@'); put_uint(&o, next + ps_rd16(p)); break;
+            case 'f':
+                if (ps_fn_arity(p[0])) put_str(&o, ps_fn_spelling(p[0]));
+                else put_uint(&o, p[0]);
+                break;
+            case 'k':
+                if (p[0] < PS_HOOD_COUNT) put_str(&o, ps_hood_spelling(p[0]));
+                else put_uint(&o, p[0]);
+                break;
+            default: put_uint(&o, p[0]); break;
             }
-            break;
-        case 'j': put_char(&o, '@'); put_uint(&o, next + ps_rd16(p)); break;
-        case 'f':
-            if (ps_fn_arity(p[0])) put_str(&o, ps_fn_spelling(p[0]));
-            else put_uint(&o, p[0]);
-            break;
-        case 'k':
-            if (p[0] < PS_HOOD_COUNT) put_str(&o, ps_hood_spelling(p[0]));
-            else put_uint(&o, p[0]);
-            break;
-        default: put_uint(&o, p[0]); break;
         }
-        at += ps_operand_size(*kinds);
     }
     if (o.size) o.buf[o.n < o.size ? o.n : o.size - 1] = '\0';
     return next;

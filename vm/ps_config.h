@@ -26,14 +26,42 @@
 #endif
 
 /* PS_UNROLL: 1 unrolls the hot field folds (min-hood, max-hood) into four partial folds that
- * a superscalar CPU runs side by side; 0 keeps one short loop each. The results are the same
- * bit for bit. The default is 1, except when the compiler optimises for size (-Os, as on the
- * SwarmBot), where the smaller loops are worth more than the speed. */
+ * a superscalar CPU runs side by side; 0 keeps one short loop each. That is all it covers (the
+ * fused instructions are PS_FUSE's). The results are the same bit for bit. The default is 1,
+ * except when the compiler optimises for size (-Os, as on the SwarmBot), where the smaller
+ * loops are worth more than the speed. */
 #ifndef PS_UNROLL
 #ifdef __OPTIMIZE_SIZE__
 #define PS_UNROLL 0
 #else
 #define PS_UNROLL 1
+#endif
+#endif
+
+/* PS_FUSE: 1 runs each fused instruction of opcodes.def (FUSE) as one dispatch, with code of
+ * its own; 0 runs it as its parts, one by one (its first part's code, then the rest as the
+ * plain instructions they are), which is smaller. The budget is charged one per part either
+ * way, so results, budget errors and their pcs are the same bit for bit. The default is 1; a
+ * tracing build (PS_TRACE) is always 0, so the tracer sees every part. */
+#ifdef PS_TRACE
+#undef PS_FUSE
+#define PS_FUSE 0
+#endif
+#ifndef PS_FUSE
+#define PS_FUSE 1
+#endif
+
+/* PS_COMPUTED_GOTO: 1 dispatches through a table of label addresses (GCC's and clang's
+ * labels-as-values, written with __extension__ so -std=c99 -pedantic builds stay quiet): each
+ * instruction jumps to the next one's code itself, one indirect branch per instruction that
+ * the CPU predicts apart. 0 is the switch in a loop, plain C99, for any other compiler. The
+ * default is 1 under __GNUC__, except under -Os, where the table and the copies of the
+ * dispatch cost flash. Same results bit for bit. */
+#ifndef PS_COMPUTED_GOTO
+#if defined(__GNUC__) && !defined(__OPTIMIZE_SIZE__)
+#define PS_COMPUTED_GOTO 1
+#else
+#define PS_COMPUTED_GOTO 0
 #endif
 #endif
 

@@ -23,7 +23,7 @@
 
 #define PS_MAGIC0 0x50u          /* 'P' */
 #define PS_MAGIC1 0x53u          /* 'S' */
-#define PS_FORMAT_VERSION 3u
+#define PS_FORMAT_VERSION 4u
 #define PS_FLAG_DEBUG 0x01u      /* a debug section follows the body */
 #define PS_FLAG_PROCS 0x02u      /* the header has a 13th size, nproc, and the body a process table */
 

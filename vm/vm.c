@@ -1,7 +1,8 @@
 /* vm.c: one robot's memory, one thread's scratch, and the interpreter that runs a round.
  *
- * The dispatch is a switch in a loop (C99 has no computed goto). Operands are read byte by
- * byte. The verifier has already proved every operand in range and every stack depth, so the
+ * The dispatch jumps through a table of labels (GCC's computed goto) or is a switch in a loop
+ * (C99 has no computed goto): PS_COMPUTED_GOTO, ps_config.h. Operands are read byte by byte; no
+ * instruction looks at the ones after it (a fused instruction's parts are its own bytes). The verifier has already proved every operand in range and every stack depth, so the
  * loop checks only what cannot be known before running: the budget and the call depth.
  * The scalar cases of the FN1/FN2 functions are generated from opcodes.def.
  */
@@ -113,12 +114,13 @@ uint32_t ps_scratch_size(const ps_program *prog, uint32_t nbr_capacity)
     return n == SIZE_OVERFLOW ? 0 : n;
 }
 
-/* does the (verified) code contain one of the n opcodes ops[]? */
+/* does the (verified) code contain one of the n opcodes ops[]? A fused instruction is looked
+ * through: its first byte stands for its first part, the parts after it are their own bytes. */
 static uint32_t has_op(const ps_program *prog, const uint8_t *ops, uint32_t n)
 {
     uint32_t pc = 0, i;
     while (pc < prog->code_len) {
-        uint32_t op = prog->code[pc];
+        uint32_t op = ps_op_first(prog->code[pc]);
         for (i = 0; i < n; i++) if (op == ops[i]) return 1;
         pc += ps_op_size(op);
     }
@@ -202,6 +204,36 @@ typedef struct run_result {
 #define IN_RANGE(a, n, size) PS_ASSERT((uint32_t)(a) + (uint32_t)(n) <= (uint32_t)(size))
 #define IN_FRAME(a, n) PS_ASSERT(fp + (a) + (n) <= sp)
 
+/* Dispatch: with PS_COMPUTED_GOTO (ps_config.h) each instruction ends by jumping through a
+ * table of label addresses straight to the next one's code, a GCC extension (so __extension__:
+ * -pedantic builds stay quiet); without it, the switch in a loop of C99. CASE names an
+ * instruction's code, NEXT ends it. Both charge the budget the same way, one per instruction
+ * (a fused instruction one per part). */
+#ifdef PS_TRACE
+#define TRACE_HOOK() PS_TRACE(ctx, p, (uint32_t)(ip - code), S, (uint32_t)(sp - S))
+#else
+#define TRACE_HOOK() ((void)0)
+#endif
+#define TOP()                                                                               \
+    do {                                                                                    \
+        PS_ASSERT(sp >= S && sp <= S + sc->s_size && fp >= S && fp <= sp);                  \
+        PS_ASSERT(fdepth <= p->max_fstack && ip < code + p->code_len && *ip < PS_OP_COUNT);  \
+        TRACE_HOOK();                                                                       \
+        if (left == 0) goto out_of_budget;                                                  \
+        left--;                                                                             \
+    } while (0)
+#if PS_COMPUTED_GOTO
+#define CASE(name) L_##name
+#define NEXT() do { TOP(); __extension__ ({ goto *dispatch[*ip++]; }); } while (0)
+#else
+#define CASE(name) case PS_OP_##name
+#define NEXT() break
+#endif
+/* May a fused instruction of n parts run as one? The first part is paid for; the others must
+ * be affordable, or it runs as its first part (jumping to that part's code, fb_NAME) and the
+ * rest one by one, so a budget runs out at the very part it did before. */
+#define FUSED(n) (PS_FUSE && left >= (n) - 1u)
+
 static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, uint32_t budget,
                       uint32_t elapsed_us)
 {
@@ -220,24 +252,32 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
     const int32_t *poff = NULL;   /* in a process section: offsets to each one's instance */
     uint32_t m = 0;               /* how many */
     uint32_t fdepth = 0, depth = 0, nret = p->out_width, left = budget;
+    uint32_t A, B, off, i;
     run_result res;
+#if PS_COMPUTED_GOTO
+    static const void *const dispatch[PS_OP_COUNT] = {
+#define OP(name, operands, pop, push, fpop, fpush, meaning) __extension__ &&L_##name,
+#define FUSE(name, parts, meaning) __extension__ &&L_##name,
+#define FN1(name, spelling, expr) __extension__ &&L_##name,
+#define FN2(name, spelling, expr) __extension__ &&L_##name,
+#define HOOD(name, spelling)
+#include "opcodes.def"
+#undef OP
+#undef FUSE
+#undef FN1
+#undef FN2
+#undef HOOD
+    };
 
+    TOP();
+    __extension__ ({ goto *dispatch[*ip++]; });
+#else
     for (;;) {
-        uint32_t A, B, off, i;
-        PS_ASSERT(sp >= S && sp <= S + sc->s_size && fp >= S && fp <= sp);
-        PS_ASSERT(fdepth <= p->max_fstack && ip < code + p->code_len);
-#ifdef PS_TRACE
-        PS_TRACE(ctx, p, (uint32_t)(ip - code), S, (uint32_t)(sp - S));
-#endif
-        if (left == 0) {
-            res.status = PS_ERR_BUDGET;
-            res.pc = (uint32_t)(ip - code);
-            goto stop;
-        }
-        left--;
+        TOP();
         switch (*ip++) {
+#endif
         /* control */
-        case PS_OP_RET:
+        CASE(RET):
             if (depth == 0) {
                 float *out = PS_VM_OUTPUT(vm);
                 for (i = 0; i < nret; i++) out[i] = sp[(int32_t)i - (int32_t)nret];
@@ -253,14 +293,14 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
                 nret = f->nret;
                 ip = code + f->ret_pc;
             }
-            break;
-        case PS_OP_JMP: off = ps_rd16(ip); ip += 2 + off; break;
-        case PS_OP_JZ:
+            NEXT();
+        CASE(JMP): off = ps_rd16(ip); ip += 2 + off; NEXT();
+        CASE(JZ):
             off = ps_rd16(ip);
             ip += 2;
             if (*--sp == 0.0f) ip += off;
-            break;
-        case PS_OP_CALL: {
+            NEXT();
+        CASE(CALL): {
             ps_frame *f;
             A = *ip++;
             IN_RANGE(A, 1, p->nfunc);
@@ -276,148 +316,131 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             fp = sp - PS_FN_NARGS(p, A);
             nret = PS_FN_NRET(p, A);
             ip = code + PS_FN_OFFSET(p, A);
-            break;
+            NEXT();
         }
 
         /* stack and locals */
-        case PS_OP_POP: sp -= *ip++; break;
-        case PS_OP_SLIDE:
+        CASE(POP): sp -= *ip++; NEXT();
+        CASE(SLIDE):
             A = ip[0]; B = ip[1]; ip += 2;
             if (A == 1) sp[-1 - (int32_t)B] = sp[-1];   /* the usual case: one result */
             else for (i = 0; i < A; i++) sp[(int32_t)i - (int32_t)(A + B)] = sp[(int32_t)i - (int32_t)A];
             sp -= B;
-            break;
-        case PS_OP_LOCAL: IN_FRAME(ip[0], 1); *sp = fp[*ip++]; sp++; break;
-        case PS_OP_LOCALN:
+            NEXT();
+        CASE(LOCAL): IN_FRAME(ip[0], 1); *sp = fp[*ip++]; sp++; NEXT();
+        CASE(LOCALN):
             A = ip[0]; B = ip[1]; ip += 2;
             IN_FRAME(A, B);
             for (i = 0; i < B; i++) sp[i] = fp[A + i];
             sp += B;
-            break;
-        case PS_OP_SPLAT: {
+            NEXT();
+        CASE(SPLAT): {
             float x = sp[-1];
             A = *ip++;
             for (i = 1; i < A; i++) sp[i - 1] = x;
             sp += A - 1;
-            break;
+            NEXT();
         }
-        case PS_OP_MUX:
+        CASE(MUX):
+        fb_MUX:
             sp[-3] = sp[-3] != 0.0f ? sp[-2] : sp[-1];
             sp -= 2;
-#if PS_UNROLL && !defined(PS_TRACE)
-            /* MUX; SETREP a (or SHARE a b), the end of every rep (share) whose update is an if:
-             * one dispatch */
-            if (*ip == PS_OP_SETREP && left > 0) {
-                A = ip[1];
-                ip += 2;
-                left--;
-                state[A] = sp[-1];
-                stamp[A] = round;
-            } else if (*ip == PS_OP_SHARE && left > 0) {
-                A = ip[1];
-                B = ip[2];
-                ip += 3;
-                left--;
-                state[A] = ex[B] = sp[-1];
-                stamp[A] = round;
-            }
-#endif
-            break;
-        case PS_OP_MUXN: {
+            NEXT();
+        CASE(MUXN): {
             float *c = sp - (2 * *ip + 1), *src;
             A = *ip++;
             src = *c != 0.0f ? c + 1 : c + 1 + A;
             for (i = 0; i < A; i++) c[i] = src[i];
             sp = c + A;
-            break;
+            NEXT();
         }
-        case PS_OP_VUN:
+        CASE(VUN):
             A = ip[0]; B = ip[1]; ip += 2;
             ps_apply1(A, sp - B, sp - B, B);
-            break;
-        case PS_OP_VBIN:
+            NEXT();
+        CASE(VBIN):
             A = ip[0]; B = ip[1]; ip += 2;
             ps_apply2(A, sp - 2 * B, sp - 2 * B, sp - B, B);
             sp -= B;
-            break;
+            NEXT();
 
         /* constants */
-        case PS_OP_ZERO: *sp++ = 0.0f; break;
-        case PS_OP_ONE: *sp++ = 1.0f; break;
-        case PS_OP_INF: *sp++ = INFINITY; break;
-        case PS_OP_INT: *sp++ = (float)(int32_t)(ip[0] >= 128u ? (int32_t)ip[0] - 256 : (int32_t)ip[0]); ip++; break;
-        case PS_OP_CONST: {
+        CASE(ZERO): *sp++ = 0.0f; NEXT();
+        CASE(ONE): *sp++ = 1.0f; NEXT();
+        CASE(INF): *sp++ = INFINITY; NEXT();
+        CASE(INT): *sp++ = (float)(int32_t)(ip[0] >= 128u ? (int32_t)ip[0] - 256 : (int32_t)ip[0]); ip++; NEXT();
+        CASE(CONST): {
             uint32_t bits;
             IN_RANGE(ip[0], 1, p->nconst);
             bits = ps_rd32(p->consts + 4u * *ip++);
             memcpy(sp, &bits, 4);
             sp++;
-            break;
+            NEXT();
         }
 
         /* state */
-        case PS_OP_REPFRESH:
+        CASE(REPFRESH):
             A = ip[0]; off = ps_rd16(ip + 1); ip += 3;
             IN_RANGE(A, 1, p->nstate);
             if (stamp[A] == round - 1u) ip += off;
-            break;
-        case PS_OP_GETREP: IN_RANGE(ip[0], 1, p->nstate); *sp++ = state[*ip++]; break;
-        case PS_OP_GETREPN:
+            NEXT();
+        CASE(GETREP): IN_RANGE(ip[0], 1, p->nstate); *sp++ = state[*ip++]; NEXT();
+        CASE(GETREPN):
             A = ip[0]; B = ip[1]; ip += 2;
             IN_RANGE(A, B, p->nstate);
             for (i = 0; i < B; i++) sp[i] = state[A + i];
             sp += B;
-            break;
-        case PS_OP_PUTREP: IN_RANGE(ip[0], 1, p->nstate); state[*ip++] = *--sp; break;
-        case PS_OP_PUTREPN:
+            NEXT();
+        CASE(PUTREP): IN_RANGE(ip[0], 1, p->nstate); state[*ip++] = *--sp; NEXT();
+        CASE(PUTREPN):
             A = ip[0]; B = ip[1]; ip += 2;
             IN_RANGE(A, B, p->nstate);
             sp -= B;
             for (i = 0; i < B; i++) state[A + i] = sp[i];
-            break;
-        case PS_OP_SETREP:
+            NEXT();
+        CASE(SETREP):
             A = *ip++;
             IN_RANGE(A, 1, p->nstate);
             state[A] = sp[-1];
             stamp[A] = round;
-            break;
-        case PS_OP_SETREPN:
+            NEXT();
+        CASE(SETREPN):
             A = ip[0]; B = ip[1]; ip += 2;
             IN_RANGE(A, B, p->nstate);
             for (i = 0; i < B; i++) state[A + i] = sp[(int32_t)i - (int32_t)B];
             stamp[A] = round;
-            break;
+            NEXT();
 
-        case PS_OP_SHARE:
-        case PS_OP_SHAREN: {
+        CASE(SHARE):
+        CASE(SHAREN): {
             const uint32_t one = ip[-1] == PS_OP_SHARE, C = one ? 1u : ip[2];
             A = ip[0]; B = ip[1]; ip += one ? 2 : 3;
             IN_RANGE(A, C, p->nstate);
             IN_RANGE(B, C, p->nexport);
             for (i = 0; i < C; i++) state[A + i] = ex[B + i] = sp[(int32_t)i - (int32_t)C];
             stamp[A] = round;
-            break;
+            NEXT();
         }
 
         /* exports */
-        case PS_OP_EXPORT: IN_RANGE(ip[0], 1, p->nexport); ex[*ip++] = *--sp; break;
-        case PS_OP_EXPORTN:
+        CASE(EXPORT): IN_RANGE(ip[0], 1, p->nexport); ex[*ip++] = *--sp; NEXT();
+        CASE(EXPORTN):
             A = ip[0]; B = ip[1]; ip += 2;
             IN_RANGE(A, B, p->nexport);
             sp -= B;
             for (i = 0; i < B; i++) ex[A + i] = sp[i];
-            break;
-        case PS_OP_DOMAIN: IN_RANGE(ip[0], 1, p->ndomain); ex[*ip++] = 1.0f; break;
+            NEXT();
+        CASE(DOMAIN): IN_RANGE(ip[0], 1, p->ndomain); ex[*ip++] = 1.0f; NEXT();
 
         /* aggregate processes */
-        case PS_OP_SPAWN:
+        CASE(SPAWN):
             A = ip[0]; B = ip[1]; ip += 2;
             IN_RANGE(A, 1, p->nproc);
             sp -= B;
             ps_proc_spawn(vm, sc, A, sp, B);
-            break;
-        case PS_OP_PROCKEY:
-        case PS_OP_PROCEND: {
+            NEXT();
+        CASE(PROCKEY):
+        CASE(PROCEND): {
             uint32_t b;
             IN_RANGE(ip[0], 1, p->nproc);
             b = PS_PROC_EXPORT(p, ip[0]) + ip[1] * PS_PROC_ESTRIDE(p, ip[0]);
@@ -432,115 +455,75 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
                 sp[-1] = 1.0f;
             }
             ip += 2;
-            break;
+            NEXT();
         }
 
         /* the robot */
-        case PS_OP_ID: *sp++ = (float)vm->id; break;
-        case PS_OP_DT: *sp++ = round == 1u ? 0.0f : (float)elapsed_us * 1e-6f; break;
-        case PS_OP_COMMRANGE: *sp++ = sense1(hal, ctx, PS_SENSE_COMM_RANGE); break;
-        case PS_OP_LIGHT: *sp++ = sense1(hal, ctx, PS_SENSE_LIGHT); break;
-        case PS_OP_BUTTON: *sp++ = sense1(hal, ctx, PS_SENSE_BUTTON); break;
-        case PS_OP_BUMP: *sp++ = sense1(hal, ctx, PS_SENSE_BUMP); break;
-        case PS_OP_COORD:
+        CASE(ID): *sp++ = (float)vm->id; NEXT();
+        CASE(DT): *sp++ = round == 1u ? 0.0f : (float)elapsed_us * 1e-6f; NEXT();
+        CASE(COMMRANGE): *sp++ = sense1(hal, ctx, PS_SENSE_COMM_RANGE); NEXT();
+        CASE(LIGHT): *sp++ = sense1(hal, ctx, PS_SENSE_LIGHT); NEXT();
+        CASE(BUTTON): *sp++ = sense1(hal, ctx, PS_SENSE_BUTTON); NEXT();
+        CASE(BUMP): *sp++ = sense1(hal, ctx, PS_SENSE_BUMP); NEXT();
+        CASE(COORD):
             sp[0] = sp[1] = 0.0f;
             if (hal->sense) hal->sense(ctx, PS_SENSE_COORD, sp, 2);
             sp += 2;
-            break;
-        case PS_OP_RND: {
+            NEXT();
+        CASE(RND): {
             float hi = sp[-1], lo = sp[-2];
             sp[-2] = lo + rnd01(vm) * (hi - lo);
             sp--;
-            break;
+            NEXT();
         }
-        case PS_OP_MOV: A = PS_ACT_MOV; B = 2; goto actuate;
-        case PS_OP_RGB: A = PS_ACT_RGB; B = 3; goto actuate;
-        case PS_OP_RED: A = PS_ACT_RED; B = 1; goto actuate;
-        case PS_OP_GREEN: A = PS_ACT_GREEN; B = 1; goto actuate;
-        case PS_OP_BLUE: A = PS_ACT_BLUE; B = 1;
+        CASE(MOV): A = PS_ACT_MOV; B = 2; goto actuate;
+        CASE(RGB): A = PS_ACT_RGB; B = 3; goto actuate;
+        CASE(RED): A = PS_ACT_RED; B = 1; goto actuate;
+        CASE(GREEN): A = PS_ACT_GREEN; B = 1; goto actuate;
+        CASE(BLUE): A = PS_ACT_BLUE; B = 1;
         actuate:
             ps_canon_nans(sp - B, B);
             if (hal->actuate) hal->actuate(ctx, (ps_actuator)A, sp - B, B);
-            break;
-        case PS_OP_PROBE:
+            NEXT();
+        CASE(PROBE):
             A = ip[0]; B = ip[1]; ip += 2;
             ps_canon_nans(sp - B, B);
             if (hal->probe) hal->probe(ctx, A, sp - B, B);
-            break;
+            NEXT();
 
         /* field sections: slot j of the field stack fl points at its field (struct
          * ps_scratch says which); a computed field goes into its slot's own buffer OWN(j) */
 #define OWN(j) (F + (j) * cap)
-        case PS_OP_FBEGIN:
+        CASE(FBEGIN):
+        fb_FBEGIN:
             m = sc->nbr.count;
             sel = NULL;
             poff = NULL;
-#if PS_UNROLL && !defined(PS_TRACE)
-            /* a section opening with FNBR (every gradient's): on to it without a dispatch */
-            if (*ip == PS_OP_FNBR && left > 0) {
-                ip++;
-                left--;
-                goto fnbr;
-            }
-#endif
-            break;
-        case PS_OP_FBEGINIF:
+            NEXT();
+        CASE(FBEGINIF):
             IN_RANGE(ip[0], 1, p->ndomain);
             sel = sc->idx;
             poff = NULL;
             m = ps_field_select(&sc->nbr, *ip++, sc->idx);
-            break;
-        case PS_OP_FBEGINKEY:
+            NEXT();
+        CASE(FBEGINKEY):
             IN_RANGE(ip[0], 1, p->nproc);
             sel = sc->idx;
             poff = sc->poff;
             m = ps_proc_select(p, &sc->nbr, ex, ip[0], ip[1], ip[2], sc->idx, sc->poff);
             ip += 3;
-            break;
-        case PS_OP_FNBR:
-#if PS_UNROLL && !defined(PS_TRACE)
-        fnbr:
-#endif
-        {
-            float *d = OWN(fdepth);
-#ifndef PS_TRACE
-            /* FNBR a; FRANGE; FBIN +; FOLD min-hood/max-hood over every neighbour, that is
-             * (min-hood (+ (nbr x) (nbr-range))), the step of every gradient: one pass over the
-             * neighbours' exports, nothing gathered or stored. The verifier has proved the FOLD
-             * ends the section; the four count as the instructions they are. */
-            if (ip[1] == PS_OP_FRANGE && ip[2] == PS_OP_FBIN && ip[3] == PS_FN_ADD &&
-                ip[4] == PS_OP_FOLD && (ip[5] == PS_HOOD_MIN || ip[5] == PS_HOOD_MAX) &&
-                !sel && left >= 3) {
-                *sp++ = ps_fold_minmax_nbr(&sc->nbr, ip[0], sc->nbr.range, m, ip[5] == PS_HOOD_MAX);
-                ip += 6;
-                left -= 3;
-                fdepth = 0;
-                break;
-            }
-#if PS_UNROLL
-            /* FNBR a; FNBR b; FLOCAL 0|1; FOLDKEY min/max 1 2 opening the section, gradcast's
-             * step: the key fold reads the exports in place, nothing gathered */
-            if (fdepth == 0 && !poff && ip[1] == PS_OP_FNBR && ip[3] == PS_OP_FLOCAL && ip[4] <= 1u &&
-                ip[5] == PS_OP_FOLDKEY && (ip[6] == PS_HOOD_MIN || ip[6] == PS_HOOD_MAX) && ip[7] == 1u &&
-                ip[8] == 2u && left >= 3) {
-                ps_fold_key_nbr(&sc->nbr, sel, m, ip[4] == 0u ? ip[0] : ip[2], ip[0], ip[2],
-                                ip[6] == PS_HOOD_MAX, sp);
-                sp += 2;
-                ip += 9;
-                left -= 3;
-                break;
-            }
-#endif
-#endif
+            NEXT();
+        CASE(FNBR):
+        fb_FNBR:
             IN_RANGE(ip[0], 1, p->nexport);
-            ps_field_nbr(d, &sc->nbr, sel, poff, m, *ip++);
-            fl[fdepth++] = d;
-            break;
-        }
-        case PS_OP_FRANGE:
-        case PS_OP_FVEC:
-        case PS_OP_FLAG:
-        case PS_OP_FHEADING: {
+            ps_field_nbr(OWN(fdepth), &sc->nbr, sel, poff, m, *ip++);
+            fl[fdepth] = OWN(fdepth);
+            fdepth++;
+            NEXT();
+        CASE(FRANGE):
+        CASE(FVEC):
+        CASE(FLAG):
+        CASE(FHEADING): {
             const uint32_t op = ip[-1];
             const float *src = op == PS_OP_FRANGE ? sc->nbr.range : op == PS_OP_FLAG ? sc->nbr.lag
                              : op == PS_OP_FHEADING ? sc->nbr.heading : sc->nbr.vec_x;
@@ -550,58 +533,39 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
                 fl[fdepth] = ps_field_hal(OWN(fdepth), sc->nbr.vec_y, sel, m);
                 fdepth++;
             }
-            break;
+            NEXT();
         }
-        case PS_OP_FSCALAR:
+        CASE(FSCALAR):
             IN_FRAME(ip[0], 1);
             ps_field_fill(OWN(fdepth), fp[*ip++], m);
             fl[fdepth] = OWN(fdepth);
             fdepth++;
-            break;
-        case PS_OP_FLOCAL: IN_RANGE(ip[0], 1, fdepth); fl[fdepth] = fl[*ip++]; fdepth++; break;
-        case PS_OP_FSLIDE:
+            NEXT();
+        CASE(FLOCAL): IN_RANGE(ip[0], 1, fdepth); fl[fdepth] = fl[*ip++]; fdepth++; NEXT();
+        CASE(FSLIDE):
+        fb_FSLIDE:
             A = ip[0]; B = ip[1]; ip += 2;
-#if PS_UNROLL
-            /* before the fold that ends the section nothing writes a field again, so the
-             * kept fields need not be copied out of the way of later writes: move pointers */
-            if (*ip == PS_OP_FOLD || *ip == PS_OP_FOLDN || *ip == PS_OP_FOLDKEY) {
-                for (i = 0; i < A; i++) fl[fdepth - A - B + i] = fl[fdepth - A + i];
-                fdepth -= B;
-                break;
-            }
-#endif
             ps_field_slide(fl, F, cap, fdepth, A, B, m);
             fdepth -= B;
-            break;
-        case PS_OP_FUN:
+            NEXT();
+        CASE(FUN):
             ps_apply1(*ip++, OWN(fdepth - 1), fl[fdepth - 1], m);
             fl[fdepth - 1] = OWN(fdepth - 1);
-            break;
-        case PS_OP_FBIN:
-#ifndef PS_TRACE
-            /* FBIN + then FOLD min-hood/max-hood, the neighbourhood step of distance-to and
-             * gradcast, fused: one pass, the sum is never stored. The verifier has proved the
-             * FOLD ends the section (so fdepth is 2); it counts as the instruction it is. */
-            if (ip[0] == PS_FN_ADD && ip[1] == PS_OP_FOLD && left > 0 &&
-                (ip[2] == PS_HOOD_MIN || ip[2] == PS_HOOD_MAX)) {
-                *sp++ = ps_fold_minmax(fl[0], fl[1], m, ip[2] == PS_HOOD_MAX);
-                ip += 3;
-                left--;
-                fdepth = 0;
-                break;
-            }
-#endif
+            NEXT();
+        CASE(FBIN):
+        fb_FBIN:
             ps_apply2(*ip++, OWN(fdepth - 2), fl[fdepth - 2], fl[fdepth - 1], m);
             fl[fdepth - 2] = OWN(fdepth - 2);
             fdepth--;
-            break;
-        case PS_OP_FMUX:
+            NEXT();
+        CASE(FMUX):
             ps_field_mux(OWN(fdepth - 3), fl[fdepth - 3], fl[fdepth - 2], fl[fdepth - 1], m);
             fl[fdepth - 3] = OWN(fdepth - 3);
             fdepth -= 2;
-            break;
+            NEXT();
 #undef OWN
-        case PS_OP_FOLD:
+        CASE(FOLD):
+        fb_FOLD:
             A = *ip++;
             if (A == PS_HOOD_MIN || A == PS_HOOD_MAX)
                 *sp = ps_fold_minmax(fl[0], NULL, m, A == PS_HOOD_MAX);
@@ -609,21 +573,110 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
                 ps_fold(A, fl, 1, m, A == PS_HOOD_INT ? sense1(hal, ctx, PS_SENSE_COMM_RANGE) : 0.0f, sp);
             sp++;
             fdepth = 0;
-            break;
-        case PS_OP_FOLDN:
+            NEXT();
+        CASE(FOLDN):
+        fb_FOLDN:
             A = ip[0]; B = ip[1]; ip += 2;
             ps_fold(A, fl, B, m, A == PS_HOOD_INT ? sense1(hal, ctx, PS_SENSE_COMM_RANGE) : 0.0f, sp);
             sp += B;
             fdepth = 0;
-            break;
-        case PS_OP_FOLDKEY: {
+            NEXT();
+        CASE(FOLDKEY): {
             uint32_t C;
+        fb_FOLDKEY:
             A = ip[0]; B = ip[1]; C = ip[2]; ip += 3;
             /* the C value fields, then the B key fields on top */
             ps_fold_key(A, fl, C, fl + C, B, m, sp);
             sp += C;
             fdepth = 0;
-            break;
+            NEXT();
+        }
+
+        /* fused instructions (opcodes.def): ip is past the fused opcode, at the first part's
+         * operands; the verifier has proved the bytes after them are the other parts */
+        CASE(MUXSETREP):   /* MUX; SETREP A */
+            if (!FUSED(2)) goto fb_MUX;
+            left--;
+            sp[-3] = sp[-3] != 0.0f ? sp[-2] : sp[-1];
+            sp -= 2;
+            A = ip[1];
+            ip += 2;
+            IN_RANGE(A, 1, p->nstate);
+            state[A] = sp[-1];
+            stamp[A] = round;
+            NEXT();
+        CASE(MUXSHARE):   /* MUX; SHARE A B */
+            if (!FUSED(2)) goto fb_MUX;
+            left--;
+            sp[-3] = sp[-3] != 0.0f ? sp[-2] : sp[-1];
+            sp -= 2;
+            A = ip[1];
+            B = ip[2];
+            ip += 3;
+            IN_RANGE(A, 1, p->nstate);
+            IN_RANGE(B, 1, p->nexport);
+            state[A] = ex[B] = sp[-1];
+            stamp[A] = round;
+            NEXT();
+        CASE(FBEGINNBR):   /* FBEGIN; FNBR A */
+            if (!FUSED(2)) goto fb_FBEGIN;
+            left--;
+            m = sc->nbr.count;
+            sel = NULL;
+            poff = NULL;
+            ip++;
+            goto fb_FNBR;
+        CASE(GRADMIN):
+        CASE(GRADMAX):   /* FBEGIN; FNBR A; FRANGE; FBIN +; FOLD min-hood|max-hood */
+            if (!FUSED(5)) goto fb_FBEGIN;
+            left -= 4;
+            m = sc->nbr.count;
+            sel = NULL;
+            poff = NULL;
+            IN_RANGE(ip[1], 1, p->nexport);
+            *sp++ = ps_fold_minmax_nbr(&sc->nbr, ip[1], sc->nbr.range, m, ip[-1] == PS_OP_GRADMAX);
+            ip += 7;
+            NEXT();
+        CASE(FKEYNBR):   /* FBEGIN; FNBR A; FNBR B; FLOCAL C; FOLDKEY D 1 2 */
+#if PS_FUSE
+            if (FUSED(5)) {
+                left -= 4;
+                m = sc->nbr.count;
+                sel = NULL;
+                poff = NULL;
+                IN_RANGE(ip[1], 1, p->nexport);
+                IN_RANGE(ip[3], 1, p->nexport);
+                ps_fold_key_nbr(&sc->nbr, NULL, m, ip[5] == 0u ? ip[1] : ip[3], ip[1], ip[3], ip[7] == PS_HOOD_MAX,
+                                sp);
+                sp += 2;
+                ip += 10;
+                NEXT();
+            }
+#endif
+            goto fb_FBEGIN;
+        CASE(FADDMIN):
+        CASE(FADDMAX):   /* FBIN +; FOLD min-hood|max-hood, the sum never stored (fdepth is 2) */
+            if (!FUSED(2)) goto fb_FBIN;
+            left--;
+            *sp++ = ps_fold_minmax(fl[0], fl[1], m, ip[-1] == PS_OP_FADDMAX);
+            ip += 3;
+            fdepth = 0;
+            NEXT();
+        CASE(FSLIDEFOLD):
+        CASE(FSLIDEFOLDN):
+        CASE(FSLIDEFOLDKEY): {   /* FSLIDE A B; then a fold, which nothing writes a field before:
+                                  * the kept fields need not be copied away, their pointers move */
+            const uint32_t op = ip[-1];
+            if (!FUSED(2)) goto fb_FSLIDE;
+            left--;
+            A = ip[0];
+            B = ip[1];
+            ip += 3;
+            for (i = 0; i < A; i++) fl[fdepth - A - B + i] = fl[fdepth - A + i];
+            fdepth -= B;
+            if (op == PS_OP_FSLIDEFOLD) goto fb_FOLD;
+            if (op == PS_OP_FSLIDEFOLDN) goto fb_FOLDN;
+            goto fb_FOLDKEY;
         }
 
         /* the pointwise functions as scalar opcodes: each inline, or all through ps_fn1/ps_fn2
@@ -632,40 +685,50 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
 #define HOOD(name, spelling)
 #if PS_FN_INLINE
 #define FN1(name, spelling, expr) \
-        case PS_OP_##name: { float a = sp[-1]; sp[-1] = (expr); break; }
+        CASE(name): { float a = sp[-1]; sp[-1] = (expr); NEXT(); }
 #define FN2(name, spelling, expr) \
-        case PS_OP_##name: { float a = sp[-2], b = sp[-1]; (void)a; (void)b; sp[-2] = (expr); sp--; break; }
+        CASE(name): { float a = sp[-2], b = sp[-1]; (void)a; (void)b; sp[-2] = (expr); sp--; NEXT(); }
 #include "opcodes.def"
 #else
-#define FN1(name, spelling, expr) case PS_OP_##name:
+#define FN1(name, spelling, expr) CASE(name):
 #define FN2(name, spelling, expr)
 #include "opcodes.def"
             sp[-1] = ps_fn1((uint32_t)ip[-1] - PS_OP_FN_BASE, sp[-1]);
-            break;
+            NEXT();
 #undef FN1
 #undef FN2
 #define FN1(name, spelling, expr)
-#define FN2(name, spelling, expr) case PS_OP_##name:
+#define FN2(name, spelling, expr) CASE(name):
 #include "opcodes.def"
             sp[-2] = ps_fn2((uint32_t)ip[-1] - PS_OP_FN_BASE, sp[-2], sp[-1]);
             sp--;
-            break;
+            NEXT();
 #endif
 #undef OP
 #undef FN1
 #undef FN2
 #undef HOOD
 
+#if !PS_COMPUTED_GOTO
         default:   /* unreachable: the verifier admits only known opcodes */
             res.status = PS_ERR_OPCODE;
             res.pc = (uint32_t)(ip - 1 - code);
             goto stop;
         }
     }
+#endif
+out_of_budget:
+    res.status = PS_ERR_BUDGET;
+    res.pc = (uint32_t)(ip - code);
 stop:
     res.used = budget - left;
     return res;
 }
+#undef TRACE_HOOK
+#undef TOP
+#undef CASE
+#undef NEXT
+#undef FUSED
 
 ps_status ps_vm_round(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, uint32_t budget)
 {

@@ -212,8 +212,8 @@ static void release(host *h)
 static uint32_t scan_code(const ps_program *p, uint32_t *widths)
 {
     uint32_t pc = 0, uses = 0;
-    while (pc < p->code_len) {  /* verified code is a run of whole instructions */
-        const uint32_t op = p->code[pc];
+    while (pc < p->code_len) {  /* verified code is a run of whole instructions, fused ones by their parts */
+        const uint32_t op = ps_op_first(p->code[pc]);
         if (op == PS_OP_FRANGE) uses |= PS_USES_RANGE;
         if (op == PS_OP_FVEC) uses |= PS_USES_VEC;
         if (op == PS_OP_FLAG) uses |= PS_USES_LAG;
