@@ -180,6 +180,8 @@ def _fused(name: str, code: int, parts_text: str, meaning: str, ops: dict[str, O
                 fixed.append(kinds[v[5:-1]])
             else:
                 fixed.append(int(v))
+        if any(v is not None and not 0 <= v < 255 for v in fixed):
+            raise ValueError(f"opcodes.def: {name}: a fixed byte outside 0..254 (255 is the C template's ANY)")
         template += fixed
         parts.append(Part(pname, tuple(fixed)))
     return Opcode(name, code, operands, "", "", "", "", meaning, tuple(parts), tuple(template))

@@ -37,7 +37,7 @@ uint32_t ps_disasm(const ps_program *prog, uint32_t pc, char *buf, uint32_t size
 {
     out o;
     uint32_t op, len, at, next, part, n = 0, first = 1;
-    const uint16_t *tmpl;
+    const uint8_t *tmpl;
     const char *kinds;
 
     if (!prog || pc >= prog->code_len) return 0;

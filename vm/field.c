@@ -272,7 +272,7 @@ void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, f
     }
 }
 
-#if PS_FUSE
+#if PS_FUSE && PS_UNROLL
 /* FNBR a; FNBR b; FLOCAL j; FOLDKEY kind 1 2 (gradcast's step): the values (export[a],
  * export[b]) of the section's neighbour whose export[key] is least (MIN) or greatest (MAX),
  * exactly as ps_fold_key does it over the gathered fields, but read in place. */

@@ -62,7 +62,7 @@ static const uint8_t kinds_at[PS_OP_COUNT] = {
 #define ANY PS_FUSE_ANY
 #define FN(name) PS_FN_##name
 #define KIND(name) PS_HOOD_##name
-static const uint16_t fuse_bytes[] = {
+static const uint8_t fuse_bytes[] = {
 #define OP(name, operands, pop, push, fpop, fpush, meaning)
 #define FUSE(name, parts, meaning) parts
 #define FN1(name, spelling, expr)
@@ -104,7 +104,7 @@ typedef char ps_fuse_offsets_fit_a_byte[PS_FUSE_END <= 255 ? 1 : -1];
 #undef FN
 #undef KIND
 
-const uint16_t *ps_fuse_template(uint32_t op, uint32_t *len)
+const uint8_t *ps_fuse_template(uint32_t op, uint32_t *len)
 {
     uint32_t f = op - PS_OP_FUSE_BASE;
     if (op < PS_OP_FUSE_BASE || f >= PS_FUSE_COUNT) return NULL;

@@ -101,15 +101,16 @@ typedef char ps_fused_opcodes_come_before_the_functions[1 - 2 * !(1
 
 /* A fused instruction's bytes as its parts are encoded: the first part's opcode, then every
  * byte after it, each a value it must hold or PS_FUSE_ANY (an operand of the fused
- * instruction). *len is how many (the instruction's size). NULL for any other opcode. */
-#define PS_FUSE_ANY 0x100u
-const uint16_t *ps_fuse_template(uint32_t op, uint32_t *len);
+ * instruction; no template fixes a byte to 255, tests/test_opcode_table.py checks). *len is
+ * how many (the instruction's size). NULL for any other opcode. */
+#define PS_FUSE_ANY 0xFFu
+const uint8_t *ps_fuse_template(uint32_t op, uint32_t *len);
 
 /* The opcode of an instruction's first part: a fused instruction's first part, any other itself. */
 static inline uint32_t ps_op_first(uint32_t op)
 {
     uint32_t len;
-    const uint16_t *t = ps_fuse_template(op, &len);
+    const uint8_t *t = ps_fuse_template(op, &len);
     return t ? t[0] : op;
 }
 

@@ -25,11 +25,13 @@
 #define PS_VERIFY_MAX_PENDING 64
 #endif
 
-/* PS_UNROLL: 1 unrolls the hot field folds (min-hood, max-hood) into four partial folds that
- * a superscalar CPU runs side by side; 0 keeps one short loop each. That is all it covers (the
- * fused instructions are PS_FUSE's). The results are the same bit for bit. The default is 1,
- * except when the compiler optimises for size (-Os, as on the SwarmBot), where the smaller
- * loops are worth more than the speed. */
+/* PS_UNROLL: 1 compiles the field kernels that trade flash for speed: the hot folds (min-hood,
+ * max-hood) unrolled into four partial folds that a superscalar CPU runs side by side, and the
+ * key fold that reads two exports in place (FKEYNBR's, gradcast's step; without it FKEYNBR runs
+ * as its parts). 0 keeps one short loop each. That is all it covers: the fused instructions
+ * are PS_FUSE's. The results are the same bit for bit. The default is 1, except when the
+ * compiler optimises for size (-Os, as on the SwarmBot), where the smaller code is worth more
+ * than the speed. */
 #ifndef PS_UNROLL
 #ifdef __OPTIMIZE_SIZE__
 #define PS_UNROLL 0
@@ -41,8 +43,9 @@
 /* PS_FUSE: 1 runs each fused instruction of opcodes.def (FUSE) as one dispatch, with code of
  * its own; 0 runs it as its parts, one by one (its first part's code, then the rest as the
  * plain instructions they are), which is smaller. The budget is charged one per part either
- * way, so results, budget errors and their pcs are the same bit for bit. The default is 1; a
- * tracing build (PS_TRACE) is always 0, so the tracer sees every part. */
+ * way, so results, budget errors and their pcs are the same bit for bit. The default is 1, on
+ * the SwarmBot too (about 300 bytes of Thumb: its gradient step is one pass over the exports);
+ * a tracing build (PS_TRACE) is always 0, so the tracer sees every part. */
 #ifdef PS_TRACE
 #undef PS_FUSE
 #define PS_FUSE 0

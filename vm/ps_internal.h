@@ -126,7 +126,7 @@ float ps_fold_minmax_nbr(const ps_nbr_table *nbr, uint32_t slot, const float *y,
 /* Fold fields f[0 .. width) into out[0 .. width) (range: the comm range, for INT). */
 void ps_fold(uint32_t kind, const float *const *f, uint32_t width, uint32_t m, float range,
              float *out);
-#if PS_FUSE
+#if PS_FUSE && PS_UNROLL
 void ps_fold_key_nbr(const ps_nbr_table *nbr, const uint32_t *sel, uint32_t m, uint32_t key, uint32_t a,
                      uint32_t b, int max, float *out);
 #endif

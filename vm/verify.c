@@ -4,8 +4,9 @@
  * and one pass suffices: an open jump target waits in a small fixed table (no allocation)
  * until the pass reaches it, where the stack depths of the paths that meet must agree. The stack
  * effects come from opcodes.def through X-macros; only CALL and RET (-1 there) are special. A
- * fused instruction must hold the bytes of its parts (its template), and each part is checked as
- * the instruction it is: so a fused instruction is valid exactly where its parts are.
+ * fused instruction must hold the bytes of its parts (its template), and the pass checks each
+ * part as the instruction it is, refusing only a jump onto a part after the first: so a fused
+ * instruction is valid exactly where its parts are.
  * After it succeeds the interpreter needs no checks but the call depth and the budget.
  */
 #include "ps_internal.h"
@@ -148,89 +149,27 @@ static ps_status add_target(pending *pend, uint32_t *npend, const region *r, uin
     return PS_OK;
 }
 
-/* Check one instruction (or one part of a fused one) at pc: operands, field sections, depths
- * and jump targets, as the state before it says. */
-static ps_status verify_one(const ps_program *p, const region *r, uint32_t op, uint32_t pc, pending *pend,
-                            uint32_t *npend, uint32_t *depth, uint32_t *fdepth, int *reach, int *in_section,
-                            ps_error *err)
-{
-    uint32_t next, A = 0, B = 0, C = 0, target = 0, i, n;
-    const char *kinds;
-    long eff[4];
-    ps_status st;
-
-    /* decode the operands into A, B, C (a jump offset into its target) */
-    kinds = ps_op_operands(op);
-    next = pc + ps_op_size(op);
-    for (i = 0, n = pc + 1; kinds[i]; i++) {
-        uint32_t val = kinds[i] == 'j' ? ps_rd16(p->code + n) : p->code[n];
-        n += ps_operand_size(kinds[i]);
-        if (kinds[i] == 'j') target = next + val;
-        if (i == 0) A = val;
-        else if (i == 1) B = val;
-        else C = val;
-    }
-    st = check_operands(p, op, A, B, C, *depth, *fdepth, pc, err);
-    if (st != PS_OK) return st;
-    effects(op, A, B, C, eff);
-
-    /* field sections */
-    if (op == PS_OP_JMP || op == PS_OP_JZ || op == PS_OP_REPFRESH || op == PS_OP_CALL || op == PS_OP_RET) {
-        if (*in_section) return refuse(err, PS_ERR_FIELD, pc, "a jump, call or return inside a field section");
-    } else if (op == PS_OP_FBEGIN || op == PS_OP_FBEGINIF || op == PS_OP_FBEGINKEY) {
-        if (*in_section) return refuse(err, PS_ERR_FIELD, pc, "a field section inside a field section");
-        *in_section = 1;
-    } else if (op == PS_OP_FOLD || op == PS_OP_FOLDN || op == PS_OP_FOLDKEY) {
-        if (!*in_section) return refuse(err, PS_ERR_FIELD, pc, "a fold outside a field section");
-        if ((long)*fdepth != eff[2])
-            return refuse(err, PS_ERR_STACK, pc, "the field depth at a fold is not the folded width");
-        *in_section = 0;
-    } else if ((eff[2] || eff[3]) && !*in_section) {
-        return refuse(err, PS_ERR_FIELD, pc, "a field instruction outside a field section");
-    }
-
-    /* stack depths */
-    if (op == PS_OP_RET) {
-        if (*depth != r->nret) return refuse(err, PS_ERR_STACK, pc, "RET with a stack depth other than the result width");
-        *reach = 0;
-    } else if (op == PS_OP_CALL) {
-        uint32_t nargs = PS_FN_NARGS(p, A), nret = PS_FN_NRET(p, A);
-        if (*depth < nargs) return refuse(err, PS_ERR_STACK, pc, "CALL with fewer scalars than the function's arguments");
-        *depth = *depth - nargs + nret;
-    } else {
-        if ((long)*depth < eff[0]) return refuse(err, PS_ERR_STACK, pc, "the stack underflows");
-        if ((long)*fdepth < eff[2]) return refuse(err, PS_ERR_STACK, pc, "the field stack underflows");
-        *depth = (uint32_t)((long)*depth - eff[0] + eff[1]);
-        *fdepth = (uint32_t)((long)*fdepth - eff[2] + eff[3]);
-    }
-    if (*depth > r->max_stack) return refuse(err, PS_ERR_STACK, pc, "the stack exceeds its declared maximum");
-    if (*fdepth > p->max_fstack) return refuse(err, PS_ERR_STACK, pc, "the field stack exceeds max_fstack");
-
-    /* jumps */
-    if (op == PS_OP_JMP || op == PS_OP_JZ || op == PS_OP_REPFRESH) {
-        st = add_target(pend, npend, r, target, *depth, pc, err);
-        if (st != PS_OK) return st;
-        if (op == PS_OP_JMP) *reach = 0;
-    }
-    return PS_OK;
-}
-
 static ps_status verify_region(const ps_program *p, const region *r, ps_error *err)
 {
     pending pend[PS_VERIFY_MAX_PENDING];
     uint32_t npend = 0, pc = r->start, depth = r->depth0, fdepth = 0;
+    uint32_t fused_end = 0;   /* the end of the fused instruction pc is inside, if it is */
     int reach = 1, in_section = 0;
     ps_status st;
 
     while (pc < r->end) {
-        uint32_t op, size, next, at, i, n;
-        const uint16_t *tmpl;
+        uint32_t op, size, next, A = 0, B = 0, C = 0, target = 0, i, n;
+        const uint8_t *tmpl;
+        const char *kinds;
+        long eff[4];
 
         /* paths that jump here meet the one falling through */
         for (i = 0; i < npend;) {
             if (pend[i].target < pc)
                 return refuse(err, PS_ERR_JUMP, pend[i].target, "a jump into the middle of an instruction");
             if (pend[i].target == pc) {
+                if (pc < fused_end)
+                    return refuse(err, PS_ERR_JUMP, pc, "a jump into the middle of an instruction");
                 if (reach && depth != pend[i].depth)
                     return refuse(err, PS_ERR_STACK, pc, "stack depths differ where paths meet");
                 if (in_section) return refuse(err, PS_ERR_FIELD, pc, "a jump into a field section");
@@ -244,23 +183,71 @@ static ps_status verify_region(const ps_program *p, const region *r, ps_error *e
         if (!reach) return refuse(err, PS_ERR_STACK, pc, "unreachable code (no depth is known for it)");
 
         op = p->code[pc];
+        tmpl = pc >= fused_end ? ps_fuse_template(op, &n) : NULL;
+        if (tmpl) {   /* a fused instruction: its bytes must be its parts', checked one by one from here */
+            if (n > r->end - pc) return refuse(err, PS_ERR_END, pc, "an instruction runs past the end of its function");
+            for (i = 1; i < n; i++)
+                if (tmpl[i] != PS_FUSE_ANY && p->code[pc + i] != tmpl[i])
+                    return refuse(err, PS_ERR_OPCODE, pc + i, "a fused instruction with other parts");
+            op = tmpl[0];
+            fused_end = pc + n;
+        }
         if (op >= PS_OP_COUNT) return refuse(err, PS_ERR_OPCODE, pc, "an unknown opcode");
         size = ps_op_size(op);
         if (size > r->end - pc) return refuse(err, PS_ERR_END, pc, "an instruction runs past the end of its function");
         next = pc + size;
-        tmpl = ps_fuse_template(op, &n);
-        if (tmpl) {   /* a fused instruction: its bytes must be its parts' */
-            for (i = 1; i < n; i++)
-                if (tmpl[i] != PS_FUSE_ANY && p->code[pc + i] != tmpl[i])
-                    return refuse(err, PS_ERR_OPCODE, pc + i, "a fused instruction whose parts are not the ones it stands for");
-            op = tmpl[0];
+
+        /* decode the operands into A, B, C (a jump offset into its target) */
+        kinds = ps_op_operands(op);
+        for (i = 0, n = pc + 1; kinds[i]; i++) {
+            uint32_t val = kinds[i] == 'j' ? ps_rd16(p->code + n) : p->code[n];
+            n += ps_operand_size(kinds[i]);
+            if (kinds[i] == 'j') target = next + val;
+            if (i == 0) A = val;
+            else if (i == 1) B = val;
+            else C = val;
+        }
+        st = check_operands(p, op, A, B, C, depth, fdepth, pc, err);
+        if (st != PS_OK) return st;
+        effects(op, A, B, C, eff);
+
+        /* field sections */
+        if (op == PS_OP_JMP || op == PS_OP_JZ || op == PS_OP_REPFRESH || op == PS_OP_CALL || op == PS_OP_RET) {
+            if (in_section) return refuse(err, PS_ERR_FIELD, pc, "a jump, call or return inside a field section");
+        } else if (op == PS_OP_FBEGIN || op == PS_OP_FBEGINIF || op == PS_OP_FBEGINKEY) {
+            if (in_section) return refuse(err, PS_ERR_FIELD, pc, "a field section inside a field section");
+            in_section = 1;
+        } else if (op == PS_OP_FOLD || op == PS_OP_FOLDN || op == PS_OP_FOLDKEY) {
+            if (!in_section) return refuse(err, PS_ERR_FIELD, pc, "a fold outside a field section");
+            if ((long)fdepth != eff[2])
+                return refuse(err, PS_ERR_STACK, pc, "the field depth at a fold is not the folded width");
+            in_section = 0;
+        } else if ((eff[2] || eff[3]) && !in_section) {
+            return refuse(err, PS_ERR_FIELD, pc, "a field instruction outside a field section");
         }
 
-        /* each part of a fused instruction is checked as the instruction it is */
-        for (at = pc; at < next; at += ps_op_size(op)) {
-            if (at != pc) op = p->code[at];
-            st = verify_one(p, r, op, at, pend, &npend, &depth, &fdepth, &reach, &in_section, err);
+        /* stack depths */
+        if (op == PS_OP_RET) {
+            if (depth != r->nret) return refuse(err, PS_ERR_STACK, pc, "RET with a stack depth other than the result width");
+            reach = 0;
+        } else if (op == PS_OP_CALL) {
+            uint32_t nargs = PS_FN_NARGS(p, A), nret = PS_FN_NRET(p, A);
+            if (depth < nargs) return refuse(err, PS_ERR_STACK, pc, "CALL with fewer scalars than the function's arguments");
+            depth = depth - nargs + nret;
+        } else {
+            if ((long)depth < eff[0]) return refuse(err, PS_ERR_STACK, pc, "the stack underflows");
+            if ((long)fdepth < eff[2]) return refuse(err, PS_ERR_STACK, pc, "the field stack underflows");
+            depth = (uint32_t)((long)depth - eff[0] + eff[1]);
+            fdepth = (uint32_t)((long)fdepth - eff[2] + eff[3]);
+        }
+        if (depth > r->max_stack) return refuse(err, PS_ERR_STACK, pc, "the stack exceeds its declared maximum");
+        if (fdepth > p->max_fstack) return refuse(err, PS_ERR_STACK, pc, "the field stack exceeds max_fstack");
+
+        /* jumps */
+        if (op == PS_OP_JMP || op == PS_OP_JZ || op == PS_OP_REPFRESH) {
+            st = add_target(pend, &npend, r, target, depth, pc, err);
             if (st != PS_OK) return st;
+            if (op == PS_OP_JMP) reach = 0;
         }
         pc = next;
     }

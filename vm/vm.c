@@ -637,8 +637,8 @@ static run_result run(ps_vm *vm, ps_scratch *sc, const ps_hal *hal, void *ctx, u
             *sp++ = ps_fold_minmax_nbr(&sc->nbr, ip[1], sc->nbr.range, m, ip[-1] == PS_OP_GRADMAX);
             ip += 7;
             NEXT();
-        CASE(FKEYNBR):   /* FBEGIN; FNBR A; FNBR B; FLOCAL C; FOLDKEY D 1 2 */
-#if PS_FUSE
+        CASE(FKEYNBR):   /* FBEGIN; FNBR A; FNBR B; FLOCAL C; FOLDKEY D 1 2 (its kernel is PS_UNROLL's) */
+#if PS_FUSE && PS_UNROLL
             if (FUSED(5)) {
                 left -= 4;
                 m = sc->nbr.count;
