@@ -47,7 +47,7 @@ def test_bad_magic(vm):
 @pytest.mark.parametrize("version", [FORMAT_VERSION - 1, FORMAT_VERSION + 1])
 def test_bad_version(vm, version):
     d = bytearray(good())
-    d[2] = version  # FORMAT_VERSION - 1 had no SHARE or SHAREN, so every later opcode was numbered lower
+    d[2] = version  # FORMAT_VERSION - 1 had no fused instructions, so every pointwise function was numbered lower
     assert vm.status(bytes(d)) == "PS_ERR_VERSION"
 
 
