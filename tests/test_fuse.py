@@ -96,3 +96,15 @@ def test_the_table_refuses_a_fused_instruction_it_cannot_encode():
             parse(head + bad + "\n")
     t = parse(head + 'FUSE(X, O1(POP, ANY) O1(POP, 3), "m")\n')
     assert t.op("X").template == (None, t.op("POP").code, 3) and t.op("X").operands == "b"
+
+
+def test_what_a_program_reads_is_found_inside_its_fused_instructions():
+    """The simulator measures only the neighbour columns a program reads (Swarm's _uses): the
+    FRANGE inside GRADMIN counts, or a moving world would hand the gradient no ranges."""
+    from protoswarm.compiler import compile_source
+    from protoswarm.native import Program, lib
+    from protoswarm.sim.swarm import _uses
+
+    data = compile_source("(paper-distance-to (= (id) 0))").to_bytes()
+    assert "GRADMIN" in listing(Bytecode.from_bytes(data))
+    assert _uses(Program(data)) == lib.PS_USES_RANGE
