@@ -27,12 +27,12 @@ from .world import MAX_NBR_CAPACITY
 
 def uses(prog: Program) -> int:
     """Which neighbour columns (PS_USES_*) the program's code reads."""
-    ops = table().opcodes
+    t = table()
     code, pc, out = prog.code, 0, 0
     flags = {"FRANGE": lib.PS_USES_RANGE, "FVEC": lib.PS_USES_VEC, "FLAG": lib.PS_USES_LAG,
              "FHEADING": lib.PS_USES_HEADING}
-    while pc < len(code):  # verified code is a run of whole instructions
-        op = ops[code[pc]]
+    while pc < len(code):  # verified code is a run of whole instructions, fused ones by their parts
+        op = t.first(code[pc])
         out |= flags.get(op.name, 0)
         pc += op.size
     return out

@@ -3,7 +3,10 @@
  * One forward pass over main and each function. Jumps only go forward, so each region is a DAG
  * and one pass suffices: an open jump target waits in a small fixed table (no allocation)
  * until the pass reaches it, where the stack depths of the paths that meet must agree. The stack
- * effects come from opcodes.def through X-macros; only CALL and RET (-1 there) are special.
+ * effects come from opcodes.def through X-macros; only CALL and RET (-1 there) are special. A
+ * fused instruction must hold the bytes of its parts (its template), and the pass checks each
+ * part as the instruction it is, refusing only a jump onto a part after the first: so a fused
+ * instruction is valid exactly where its parts are.
  * After it succeeds the interpreter needs no checks but the call depth and the budget.
  */
 #include "ps_internal.h"
@@ -150,11 +153,13 @@ static ps_status verify_region(const ps_program *p, const region *r, ps_error *e
 {
     pending pend[PS_VERIFY_MAX_PENDING];
     uint32_t npend = 0, pc = r->start, depth = r->depth0, fdepth = 0;
+    uint32_t fused_end = 0;   /* the end of the fused instruction pc is inside, if it is */
     int reach = 1, in_section = 0;
     ps_status st;
 
     while (pc < r->end) {
         uint32_t op, size, next, A = 0, B = 0, C = 0, target = 0, i, n;
+        const uint8_t *tmpl;
         const char *kinds;
         long eff[4];
 
@@ -163,6 +168,8 @@ static ps_status verify_region(const ps_program *p, const region *r, ps_error *e
             if (pend[i].target < pc)
                 return refuse(err, PS_ERR_JUMP, pend[i].target, "a jump into the middle of an instruction");
             if (pend[i].target == pc) {
+                if (pc < fused_end)
+                    return refuse(err, PS_ERR_JUMP, pc, "a jump into the middle of an instruction");
                 if (reach && depth != pend[i].depth)
                     return refuse(err, PS_ERR_STACK, pc, "stack depths differ where paths meet");
                 if (in_section) return refuse(err, PS_ERR_FIELD, pc, "a jump into a field section");
@@ -176,6 +183,15 @@ static ps_status verify_region(const ps_program *p, const region *r, ps_error *e
         if (!reach) return refuse(err, PS_ERR_STACK, pc, "unreachable code (no depth is known for it)");
 
         op = p->code[pc];
+        tmpl = pc >= fused_end ? ps_fuse_template(op, &n) : NULL;
+        if (tmpl) {   /* a fused instruction: its bytes must be its parts', checked one by one from here */
+            if (n > r->end - pc) return refuse(err, PS_ERR_END, pc, "an instruction runs past the end of its function");
+            for (i = 1; i < n; i++)
+                if (tmpl[i] != PS_FUSE_ANY && p->code[pc + i] != tmpl[i])
+                    return refuse(err, PS_ERR_OPCODE, pc + i, "a fused instruction with other parts");
+            op = tmpl[0];
+            fused_end = pc + n;
+        }
         if (op >= PS_OP_COUNT) return refuse(err, PS_ERR_OPCODE, pc, "an unknown opcode");
         size = ps_op_size(op);
         if (size > r->end - pc) return refuse(err, PS_ERR_END, pc, "an instruction runs past the end of its function");
