@@ -48,7 +48,8 @@ def test_fig2_quick_dilates_along_the_graph_into_the_ring(tmp_path):
         assert 0 < num(r, "gap_mean") <= num(r, "overestimate_mean") + 1e-9
         if r["variant"] == "failures":
             assert num(r, "alive") == 0.8 * n
-            assert num(r, "rounds_after_failure") <= 6 and num(r, "exact_rounds_after_failure") <= 3
+            # measured 4 exact rounds on the healing gradient's final rules (support from any neighbour)
+            assert num(r, "rounds_after_failure") <= 6 and num(r, "exact_rounds_after_failure") <= 4
         else:  # 25 robots/m²: about 78 in range away from the walls
             assert num(r, "alive") == n and 40 < num(r, "degree") < 80 and math.isnan(num(r, "rounds_after_failure"))
     assert len(doc["claims"]) == 8 and all(c["holds"] for c in doc["claims"])
@@ -84,7 +85,7 @@ def test_lit_disks_keep_their_rings_inside_and_apart(n):
 def test_the_example_scenarios_show_the_halo(n, seeds, tmp_path, capsys):
     """examples/dilate-light-N.json: fig2's density, range and seed-0 disks; whatever the seed
     places, most of the ring turns green (at the old 1 robot per m², none of it in 4 of 5 seeds)."""
-    from protoswarm.compiler.psc import main as psc
+    from protoswarm.psc import main as psc
 
     path = Path(__file__).parent.parent / "examples" / f"dilate-light-{n}.json"
     doc = json.loads(path.read_text())

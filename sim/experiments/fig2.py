@@ -53,8 +53,7 @@ def points(quick: bool) -> list[dict[str, Any]]:
 
 def square(n: int) -> tuple[float, float, float, float]:
     """The square n robots fill at DENSITY."""
-    side = math.sqrt(n / DENSITY)
-    return (0.0, 0.0, side, side)
+    return setting.square(n, DENSITY)
 
 
 def disks(n: int, seed: int) -> list[tuple[str, float, float, float]]:

@@ -16,7 +16,6 @@ import numpy as np
 
 from ..world import World
 from . import plots, setting
-from .fig2 import square
 from .runner import Run
 from .truth import dijkstra, neighbour_graph
 
@@ -36,6 +35,12 @@ SEEDS, QUICK_SEEDS = 10, 2
 # the field); when the failures variant fails a fifth of the robots
 PARAMS: dict[str, Any] = {"robots": 500, "seconds": 5.0, "orbit_seconds": 60.0, "fail_at": 2.0}
 DISK = 1.5   # the lit disk's radius, m, in the middle of the square
+DENSITY = setting.DENSITY_40  # robots per m²: the 40-robot world's, as the paper's SwarmBots stood
+
+
+def square(n: int) -> tuple[float, float, float, float]:
+    """The square n robots fill at DENSITY."""
+    return setting.square(n, DENSITY)
 NEAR = 0.25  # "near the contour": distance-to within this of LEVEL; beyond it, inside or outside
 TAIL = 20.0  # seconds at the end of the moving run over which circling is measured
 TOWARDS = 0.95      # cluster-to holds where at least this fraction points towards the light in every run

@@ -50,6 +50,15 @@ def arena_40() -> tuple[float, float, float, float]:
     return (0.0, 0.0, ARENA_40, ARENA_40)
 
 
+DENSITY_40 = 40 / ARENA_40 ** 2  # the 40-robot world's robots per m² (3.3)
+
+
+def square(n: int, density: float) -> tuple[float, float, float, float]:
+    """The square from the origin that n robots fill at `density` robots per m²."""
+    side = math.sqrt(n / density)
+    return (0.0, 0.0, side, side)
+
+
 def world_40(seed: int, **overrides: Any) -> World:
     """The 40 SwarmBots of Figures 5-7 in their walled square, placed by the seed."""
     pos = layouts.random(40, seed=seed, arena=arena_40(), margin=SWARMBOT["radius"], clearance=CLEARANCE)
