@@ -99,12 +99,12 @@ def test_the_table_refuses_a_fused_instruction_it_cannot_encode():
 
 
 def test_what_a_program_reads_is_found_inside_its_fused_instructions():
-    """The simulator measures only the neighbour columns a program reads (Swarm's _uses): the
+    """The simulator measures only the neighbour columns a program reads (sim/binding.py's uses): the
     FRANGE inside GRADMIN counts, or a moving world would hand the gradient no ranges."""
     from protoswarm.compiler import compile_source
     from protoswarm.native import Program, lib
-    from protoswarm.sim.swarm import _uses
+    from protoswarm.sim.binding import uses
 
     data = compile_source("(paper-distance-to (= (id) 0))").to_bytes()
     assert "GRADMIN" in listing(Bytecode.from_bytes(data))
-    assert _uses(Program(data)) == lib.PS_USES_RANGE
+    assert uses(Program(data)) == lib.PS_USES_RANGE
