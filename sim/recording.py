@@ -47,7 +47,6 @@ from ..errors import PscError, debugging
 from ..outputs import Output, OutputError
 from .metrics import live
 from .metrics import values as metric_values
-from .positions import links
 
 APPLICATION_ID = "protoswarm"
 LED_OFF = (96, 96, 96)          # a robot with every LED off (black would vanish on the dark background)
@@ -171,7 +170,6 @@ class Recorder:
         self.metrics = dict(metrics or {})
         self.world = world if world is not None else getattr(swarm, "world", None)
         self.n = int(swarm.n)
-        self.comm_range = float(self.world.comm_range) if self.world is not None else 2.0
         self.radius = float(getattr(self.world, "radius", 0.05) or 0.05)
         self.probe_names = list(swarm.probe_names)
         self.rounds: list[int] = []       # the rounds recorded so far
@@ -350,7 +348,8 @@ class Recorder:
         rr.send_columns("plots/failed", indexes=index, columns=rr.Scalars.columns(scalars=[float(len(failed))]),
                         recording=rec)
         if self.links:
-            strips = _strips(pos[links(pos, self.comm_range, alive)])
+            pairs = swarm.links()  # the world's own grid, as the robots measure
+            strips = _strips(pos[pairs[alive[pairs[:, 0]] & alive[pairs[:, 1]]]])
             rr.send_columns("world/links", indexes=index, columns=[strips], recording=rec)
         self._field("output", np.asarray(swarm.outputs), pos, index)
         for p in self.probe_names:

@@ -182,6 +182,7 @@ class Swarm:
         self.world = world
         self.seed = checked("seed", RUN["seed"], seed)
         self._stuck_said = False
+        self._links_cap = 1024  # links() grows it to what the world needs
         try:
             self._build(world)
         except MemoryError as e:  # numpy's says how much one array wanted; this says for what
@@ -545,6 +546,20 @@ class Swarm:
         idx, rng = np.zeros(cap, np.uint32), np.zeros(cap, np.float32)
         m = lib.ps_world_neighbours(self._w, i, ptr("uint32_t *", idx), ptr("float *", rng), self.nbr_capacity)
         return idx[:m].copy(), rng[:m].copy()
+
+    def links(self) -> np.ndarray:
+        """(M, 2) int64 pairs i < j of live robots within comm_range of each other now, by position
+        (what the world's grid finds, in float32 as the robots measure; ascending i, then j)."""
+        n = self.n
+        idx, d2 = np.zeros(max(n, 1), np.uint32), np.zeros(max(n, 1), np.float32)
+        cap = self._links_cap
+        while True:
+            pairs = np.zeros((max(cap, 1), 2), np.uint32)
+            m = int(lib.ps_world_links(self._w, ptr("uint32_t *", pairs), cap, ptr("uint32_t *", idx),
+                                       ptr("float *", d2)))
+            if m <= cap:
+                return pairs[:m].astype(np.int64)
+            cap = self._links_cap = m + m // 8
 
     def memory_per_robot(self) -> int:
         """Bytes of VM state per robot (its ps_vm, padded to the alignment)."""

@@ -232,3 +232,20 @@ def test_bad_arguments():
         Swarm(bc, np.zeros((3, 2))).run(-1)
     with pytest.raises(TypeError):
         Swarm("not bytes", np.zeros((3, 2)))
+
+
+def test_links_are_the_worlds_pairs_in_range_by_float32_distance():
+    """Swarm.links: every pair i < j of robots not failed within comm_range now, as the world's
+    grid finds them (squared float32 distances, as the robots measure), against brute force."""
+    world = protoswarm.World(robots=500, comm_range=1.5, max_speed=0.3)
+    s = protoswarm.Swarm(protoswarm.compile("(mov (tup 0.3 0.1))"), world, seed=3)
+    s.run(10)  # robots that moved: the grid is rebuilt at the positions now
+    s.fail(list(range(0, 500, 7)))
+    got = s.links()
+    p = np.asarray(s.positions, np.float32)
+    d = p[:, None] - p[None]
+    d2 = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1]
+    alive = np.asarray(s.alive, bool)
+    want = {(i, j) for i, j in zip(*np.nonzero(d2 <= np.float32(1.5) ** 2)) if i < j and alive[i] and alive[j]}
+    assert {tuple(x) for x in got.tolist()} == want and len(got) == len(want) > 1000
+    assert (np.diff(got[:, 0]) >= 0).all()

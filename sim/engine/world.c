@@ -393,6 +393,27 @@ uint32_t ps_world_neighbours(ps_world *w, uint32_t i, uint32_t *idx, float *rang
     return m;
 }
 
+uint64_t ps_world_links(ps_world *w, uint32_t *pairs, uint64_t cap, uint32_t *idx, float *d2) {
+    uint64_t m = 0;
+    uint32_t i, k;
+    ps_world_regrid(w);
+    for (i = 0; i < w->n; i++) {
+        uint32_t d;
+        if (!w->alive[i]) continue;
+        d = ps_grid_query(&w->grid, w->grid_pos, i, w->comm_range, w->n, idx, d2);
+        for (k = 0; k < d; k++) {
+            const uint32_t j = idx[k];
+            if (j <= i || !w->alive[j]) continue;
+            if (m < cap) {
+                pairs[2 * m] = i;
+                pairs[2 * m + 1] = j;
+            }
+            m++;
+        }
+    }
+    return m;
+}
+
 uint32_t ps_world_max_degree(ps_world *w, uint64_t *total) {
     uint32_t i, most = 0;
     uint64_t sum = 0;

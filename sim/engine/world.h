@@ -274,6 +274,13 @@ void ps_world_regrid(ps_world *w);
  * distances. With idx NULL: how many there are, uncapped. Calls ps_world_regrid. */
 uint32_t ps_world_neighbours(ps_world *w, uint32_t i, uint32_t *idx, float *range, uint32_t cap);
 
+/* The links between live robots by position now (no radio): each pair i < j within comm_range
+ * of each other, as the grid finds them (squared float distances, as the VM sees them), the
+ * first `cap` written to pairs (two indices each), in increasing i, then j. idx and d2 are the
+ * caller's scratch of n entries each. Returns how many links there are (more than cap: call
+ * again with room). Calls ps_world_regrid. */
+uint64_t ps_world_links(ps_world *w, uint32_t *pairs, uint64_t cap, uint32_t *idx, float *d2);
+
 /* The largest and the total neighbour count (by position, uncapped): from valid exact lists, or
  * counted (with no lists, on the pool's threads into csr_start). Calls ps_world_regrid. */
 uint32_t ps_world_max_degree(ps_world *w, uint64_t *total);
