@@ -9,24 +9,55 @@ operation inside another's body does not depend on the neighbours, so it is hois
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from contextlib import AbstractContextManager
+from typing import Protocol
 
 from . import ast as A
 from . import prims
 from .asm import Ins
-from .errors import CompileError
+from .errors import CompileError, Diagnostics, Span
 from .opcodes import table
 from .shapes import NUM, TupShape, pair_components
-from .slots import MAX_SLOT, Loc, TooMany
+from .slots import MAX_SLOT, Loc, Slots, TooMany
 from .walk import children
 
-if TYPE_CHECKING:
-    from .lower import FnGen
+
+class ScalarGen(Protocol):
+    """What a field section needs of the scalar code generator (lower.FnGen is one): where it is,
+    what it has bound, and the few ways a section may change it. Fields never reach into its
+    code list or its counters otherwise."""
+
+    slots: Slots
+    diag: Diagnostics
+    shares: set[A.Binding]           # the variables of the shares around
+    domain: int | None               # the domain flag of the branch being lowered
+    proc: tuple[int, int, int] | None  # in a process instance: process, instance, export block
+    pflag: int                       # 1 + the branch's instance flag, 0 none
+
+    @property
+    def sp(self) -> int: ...         # the S depth, from the frame base
+
+    @property
+    def pos(self) -> tuple[str, int, int] | None: ...   # of the node being lowered (debug section)
+
+    @property
+    def span(self) -> Span | None: ...   # of the node being lowered (errors)
+
+    def gen(self, n: A.Node) -> None: ...            # push n's value on S
+    def emit(self, op: str, *args: int) -> None: ...  # one scalar instruction
+    def append(self, *code: Ins) -> None: ...         # instructions made elsewhere (a section)
+    def pushed(self, width: int) -> None: ...         # a value of this width is on S now
+    def slide(self, keep: int, drop: int) -> None: ...
+    def simple_loc(self, n: A.Node) -> Loc | None: ...
+    def lookup(self, b: A.Binding) -> Loc | None: ...
+    def bind(self, b: A.Binding, loc: Loc | None) -> None: ...   # None: unbind
+    def located(self, n: A.Node) -> AbstractContextManager[None]: ...  # code from n, restored after
+    def hoisting(self) -> AbstractContextManager[list[Ins]]: ...      # collect the code emitted within
 
 _ZERO = A.Const(0.0, shape=NUM)
 
 
-def lower_hood(gen: FnGen, n: A.Hood) -> None:
+def lower_hood(gen: ScalarGen, n: A.Hood) -> None:
     """Lower the neighbourhood operation n in place of gen's next value: its hoisted code, then
     its field section."""
     w = n.shape.width  # type: ignore[union-attr]
@@ -38,15 +69,14 @@ def lower_hood(gen: FnGen, n: A.Hood) -> None:
     if bad:
         for e in bad:
             gen.diag.add(e)
-        gen.sp += w  # as if its value were pushed: no code is made once there are errors
+        gen.pushed(w)  # as if its value were pushed: no code is made once there are errors
         return
     kind = table().hood(n.kind).kind
-    outer, gen.out = gen.out, []  # gen.out collects the hoisted code
     sp0 = gen.sp
-    try:
+    with gen.hoisting() as hoisted_code:  # the scalar code the section's body asks for
         sec.fgen(n.body)
         if n.key is not None:
-            gen.env[n.key_binding] = Loc("F", 0, w, hood=sec.uid)  # type: ignore[index]
+            gen.bind(n.key_binding, Loc("F", 0, w, hood=sec.uid))  # type: ignore[arg-type]
             sec.fgen(n.key)
             kw = n.key.shape.width  # type: ignore[union-attr]
             if kw == 0:  # every key the empty tuple: all tie, as a key of zeros does
@@ -56,19 +86,16 @@ def lower_hood(gen: FnGen, n: A.Hood) -> None:
             fold = Ins("FOLD", (kind,), gen.pos)
         else:
             fold = Ins("FOLDN", (kind, w), gen.pos)
-    finally:
-        hoisted_code, gen.out = gen.out, outer
     hoisted = gen.sp - sp0
-    gen.out.extend(hoisted_code)
+    gen.append(*hoisted_code)
     if w:  # the fold of empty tuples is the empty tuple: no section (the VM refuses folds of width 0)
         if gen.proc is not None:  # the neighbours running this instance's key (with its branch's flag)
-            gen.out.append(Ins("FBEGINKEY", (gen.proc[0], gen.proc[1], gen.pflag), gen.pos))
+            gen.append(Ins("FBEGINKEY", (gen.proc[0], gen.proc[1], gen.pflag), gen.pos))
         else:
-            gen.out.append(Ins("FBEGIN", (), gen.pos) if gen.domain is None else
-                           Ins("FBEGINIF", (gen.domain,), gen.pos))
-        gen.out.extend(sec.code)
-        gen.out.append(fold)
-    gen.sp += w
+            gen.append(Ins("FBEGIN", (), gen.pos) if gen.domain is None else
+                       Ins("FBEGINIF", (gen.domain,), gen.pos))
+        gen.append(*sec.code, fold)
+    gen.pushed(w)
     gen.slide(w, hoisted)
 
 
@@ -132,7 +159,7 @@ class FieldSection:
     """The field code of one neighbourhood operation; gen, the function's scalar code
     generator, evaluates what is hoisted out of it."""
 
-    def __init__(self, gen: FnGen, uid: int):
+    def __init__(self, gen: ScalarGen, uid: int):
         self.gen = gen
         self.uid = uid
         self.code: list = []
@@ -170,28 +197,25 @@ class FieldSection:
     def fgen(self, n: A.Node) -> None:
         """Push n's components as fields. An error is reported and the section goes on as if
         n's fields were pushed, to find more."""
-        saved = self.gen.pos, self.gen.span
-        if n.span is not None:
-            self.gen.pos, self.gen.span = (n.span.file, n.span.line, n.span.col), n.span
-        start = self.fsp
-        try:
-            if not self.fieldy.get(id(n), False):
-                loc = self.hoist(n)
-                for i in range(n.shape.width):  # type: ignore[union-attr]
-                    self.scalar(loc, i)
-            else:
-                m = getattr(self, "f_" + type(n).__name__, None)
-                if m is None:
-                    raise CompileError(n.span, "this cannot be computed for each neighbour; "
-                                       "move it outside the neighbourhood operation")
-                m(n)
-        except TooMany:
-            raise
-        except CompileError as e:
-            self.gen.diag.add(e)
-            self.fsp = start + n.shape.width  # type: ignore[union-attr]
-        assert self.fsp == start + n.shape.width, (type(n).__name__, self.fsp, start)  # type: ignore[union-attr]
-        self.gen.pos, self.gen.span = saved
+        with self.gen.located(n):
+            start = self.fsp
+            try:
+                if not self.fieldy.get(id(n), False):
+                    loc = self.hoist(n)
+                    for i in range(n.shape.width):  # type: ignore[union-attr]
+                        self.scalar(loc, i)
+                else:
+                    m = getattr(self, "f_" + type(n).__name__, None)
+                    if m is None:
+                        raise CompileError(n.span, "this cannot be computed for each neighbour; "
+                                           "move it outside the neighbourhood operation")
+                    m(n)
+            except TooMany:
+                raise
+            except CompileError as e:
+                self.gen.diag.add(e)
+                self.fsp = start + n.shape.width  # type: ignore[union-attr]
+            assert self.fsp == start + n.shape.width, (type(n).__name__, self.fsp, start)  # type: ignore[union-attr]
 
     def components(self, n: A.Node) -> int:
         """Push n as fields and return the F position of its first component."""
@@ -232,7 +256,8 @@ class FieldSection:
         self.emit(prims.NBR_SENSE[n.what])
 
     def f_Var(self, n: A.Var) -> None:
-        loc = self.gen.env[n.binding]
+        loc = self.gen.lookup(n.binding)
+        assert loc is not None, "a variable lowered before its binding"
         if loc.kind == "SHARE":  # the neighbours' latest share values
             for i in range(n.shape.width):  # type: ignore[union-attr]
                 self.emit("FNBR", loc.export + i)
@@ -248,21 +273,20 @@ class FieldSection:
             self.fgen(x)
 
     def f_Let(self, n: A.Let) -> None:
-        env = self.gen.env
-        outer = env.get(n.binding)
+        outer = self.gen.lookup(n.binding)
         if self.fieldy.get(id(n.value), False):
             pos = self.fsp
             self.fgen(n.value)
             w = n.value.shape.width  # type: ignore[union-attr]
-            env[n.binding] = Loc("F", pos, w, hood=self.uid)
+            self.gen.bind(n.binding, Loc("F", pos, w, hood=self.uid))
             self.fgen(n.body)
             if w:
                 self.emit("FSLIDE", n.body.shape.width, w)  # type: ignore[union-attr]
         else:
-            env[n.binding] = self.hoist(n.value)
+            self.gen.bind(n.binding, self.hoist(n.value))
             self.fgen(n.body)
         if outer is not None:
-            env[n.binding] = outer
+            self.gen.bind(n.binding, outer)
 
     def f_Prim(self, n: A.Prim) -> None:
         info = prims.info(n.name)
@@ -302,7 +326,7 @@ class FieldSection:
             t = n.args[0]
             ts: TupShape = t.shape  # type: ignore[assignment]
             off, w = ts.offset(int(n.args[1].value)), n.shape.width  # type: ignore[union-attr]
-            loc = self.gen.env.get(t.binding) if isinstance(t, A.Var) else None
+            loc = self.gen.lookup(t.binding) if isinstance(t, A.Var) else None
             if loc is not None and loc.kind == "F" and loc.hood == self.uid:
                 for i in range(w):
                     self.emit("FLOCAL", loc.pos + off + i)

@@ -11,6 +11,8 @@ limit exceeded (slots.TooMany) ends the pass.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 from . import ast as A
@@ -62,6 +64,41 @@ class FnGen:
         self.span: Span | None = None  # of the node being lowered, for errors
         self.labels = 0
         self.fn = table().function
+
+    # ---- what a field section may do (fields.ScalarGen) ------------------------------------
+    def append(self, *code: Ins) -> None:
+        self.out.extend(code)
+
+    def pushed(self, width: int) -> None:
+        self.sp += width
+
+    def lookup(self, b: A.Binding) -> Loc | None:
+        return self.env.get(b)
+
+    def bind(self, b: A.Binding, loc: Loc | None) -> None:
+        if loc is None:
+            self.env.pop(b, None)
+        else:
+            self.env[b] = loc
+
+    @contextmanager
+    def located(self, n: A.Node) -> Iterator[None]:
+        saved = self.pos, self.span
+        if n.span is not None:
+            self.pos, self.span = (n.span.file, n.span.line, n.span.col), n.span
+        try:
+            yield
+        finally:
+            self.pos, self.span = saved
+
+    @contextmanager
+    def hoisting(self) -> Iterator[list[Ins]]:
+        outer, self.out = self.out, []
+        collected = self.out
+        try:
+            yield collected
+        finally:
+            self.out = outer
 
     # ---- emission -------------------------------------------------------------------------
     def at(self, n: A.Node) -> None:
