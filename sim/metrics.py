@@ -181,7 +181,7 @@ def _position(spec: dict[str, Any]) -> Metric:
         return Metric(lambda s: ps.polarisation(s.heading, live(s)), "", ())
     if kind == "distance":
         ids = robots(spec["between"]) if "between" in spec else None
-        if not (isinstance(ids, tuple) and len(ids) == 2):
+        if not (isinstance(ids, tuple) and len(ids) == 2 and all(isinstance(i, int) for i in ids)):
             got = f", got {show(spec['between'])}" if "between" in spec else ""
             raise Bad(f"is a 'distance' metric: give 'between', two robot ids{got}")
         a, b = ids

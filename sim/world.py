@@ -12,7 +12,7 @@ World is also the one place where the simulator's values are checked. Each field
 (RULES, below), run whenever the field is set: World(...), world.replace(...) and world.loss = x
 all check, and a bad value is a FieldError naming the field ("drift must be ..., got 0.7").
 The rules that join fields (one period per robot in a sync world, one value per robot, robot ids
-below the count) run at construction and again in Swarm, once the count is known. The scenario
+below the count) run at construction and again in World.resolve, once the count is known. The scenario
 loader (sim/scenario.py) and psc sim's options (sim/cli/simulate.py) check each value with
 World.check(name, value) and put the key or the option in front of the message. RUN holds the
 rules of the run's own numbers (seed, rounds, seconds, every), which Swarm uses too.
